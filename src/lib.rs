@@ -18,8 +18,12 @@
 //! - [`procedural`]: structured bars and spindles; [`scenes`]: the seed's
 //!   straight-muscle experiment.
 //!
+//! - [`record`]: every frame to rerun (`.rrd`, live viewer) and MCAP with
+//!   Foxglove schemas, on a writer thread (cargo features `rerun` and `mcap`,
+//!   both on by default).
+//!
 //! The hand model (rapier skeleton, organs, tendons), pose-space
-//! interpolation, offline fitting and recording build on this.
+//! interpolation and offline fitting build on this.
 //!
 //! ## Example: a contracted muscle
 //! ```
@@ -59,6 +63,7 @@ pub mod fem;
 pub mod mesher;
 pub mod model;
 pub mod procedural;
+pub mod record;
 pub mod scenes;
 pub mod skeleton;
 pub mod solver;

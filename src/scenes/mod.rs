@@ -3,4 +3,4 @@
 
 pub mod straight_muscle;
 
-pub use straight_muscle::{StraightMuscle, StraightMuscleOutcome};
+pub use straight_muscle::{StraightMuscle, StraightMuscleOutcome, StraightMuscleRun};

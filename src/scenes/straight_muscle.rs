@@ -93,6 +93,14 @@ pub struct StraightMuscleOutcome {
 impl StraightMuscle {
     /// Runs the experiment with or without the contraction strain.
     pub fn run(&self, contraction: bool) -> Result<StraightMuscleOutcome, SolverError> {
+        let mut run = self.start(contraction)?;
+        while run.step()?.is_some() {}
+        Ok(run.outcome())
+    }
+
+    /// Sets the experiment up for stepping (the muscle at rest, with the
+    /// imperfection, no load step taken).
+    pub fn start(&self, contraction: bool) -> Result<StraightMuscleRun, SolverError> {
         let grid = spindle(self.length, self.r_max, self.r_end, self.across, self.along)
             .map_err(|e| SolverError::Setup(format!("spindle mesh: {e}")))?;
         let material = Material::stable_neo_hookean(self.young, self.poisson)
@@ -106,8 +114,8 @@ impl StraightMuscle {
             problem.attachments.attachments.push(att);
         }
         let n_origin = origin.len();
-        let mut solver = NewtonSolver::new(&problem, self.newton)?;
-        let mut x: Vec<Vector3<f64>> = problem
+        let solver = NewtonSolver::new(&problem, self.newton)?;
+        let x: Vec<Vector3<f64>> = problem
             .mesh
             .vertices
             .iter()
@@ -115,31 +123,88 @@ impl StraightMuscle {
                 p + Vector3::x() * (self.imperfection * self.length * (std::f64::consts::PI * p.z / self.length).sin())
             })
             .collect();
-        let fiber = Vector3::z();
-        let mut reports = Vec::with_capacity(self.steps);
-        for step in 1..=self.steps {
-            let s = self.shortening * step as f64 / self.steps as f64;
-            for (i, att) in problem.attachments.attachments.iter_mut().enumerate().skip(n_origin) {
-                let rest = problem.mesh.vertices[insertion[i - n_origin]];
-                att.target = rest - Vector3::z() * (s * self.length);
-            }
-            if contraction {
-                let strains = vec![PlasticStrain::contraction(&fiber, 1.0 - s); problem.mesh.n_tets()];
-                problem
-                    .set_strains(&strains)
-                    .map_err(|e| SolverError::Setup(format!("strain: {e}")))?;
-            }
-            reports.push(solver.solve(&problem, &mut x)?);
-        }
-        let (max_lateral_deflection, final_length) = centerline_deflection(&grid, &x);
-        Ok(StraightMuscleOutcome {
+        Ok(StraightMuscleRun {
+            scene: *self,
             contraction,
+            grid,
+            problem,
+            solver,
+            insertion,
+            n_origin,
+            x,
+            reports: Vec::with_capacity(self.steps),
+        })
+    }
+}
+
+/// One run of the experiment, stepped load step by load step (for recording
+/// or inspecting every step).
+#[derive(Debug)]
+pub struct StraightMuscleRun {
+    scene: StraightMuscle,
+    contraction: bool,
+    grid: StructuredMesh,
+    problem: QuasistaticProblem,
+    solver: NewtonSolver,
+    insertion: Vec<usize>,
+    n_origin: usize,
+    /// (n_vertices) current positions, m.
+    x: Vec<Vector3<f64>>,
+    reports: Vec<NewtonReport>,
+}
+
+impl StraightMuscleRun {
+    /// Takes the next load step: moves the insertion, updates the contraction
+    /// strain and solves. `None` once all steps are done.
+    pub fn step(&mut self) -> Result<Option<&NewtonReport>, SolverError> {
+        let sc = &self.scene;
+        let step = self.reports.len() + 1;
+        if step > sc.steps {
+            return Ok(None);
+        }
+        let s = sc.shortening * step as f64 / sc.steps as f64;
+        let n_origin = self.n_origin;
+        for (i, att) in self.problem.attachments.attachments.iter_mut().enumerate().skip(n_origin) {
+            let rest = self.problem.mesh.vertices[self.insertion[i - n_origin]];
+            att.target = rest - Vector3::z() * (s * sc.length);
+        }
+        if self.contraction {
+            let strains = vec![PlasticStrain::contraction(&Vector3::z(), 1.0 - s); self.problem.mesh.n_tets()];
+            self.problem
+                .set_strains(&strains)
+                .map_err(|e| SolverError::Setup(format!("strain: {e}")))?;
+        }
+        let report = self.solver.solve(&self.problem, &mut self.x)?;
+        self.reports.push(report);
+        Ok(self.reports.last())
+    }
+
+    /// The problem (mesh, current strains, attachments).
+    pub fn problem(&self) -> &QuasistaticProblem {
+        &self.problem
+    }
+
+    /// (n_vertices) current positions, m.
+    pub fn positions(&self) -> &[Vector3<f64>] {
+        &self.x
+    }
+
+    /// Load steps taken so far.
+    pub fn steps_taken(&self) -> usize {
+        self.reports.len()
+    }
+
+    /// What the run produced so far.
+    pub fn outcome(&self) -> StraightMuscleOutcome {
+        let (max_lateral_deflection, final_length) = centerline_deflection(&self.grid, &self.x);
+        StraightMuscleOutcome {
+            contraction: self.contraction,
             max_lateral_deflection,
             final_length,
-            n_tets: problem.mesh.n_tets(),
-            reports,
-            positions: x,
-        })
+            n_tets: self.problem.mesh.n_tets(),
+            reports: self.reports.clone(),
+            positions: self.x.clone(),
+        }
     }
 }
 

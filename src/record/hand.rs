@@ -1,0 +1,202 @@
+//! Frames of the posed hand: [`HandFrameBuilder`] turns a [`HandModel`], its
+//! [`HandBody`], the bone transforms, the solved positions `x` and the
+//! [`NewtonReport`] into a [`Frame`], and describes the scene once.
+//!
+//! - Bones: [`bone_surface`] meshes in the bone frames; the frame's bone
+//!   transforms are the skeleton's (world from bone).
+//! - Organs: each organ's boundary triangles ([`crate::model::Organ::surface`])
+//!   re-indexed to its surface vertices ([`SurfaceMap`]), with the elastic
+//!   strain colour of [`super`].
+//! - Tendon centrelines: the *material* centreline of each tendon group. At
+//!   build time every tendon vertex gets the arc length of its nearest point
+//!   on the group's rest centreline, and the vertices are binned by it
+//!   ([`HandFrameBuilder::CENTRELINE_STEP`] per bin); per frame the polyline
+//!   is the mean deformed position of each bin, from the insertion to the
+//!   wrist end. It follows the tendon as it slides through its sheaths.
+
+use nalgebra::{Isometry3, Vector3};
+
+use super::surface::SurfaceMap;
+use super::{BoneMesh, Camera, Frame, OrganKind, SceneDescription, StepStats};
+use crate::body::HandBody;
+use crate::model::HandModel;
+use crate::skeleton::bone_surface;
+use crate::solver::NewtonReport;
+
+/// One tendon group's centreline bins.
+#[derive(Clone, Debug, PartialEq)]
+struct TendonBins {
+    name: String,
+    /// Combined-mesh vertices of each bin, insertion first; no empty bins.
+    bins: Vec<Vec<u32>>,
+}
+
+/// Builds the scene description and the frames of a posed hand.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HandFrameBuilder {
+    scene: SceneDescription,
+    surfaces: Vec<SurfaceMap>,
+    tendons: Vec<TendonBins>,
+}
+
+fn f32s(v: &Vector3<f64>) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+/// Arc length of the point of `line` nearest to `p`.
+fn arc_length(line: &[Vector3<f64>], cumulative: &[f64], p: &Vector3<f64>) -> f64 {
+    let mut best = (f64::INFINITY, 0.0);
+    for (i, w) in line.windows(2).enumerate() {
+        let ab = w[1] - w[0];
+        let t = ((p - w[0]).dot(&ab) / ab.norm_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+        let d = (p - (w[0] + ab * t)).norm();
+        if d < best.0 {
+            best = (d, cumulative[i] + t * ab.norm());
+        }
+    }
+    best.1
+}
+
+impl HandFrameBuilder {
+    /// Length of tendon material per centreline point, m. 2 mm.
+    pub const CENTRELINE_STEP: f64 = 2e-3;
+
+    /// Describes `model` as combined in `body` (organs are matched by name).
+    pub fn new(model: &HandModel, body: &HandBody) -> Self {
+        let mut scene = SceneDescription::new("handsim_hand");
+        scene.solves = vec!["hand".into()];
+        scene.bones = model
+            .skeleton
+            .bones
+            .iter()
+            .map(|b| {
+                let s = bone_surface(b);
+                BoneMesh {
+                    name: b.name.clone(),
+                    vertices: s.vertices.iter().map(f32s).collect(),
+                    triangles: s.triangles,
+                }
+            })
+            .collect();
+        let mut surfaces = Vec::new();
+        let mut tendons = Vec::new();
+        for slice in &body.organs {
+            let Some(organ) = model.organ(&slice.name) else {
+                continue;
+            };
+            let v0 = slice.vertices.start as u32;
+            surfaces.push(SurfaceMap::new(
+                &slice.name,
+                slice.kind,
+                &body.problem,
+                slice.tets.clone(),
+                organ.surface.iter().map(|t| t.map(|v| v + v0)),
+            ));
+            if let (OrganKind::Tendon, Some(group)) = (slice.kind, &organ.tendon) {
+                let line: Vec<Vector3<f64>> = group.centreline.iter().map(|p| p.0).collect();
+                if line.len() < 2 {
+                    continue;
+                }
+                let mut cumulative = vec![0.0];
+                for w in line.windows(2) {
+                    cumulative.push(cumulative.last().copied().unwrap_or(0.0) + (w[1] - w[0]).norm());
+                }
+                let length = cumulative.last().copied().unwrap_or(0.0);
+                let n_bins = ((length / Self::CENTRELINE_STEP).ceil() as usize).max(1);
+                let mut bins = vec![Vec::new(); n_bins];
+                for v in slice.vertices.clone() {
+                    let s = arc_length(&line, &cumulative, &body.problem.mesh.vertices[v]);
+                    let b = ((s / length.max(f64::MIN_POSITIVE)) * n_bins as f64) as usize;
+                    bins[b.min(n_bins - 1)].push(v as u32);
+                }
+                bins.retain(|b| !b.is_empty());
+                scene.tendons.push(slice.name.clone());
+                tendons.push(TendonBins {
+                    name: slice.name.clone(),
+                    bins,
+                });
+            }
+        }
+        scene.organs = surfaces.iter().map(SurfaceMap::description).collect();
+        let m = &mut scene.metadata;
+        m.insert("model".into(), "handsim procedural right hand".into());
+        m.insert("level_of_detail".into(), model.level_of_detail.to_string());
+        m.insert("tets".into(), body.problem.mesh.n_tets().to_string());
+        m.insert("vertices".into(), body.problem.mesh.n_vertices().to_string());
+        m.insert(
+            "surface_vertices".into(),
+            surfaces.iter().map(|s| s.n_vertices()).sum::<usize>().to_string(),
+        );
+        m.insert("bones".into(), model.skeleton.bones.len().to_string());
+        m.insert("organs".into(), body.organs.len().to_string());
+        m.insert("units".into(), "SI: metres, seconds; strain dimensionless".into());
+        m.insert(
+            "frame".into(),
+            "right hand; x radial (toward the thumb), y distal, z palmar".into(),
+        );
+        m.insert("generator".into(), format!("handsim {}", env!("CARGO_PKG_VERSION")));
+        // look at the palm from a little to the radial side, fingers up
+        let (lo, hi) = body.problem.mesh.bounding_box();
+        let (c, size) = ((lo + hi) / 2.0, (hi - lo).max());
+        scene.camera = Some(Camera {
+            position: f32s(&(c + Vector3::new(0.45, -0.1, 1.1) * size)),
+            look_target: f32s(&c),
+            up: [0.0, 1.0, 0.0],
+        });
+        Self {
+            scene,
+            surfaces,
+            tendons,
+        }
+    }
+
+    /// The scene description (log it once, e.g. with [`super::Recorder::new`]).
+    pub fn scene(&self) -> &SceneDescription {
+        &self.scene
+    }
+
+    /// The frame at positions `x` (of `body.problem`'s mesh) with the bone
+    /// transforms `bones` (world from bone, e.g. `Skeleton::transforms()`) and
+    /// the solve's `report`.
+    pub fn frame(
+        &self,
+        index: u64,
+        sim_time: f64,
+        bones: &[Isometry3<f64>],
+        body: &HandBody,
+        x: &[Vector3<f64>],
+        report: &NewtonReport,
+    ) -> Frame {
+        let organs = self
+            .surfaces
+            .iter()
+            .map(|s| s.frame(&body.problem, x, Vector3::zeros()))
+            .collect();
+        let tendons = self
+            .tendons
+            .iter()
+            .map(|t| {
+                t.bins
+                    .iter()
+                    .map(|bin| {
+                        let sum = bin.iter().fold(Vector3::zeros(), |acc, &v| acc + x[v as usize]);
+                        f32s(&(sum / bin.len() as f64))
+                    })
+                    .collect()
+            })
+            .collect();
+        Frame {
+            index,
+            sim_time,
+            bones: bones.to_vec(),
+            organs,
+            tendons,
+            stats: vec![StepStats::from_report(report)],
+        }
+    }
+
+    /// Names of the tendon groups with a centreline, in frame order.
+    pub fn tendon_names(&self) -> impl Iterator<Item = &str> {
+        self.tendons.iter().map(|t| t.name.as_str())
+    }
+}

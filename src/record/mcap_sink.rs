@@ -1,0 +1,348 @@
+//! The MCAP sink: a recording as an MCAP file with Foxglove protobuf schemas,
+//! for Foxglove (everything) and rerun ≥ 0.30 (the bone transforms).
+//!
+//! Channels (with `ROOT` = [`SceneDescription::root`]):
+//! - `/tf`, `foxglove.FrameTransforms`: per frame, `ROOT` → `<bone>` for every bone;
+//! - `/ROOT/bones`, `foxglove.SceneUpdate`: once, one entity per bone, its
+//!   triangle list in the bone's frame (`frame_locked`, so it moves with `/tf`);
+//! - `/ROOT/organs`, `foxglove.SceneUpdate`: per frame, one entity per organ
+//!   (id = its rerun entity path, e.g. `muscles/fdi`), an indexed triangle list
+//!   with per-vertex strain colours in frame `ROOT`;
+//! - `/ROOT/tendons`, `foxglove.SceneUpdate`: per frame, a line strip per tendon group;
+//! - `/stats`, JSON (`handsim.StepStats`, JSON schema): per frame
+//!   `{"frame", "sim_time", "solves": {<solve>: {<quantity>: value}}}`.
+//!
+//! A metadata record `model` holds [`SceneDescription::metadata`]. Message
+//! times (log and publish) are the simulated time in nanoseconds.
+//!
+//! **Interrupted runs.** The file is chunked (zstd) and indexed; after every
+//! frame the current chunk is closed and the file flushed, so a process killed
+//! mid-recording leaves a file whose every completed frame can be read by a
+//! streaming reader (the summary and footer are missing; a partial last chunk
+//! is lost). A frame larger than [`CHUNK_SIZE`] spans several chunks.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use foxglove::Encode;
+use foxglove::messages::{
+    Color, FrameTransform, FrameTransforms, KeyValuePair, LinePrimitive, Point3, Pose, Quaternion, SceneEntity,
+    SceneUpdate, Timestamp, TriangleListPrimitive, Vector3,
+};
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{WriteOptions, Writer};
+
+use super::colormap::{self, BONE, CENTRELINE};
+use super::{Frame, RecordError, SceneDescription, Sink};
+
+/// Target uncompressed chunk size, bytes (a frame also closes its chunk). 4 MiB.
+pub const CHUNK_SIZE: u64 = 4 << 20;
+
+/// The JSON schema of the `/stats` messages.
+const STATS_SCHEMA: &str = r#"{"title":"handsim.StepStats","type":"object","properties":{"frame":{"type":"integer"},"sim_time":{"type":"number"},"solves":{"type":"object","additionalProperties":{"type":"object","additionalProperties":{"type":"number"}}}}}"#;
+
+#[derive(Clone, Copy, Debug, Default)]
+struct Channels {
+    tf: u16,
+    bones: u16,
+    organs: u16,
+    tendons: u16,
+    stats: u16,
+}
+
+/// Writes a recording to an MCAP file.
+pub struct McapSink {
+    path: PathBuf,
+    writer: Option<Writer<BufWriter<File>>>,
+    channels: Channels,
+    sequence: u32,
+}
+
+impl std::fmt::Debug for McapSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("McapSink")
+            .field("path", &self.path)
+            .field("open", &self.writer.is_some())
+            .field("sequence", &self.sequence)
+            .finish()
+    }
+}
+
+fn encode<T: Encode>(msg: &T, what: &str) -> Result<Vec<u8>, RecordError> {
+    let mut buf = Vec::with_capacity(msg.encoded_len().unwrap_or(256));
+    msg.encode(&mut buf).map_err(|e| RecordError::Encode {
+        what: what.into(),
+        message: e.to_string(),
+    })?;
+    Ok(buf)
+}
+
+fn nanos(sim_time: f64) -> u64 {
+    (sim_time.max(0.0) * 1e9).round() as u64
+}
+
+fn timestamp(ns: u64) -> Option<Timestamp> {
+    Some(Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32))
+}
+
+fn colour(c: colormap::Rgba) -> Color {
+    let [r, g, b, a] = colormap::to_unit(c);
+    Color { r, g, b, a }
+}
+
+fn point(p: &[f32; 3]) -> Point3 {
+    Point3 {
+        x: p[0] as f64,
+        y: p[1] as f64,
+        z: p[2] as f64,
+    }
+}
+
+fn identity_pose() -> Option<Pose> {
+    Some(Pose {
+        position: Some(Vector3 { x: 0.0, y: 0.0, z: 0.0 }),
+        orientation: Some(Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }),
+    })
+}
+
+impl McapSink {
+    /// Creates (truncates) the file at `path`.
+    pub fn create(path: &Path) -> Result<Self, RecordError> {
+        let file = File::create(path).map_err(|source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let writer = WriteOptions::new()
+            .profile("")
+            .library(format!("handsim {}", env!("CARGO_PKG_VERSION")))
+            .chunk_size(Some(CHUNK_SIZE))
+            .create(BufWriter::new(file))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            writer: Some(writer),
+            channels: Channels::default(),
+            sequence: 0,
+        })
+    }
+
+    fn writer(&mut self) -> Result<&mut Writer<BufWriter<File>>, RecordError> {
+        self.writer
+            .as_mut()
+            .ok_or_else(|| RecordError::WriterStopped("mcap sink used after finish".into()))
+    }
+
+    fn write(&mut self, channel_id: u16, time: u64, data: &[u8]) -> Result<(), RecordError> {
+        let header = MessageHeader {
+            channel_id,
+            sequence: self.sequence,
+            log_time: time,
+            publish_time: time,
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        self.writer()?.write_to_known_channel(&header, data)?;
+        Ok(())
+    }
+
+    fn foxglove_channel<T: Encode>(&mut self, topic: &str) -> Result<u16, RecordError> {
+        let schema = T::get_schema().ok_or_else(|| RecordError::Encode {
+            what: topic.into(),
+            message: "the Foxglove type has no schema".into(),
+        })?;
+        let w = self.writer()?;
+        let id = w.add_schema(&schema.name, &schema.encoding, &schema.data)?;
+        Ok(w.add_channel(id, topic, &T::get_message_encoding(), &BTreeMap::new())?)
+    }
+}
+
+impl Sink for McapSink {
+    fn name(&self) -> &str {
+        "mcap"
+    }
+
+    fn begin(&mut self, scene: &SceneDescription) -> Result<(), RecordError> {
+        let root = &scene.root;
+        self.channels.tf = self.foxglove_channel::<FrameTransforms>("/tf")?;
+        self.channels.bones = self.foxglove_channel::<SceneUpdate>(&format!("/{root}/bones"))?;
+        self.channels.organs = self.foxglove_channel::<SceneUpdate>(&format!("/{root}/organs"))?;
+        self.channels.tendons = self.foxglove_channel::<SceneUpdate>(&format!("/{root}/tendons"))?;
+        let w = self.writer()?;
+        let stats_schema = w.add_schema("handsim.StepStats", "jsonschema", STATS_SCHEMA.as_bytes())?;
+        self.channels.stats = w.add_channel(stats_schema, "/stats", "json", &BTreeMap::new())?;
+        let mut metadata = scene.metadata.clone();
+        metadata.insert("scene".into(), scene.name.clone());
+        metadata.insert("root_frame".into(), root.clone());
+        metadata.insert("bones".into(), scene.bones.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(","));
+        metadata.insert(
+            "organs".into(),
+            (0..scene.organs.len()).map(|i| scene.organ_path(i)).collect::<Vec<_>>().join(","),
+        );
+        metadata.insert("tendons".into(), scene.tendons.join(","));
+        metadata.insert("solves".into(), scene.solves.join(","));
+        metadata.insert(
+            "colour".into(),
+            format!(
+                "per-vertex elastic strain |F_e - R_e|_F, tissue colour to highlight over 0..{}",
+                scene.strain_range
+            ),
+        );
+        w.write_metadata(&Metadata {
+            name: "model".into(),
+            metadata,
+        })?;
+        let bones = SceneUpdate {
+            deletions: Vec::new(),
+            entities: scene
+                .bones
+                .iter()
+                .map(|b| SceneEntity {
+                    timestamp: timestamp(0),
+                    frame_id: b.name.clone(),
+                    id: format!("bones/{}", b.name),
+                    frame_locked: true,
+                    triangles: vec![TriangleListPrimitive {
+                        pose: identity_pose(),
+                        points: b.vertices.iter().map(point).collect(),
+                        color: Some(colour(BONE)),
+                        colors: Vec::new(),
+                        indices: b.triangles.iter().flatten().copied().collect(),
+                    }],
+                    ..Default::default()
+                })
+                .collect(),
+        };
+        let data = encode(&bones, "bone scene update")?;
+        self.write(self.channels.bones, 0, &data)?;
+        self.writer()?.flush()?;
+        Ok(())
+    }
+
+    fn frame(&mut self, scene: &SceneDescription, frame: &Frame) -> Result<(), RecordError> {
+        let t = nanos(frame.sim_time);
+        let root = &scene.root;
+        let tf = FrameTransforms {
+            transforms: scene
+                .bones
+                .iter()
+                .zip(&frame.bones)
+                .map(|(b, iso)| {
+                    let v = iso.translation.vector;
+                    let q = iso.rotation.quaternion();
+                    FrameTransform {
+                        timestamp: timestamp(t),
+                        parent_frame_id: root.clone(),
+                        child_frame_id: b.name.clone(),
+                        translation: Some(Vector3 { x: v.x, y: v.y, z: v.z }),
+                        rotation: Some(Quaternion {
+                            x: q.i,
+                            y: q.j,
+                            z: q.k,
+                            w: q.w,
+                        }),
+                    }
+                })
+                .collect(),
+        };
+        let data = encode(&tf, "frame transforms")?;
+        self.write(self.channels.tf, t, &data)?;
+        let organs = SceneUpdate {
+            deletions: Vec::new(),
+            entities: scene
+                .organs
+                .iter()
+                .zip(&frame.organs)
+                .enumerate()
+                .map(|(i, (o, f))| SceneEntity {
+                    timestamp: timestamp(t),
+                    frame_id: root.clone(),
+                    id: scene.organ_path(i),
+                    metadata: vec![KeyValuePair {
+                        key: "organ".into(),
+                        value: o.name.clone(),
+                    }],
+                    triangles: vec![TriangleListPrimitive {
+                        pose: identity_pose(),
+                        points: f.positions.iter().map(point).collect(),
+                        color: None,
+                        colors: f
+                            .strain
+                            .iter()
+                            .map(|&s| colour(colormap::strain_colour(o.kind, s, scene.strain_range)))
+                            .collect(),
+                        indices: o.triangles.iter().flatten().copied().collect(),
+                    }],
+                    ..Default::default()
+                })
+                .collect(),
+        };
+        let data = encode(&organs, "organ scene update")?;
+        self.write(self.channels.organs, t, &data)?;
+        if !scene.tendons.is_empty() {
+            let tendons = SceneUpdate {
+                deletions: Vec::new(),
+                entities: scene
+                    .tendons
+                    .iter()
+                    .zip(&frame.tendons)
+                    .map(|(name, line)| SceneEntity {
+                        timestamp: timestamp(t),
+                        frame_id: root.clone(),
+                        id: format!("tendons/{name}/centreline"),
+                        lines: vec![LinePrimitive {
+                            r#type: foxglove::messages::line_primitive::Type::LineStrip as i32,
+                            pose: identity_pose(),
+                            thickness: 0.0012,
+                            scale_invariant: false,
+                            points: line.iter().map(point).collect(),
+                            color: Some(colour(CENTRELINE)),
+                            colors: Vec::new(),
+                            indices: Vec::new(),
+                        }],
+                        ..Default::default()
+                    })
+                    .collect(),
+            };
+            let data = encode(&tendons, "tendon scene update")?;
+            self.write(self.channels.tendons, t, &data)?;
+        }
+        let solves: serde_json::Map<String, serde_json::Value> = scene
+            .solves
+            .iter()
+            .zip(&frame.stats)
+            .map(|(name, s)| {
+                let m: serde_json::Map<String, serde_json::Value> =
+                    s.named().iter().map(|(k, v)| (k.to_string(), serde_json::json!(v))).collect();
+                (name.clone(), serde_json::Value::Object(m))
+            })
+            .collect();
+        let stats = serde_json::json!({"frame": frame.index, "sim_time": frame.sim_time, "solves": solves});
+        let data = serde_json::to_vec(&stats).map_err(|e| RecordError::Encode {
+            what: "stats".into(),
+            message: e.to_string(),
+        })?;
+        self.write(self.channels.stats, t, &data)?;
+        // close the chunk: everything up to this frame survives an interrupted run
+        self.writer()?.flush()?;
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<Option<u64>, RecordError> {
+        let Some(mut w) = self.writer.take() else {
+            return Ok(None);
+        };
+        w.finish()?;
+        let mut inner = w.into_inner();
+        std::io::Write::flush(&mut inner).map_err(|source| RecordError::Io {
+            path: self.path.clone(),
+            source,
+        })?;
+        drop(inner);
+        Ok(std::fs::metadata(&self.path).ok().map(|m| m.len()))
+    }
+}

@@ -1,0 +1,258 @@
+//! The rerun sink: a recording as a rerun `.rrd` file, or streamed to a
+//! spawned or already running viewer (rerun 0.36).
+//!
+//! Entities (with `ROOT` = [`SceneDescription::root`]):
+//! - `ROOT/bones/<bone>`: the bone's `Mesh3D` in its own frame, static; a
+//!   `Transform3D` (world from bone) every frame;
+//! - `ROOT/skin`, `ROOT/muscles/<organ>`, `ROOT/tendons/<group>`: the organ
+//!   surface's `Mesh3D` — triangle indices static, vertex positions, normals
+//!   (the viewer does not compute them) and strain colours every frame;
+//! - `ROOT/tendons/<group>/centreline`: `LineStrips3D` every frame;
+//! - `stats/<quantity>/<solve>`: `Scalars` (Newton iterations, residual,
+//!   step time in ms, energy, inverted tets, line-search failures, clamped
+//!   strains, converged).
+//!
+//! Timelines: `frame` (sequence) and `sim_time` (duration, s). A blueprint is
+//! sent first: the 3D view of everything, a second 3D view without the skin
+//! (bones, muscles and tendons visible) when there is an envelope, and a row
+//! of time-series plots; the 3D views look at the palm side with y (distal) up.
+
+use std::path::PathBuf;
+
+use rerun::blueprint::{Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial3DView, TimePanel, TimeSeriesView, Vertical};
+use rerun::external::re_log_types::{LogMsg, StoreKind};
+use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
+use rerun::{LineStrips3D, Mesh3D, RecordingStream, RecordingStreamBuilder, Scalars, Transform3D};
+
+use super::colormap::{self, BONE, CENTRELINE};
+use super::{Frame, OrganKind, RecordError, SceneDescription, Sink};
+
+/// Where the rerun data goes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RerunTarget {
+    /// An `.rrd` file.
+    File(PathBuf),
+    /// Spawn a viewer (the `rerun` executable on PATH, `pip install rerun-sdk==0.36.3`) and stream to it.
+    Spawn,
+    /// Stream to a running viewer at this gRPC URL
+    /// (`None`: the default, `rerun+http://127.0.0.1:9876/proxy`).
+    Connect(Option<String>),
+}
+
+/// Statistics shown as plots in the blueprint (all of [`super::StepStats::named`] are logged).
+pub const PLOTTED_STATS: [&str; 5] = ["newton_iterations", "residual", "step_ms", "energy", "inverted_tets"];
+
+/// Writes a recording with the rerun SDK.
+#[derive(Debug)]
+pub struct RerunSink {
+    target: RerunTarget,
+    rec: Option<RecordingStream>,
+}
+
+impl RerunSink {
+    /// A sink for `target`; the stream opens in [`Sink::begin`] (the application id is the scene name).
+    pub fn new(target: RerunTarget) -> Self {
+        Self { target, rec: None }
+    }
+
+    fn rec(&self) -> Result<&RecordingStream, RecordError> {
+        self.rec
+            .as_ref()
+            .ok_or_else(|| RecordError::WriterStopped("rerun sink used before begin".into()))
+    }
+}
+
+/// The viewer layout for `scene`, and the blueprint paths of its 3D views.
+pub fn blueprint(scene: &SceneDescription) -> (Blueprint, Vec<String>) {
+    let root = format!("/{}", scene.root);
+    let mut views: Vec<ContainerLike> = vec![Spatial3DView::new(scene.root.as_str()).with_origin(root.as_str()).into()];
+    if scene.organs.iter().any(|o| o.kind == OrganKind::Envelope) {
+        views.push(
+            Spatial3DView::new("bones, muscles, tendons")
+                .with_origin(root.as_str())
+                .with_contents(["$origin/**", "- $origin/skin/**"])
+                .into(),
+        );
+    }
+    let view_paths = views
+        .iter()
+        .filter_map(|v| match v {
+            ContainerLike::View(v) => Some(v.blueprint_path().to_string()),
+            _ => None,
+        })
+        .collect();
+    let plots: Vec<ContainerLike> = PLOTTED_STATS
+        .iter()
+        .map(|s| TimeSeriesView::new(*s).with_origin(format!("/stats/{s}")).into())
+        .collect();
+    let layout = Vertical::new([Horizontal::new(views).into(), Horizontal::new(plots).into()]).with_row_shares([3.0, 1.0]);
+    (
+        Blueprint::new(layout).with_time_panel(TimePanel::new().with_timeline("frame")),
+        view_paths,
+    )
+}
+
+/// Sends the blueprint of `scene` to `rec`, with the scene's camera in every 3D view.
+///
+/// rerun 0.36's Rust blueprint API has no setter for a 3D view's eye (Python's
+/// `EyeControls3D` property), so the blueprint is rendered into a memory
+/// stream first, the `EyeControls3D` of each view is logged into the same
+/// blueprint store by hand, and everything is sent with one activation command.
+fn send_blueprint(rec: &RecordingStream, scene: &SceneDescription) -> Result<(), RecordError> {
+    let (bp, view_paths) = blueprint(scene);
+    let Some(camera) = scene.camera else {
+        bp.send(rec, BlueprintActivation::default())?;
+        return Ok(());
+    };
+    let (mem, storage) = RecordingStreamBuilder::new(scene.name.as_str()).memory()?;
+    bp.send(&mem, BlueprintActivation::default())?;
+    mem.flush_blocking()
+        .map_err(|e| RecordError::WriterStopped(format!("rerun flush: {e}")))?;
+    let mut msgs = Vec::new();
+    let mut activation = None;
+    for msg in storage.take() {
+        match msg {
+            LogMsg::BlueprintActivationCommand(cmd) => activation = Some(cmd),
+            m if m.store_id().kind() == StoreKind::Blueprint => msgs.push(m),
+            _ => {}
+        }
+    }
+    let Some(activation) = activation else {
+        return Err(RecordError::WriterStopped("the rerun blueprint has no activation command".into()));
+    };
+    let (eye, eye_storage) = RecordingStreamBuilder::new(scene.name.as_str())
+        .recording_id(activation.blueprint_id.recording_id().clone())
+        .blueprint()
+        .memory()?;
+    eye.set_time_sequence("blueprint", 0);
+    for path in &view_paths {
+        eye.log(
+            format!("{path}/EyeControls3D"),
+            &EyeControls3D::new()
+                .with_position(camera.position)
+                .with_look_target(camera.look_target)
+                .with_eye_up(camera.up),
+        )?;
+    }
+    eye.flush_blocking()
+        .map_err(|e| RecordError::WriterStopped(format!("rerun flush: {e}")))?;
+    for mut msg in eye_storage.take() {
+        if let LogMsg::ArrowMsg(..) = msg {
+            msg.set_store_id(activation.blueprint_id.clone());
+            msgs.push(msg);
+        }
+    }
+    rec.send_blueprint(msgs, activation);
+    Ok(())
+}
+
+impl Sink for RerunSink {
+    fn name(&self) -> &str {
+        "rerun"
+    }
+
+    fn begin(&mut self, scene: &SceneDescription) -> Result<(), RecordError> {
+        let builder = RecordingStreamBuilder::new(scene.name.as_str());
+        let rec = match &self.target {
+            RerunTarget::File(path) => builder.save(path)?,
+            RerunTarget::Spawn => builder.spawn()?,
+            RerunTarget::Connect(None) => builder.connect_grpc()?,
+            RerunTarget::Connect(Some(url)) => builder.connect_grpc_opts(url.as_str())?,
+        };
+        send_blueprint(&rec, scene)?;
+        let root = &scene.root;
+        // hand frame: x radial, y distal, z palmar (right-handed, y up)
+        rec.log_static(root.as_str(), &rerun::ViewCoordinates::RIGHT_HAND_Y_UP())?;
+        for bone in &scene.bones {
+            rec.log_static(
+                format!("{root}/bones/{}", bone.name),
+                &Mesh3D::new(bone.vertices.iter().copied())
+                    .with_triangle_indices(bone.triangles.iter().copied())
+                    .with_vertex_normals(bone_normals(&bone.vertices, &bone.triangles))
+                    .with_albedo_factor(BONE),
+            )?;
+        }
+        for (i, organ) in scene.organs.iter().enumerate() {
+            rec.log_static(
+                format!("{root}/{}", scene.organ_path(i)),
+                &Mesh3D::update_fields().with_triangle_indices(organ.triangles.iter().copied()),
+            )?;
+        }
+        let mut info = String::new();
+        for (k, v) in &scene.metadata {
+            info.push_str(&format!("- **{k}**: {v}\n"));
+        }
+        rec.log_static(
+            "model",
+            &rerun::TextDocument::new(format!("# {}\n\n{info}", scene.name)).with_media_type(rerun::MediaType::markdown()),
+        )?;
+        self.rec = Some(rec);
+        Ok(())
+    }
+
+    fn frame(&mut self, scene: &SceneDescription, frame: &Frame) -> Result<(), RecordError> {
+        let rec = self.rec()?;
+        let root = &scene.root;
+        rec.set_time_sequence("frame", frame.index as i64);
+        rec.set_duration_secs("sim_time", frame.sim_time);
+        for (bone, t) in scene.bones.iter().zip(&frame.bones) {
+            let v = t.translation.vector;
+            let q = t.rotation.quaternion();
+            rec.log(
+                format!("{root}/bones/{}", bone.name),
+                &Transform3D::from_translation_rotation(
+                    [v.x as f32, v.y as f32, v.z as f32],
+                    rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]),
+                ),
+            )?;
+        }
+        for (i, (organ, data)) in scene.organs.iter().zip(&frame.organs).enumerate() {
+            rec.log(
+                format!("{root}/{}", scene.organ_path(i)),
+                &Mesh3D::update_fields()
+                    .with_vertex_positions(data.positions.iter().copied())
+                    .with_vertex_normals(data.normals.iter().copied())
+                    .with_vertex_colors(colormap::strain_colours(organ.kind, &data.strain, scene.strain_range)),
+            )?;
+        }
+        for (name, line) in scene.tendons.iter().zip(&frame.tendons) {
+            rec.log(
+                format!("{root}/tendons/{name}/centreline"),
+                &LineStrips3D::new([line.clone()])
+                    .with_radii([0.0006f32])
+                    .with_colors([CENTRELINE]),
+            )?;
+        }
+        for (solve, stats) in scene.solves.iter().zip(&frame.stats) {
+            for (quantity, value) in stats.named() {
+                rec.log(format!("stats/{quantity}/{solve}"), &Scalars::single(value))?;
+            }
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<Option<u64>, RecordError> {
+        let Some(rec) = self.rec.take() else {
+            return Ok(None);
+        };
+        rec.flush_blocking()
+            .map_err(|e| RecordError::WriterStopped(format!("rerun flush: {e}")))?;
+        drop(rec);
+        Ok(match &self.target {
+            RerunTarget::File(path) => std::fs::metadata(path).ok().map(|m| m.len()),
+            _ => None,
+        })
+    }
+}
+
+/// Area-weighted vertex normals of a small static mesh.
+fn bone_normals(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<[f32; 3]> {
+    let pos: Vec<nalgebra::Vector3<f64>> = vertices
+        .iter()
+        .map(|v| nalgebra::Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64))
+        .collect();
+    crate::fem::topology::surface_vertex_normals(&pos, triangles)
+        .iter()
+        .map(|n| [n.x as f32, n.y as f32, n.z as f32])
+        .collect()
+}

@@ -1,0 +1,145 @@
+//! Surface-only views of a tet mesh for recording: an organ's boundary
+//! triangles re-indexed to its surface vertices, and per frame their
+//! positions, area-weighted normals and the elastic strain magnitude
+//! $\|F_e - R_e\|_F$ (see [`super`]) averaged from the surface vertices' tets,
+//! weighted by rest volume.
+//!
+//! Only the tets that touch the surface are evaluated (one 3×3 SVD each, in
+//! parallel), so building a frame costs a fraction of a Newton iteration.
+
+use std::ops::Range;
+
+use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
+
+use super::{OrganFrame, OrganKind, OrganSurface};
+use crate::fem::element::TetElement;
+use crate::fem::mesh::Tet4;
+use crate::fem::svd3::rotation_variant_svd;
+use crate::fem::topology::surface_vertex_normals;
+use crate::solver::QuasistaticProblem;
+
+/// Elastic strain magnitude $\|F_e - R_e\|_F = (\sum_i (\sigma_i - 1)^2)^{1/2}$ of one tet
+/// at positions `x` (rotation-variant singular values: an inverted tet has $\sigma_3 < 0$).
+pub fn elastic_strain(element: &TetElement, x: &[Vector3<f64>], tet: &Tet4) -> f64 {
+    let f: Matrix3<f64> = element.deformation_gradient(x, tet);
+    let (_, sigma, _) = rotation_variant_svd(&f);
+    sigma.map(|s| (s - 1.0) * (s - 1.0)).sum().sqrt()
+}
+
+/// One organ's surface in a (possibly combined) tet mesh.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SurfaceMap {
+    /// Organ name.
+    pub name: String,
+    /// Tissue.
+    pub kind: OrganKind,
+    /// (n_surface) mesh index of each surface vertex, ascending.
+    pub vertices: Vec<u32>,
+    /// Boundary triangles, indices into `vertices`.
+    pub triangles: Vec<[u32; 3]>,
+    /// Tets touching the surface (mesh indices).
+    tets: Vec<u32>,
+    /// CSR over surface vertices: `(index into tets, rest volume)` of each vertex's tets.
+    offsets: Vec<u32>,
+    incident: Vec<(u32, f64)>,
+}
+
+impl SurfaceMap {
+    /// The surface of the organ whose tets are `tet_range` of `problem`'s
+    /// mesh; `triangles` are its boundary triangles in mesh vertex indices.
+    /// Triangles with a vertex outside the mesh are dropped.
+    pub fn new(
+        name: impl Into<String>,
+        kind: OrganKind,
+        problem: &QuasistaticProblem,
+        tet_range: Range<usize>,
+        triangles: impl IntoIterator<Item = [u32; 3]>,
+    ) -> Self {
+        let mesh = &problem.mesh;
+        let n = mesh.n_vertices();
+        let triangles: Vec<[u32; 3]> = triangles.into_iter().filter(|t| t.iter().all(|&v| (v as usize) < n)).collect();
+        let mut vertices: Vec<u32> = triangles.iter().flatten().copied().collect();
+        vertices.sort_unstable();
+        vertices.dedup();
+        let mut local = vec![u32::MAX; n];
+        for (i, &v) in vertices.iter().enumerate() {
+            local[v as usize] = i as u32;
+        }
+        let triangles = triangles.iter().map(|t| t.map(|v| local[v as usize])).collect();
+        // tets touching the surface and, per surface vertex, its tets
+        let mut per_vertex: Vec<Vec<(u32, f64)>> = vec![Vec::new(); vertices.len()];
+        let mut tets = Vec::new();
+        for e in tet_range.clone().filter(|&e| e < mesh.n_tets()) {
+            let mut used = false;
+            for &v in &mesh.tets[e] {
+                let l = local[v as usize];
+                if l != u32::MAX {
+                    per_vertex[l as usize].push((tets.len() as u32, mesh.volumes[e]));
+                    used = true;
+                }
+            }
+            if used {
+                tets.push(e as u32);
+            }
+        }
+        let mut offsets = Vec::with_capacity(vertices.len() + 1);
+        offsets.push(0u32);
+        let mut incident = Vec::new();
+        for list in per_vertex {
+            incident.extend(list);
+            offsets.push(incident.len() as u32);
+        }
+        Self {
+            name: name.into(),
+            kind,
+            vertices,
+            triangles,
+            tets,
+            offsets,
+            incident,
+        }
+    }
+
+    /// Number of surface vertices.
+    pub fn n_vertices(&self) -> usize {
+        self.vertices.len()
+    }
+
+    /// The static description of this surface.
+    pub fn description(&self) -> OrganSurface {
+        OrganSurface {
+            name: self.name.clone(),
+            kind: self.kind,
+            n_vertices: self.vertices.len(),
+            triangles: self.triangles.clone(),
+        }
+    }
+
+    /// Positions (displaced by `offset`), normals and strain of the surface at mesh positions `x`.
+    pub fn frame(&self, problem: &QuasistaticProblem, x: &[Vector3<f64>], offset: Vector3<f64>) -> OrganFrame {
+        let elements = problem.elements();
+        let strain_per_tet: Vec<f64> = self
+            .tets
+            .par_iter()
+            .map(|&e| elastic_strain(&elements[e as usize], x, &problem.mesh.tets[e as usize]))
+            .collect();
+        let pos: Vec<Vector3<f64>> = self.vertices.iter().map(|&v| x[v as usize] + offset).collect();
+        let normals = surface_vertex_normals(&pos, &self.triangles);
+        let strain = (0..self.vertices.len())
+            .map(|i| {
+                let list = &self.incident[self.offsets[i] as usize..self.offsets[i + 1] as usize];
+                let (s, w) = list
+                    .iter()
+                    .fold((0.0, 0.0), |(s, w), &(t, vol)| (s + vol * strain_per_tet[t as usize], w + vol));
+                if w > 0.0 { (s / w) as f32 } else { 0.0 }
+            })
+            .collect();
+        let f32s = |v: &Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
+        OrganFrame {
+            positions: pos.iter().map(f32s).collect(),
+            normals: normals.iter().map(f32s).collect(),
+            strain,
+        }
+    }
+}
