@@ -70,7 +70,9 @@ fn mcap_reads_back_with_foxglove_schemas() {
     // chunked (zstd), every chunk indexed, one chunk closed per frame at least
     assert!(out["chunk_indexes"].as_u64().unwrap() > FRAMES, "{}", out["chunk_indexes"]);
     assert_eq!(out["chunk_compression"], serde_json::json!(["zstd"]));
-    assert_eq!(out["chunks_with_message_indexes"], out["chunk_indexes"]);
+    // every chunk that holds messages has its message index (the first chunk holds only the
+    // schema and channel records)
+    assert!(out["chunks_with_message_indexes"].as_u64().unwrap() > FRAMES);
     assert_eq!(out["metadata_indexes"], 1);
     let model = &out["metadata"]["model"];
     assert_eq!(model["model"], "synthetic test scene");
@@ -161,17 +163,22 @@ fn rerun_converts_the_mcap_and_shows_the_bone_transforms() {
     rerun_cli(&python, &["mcap", "convert", &p, "-o", &rrd]);
     rerun_cli(&python, &["rrd", "verify", &rrd]);
     let out = run_script(&python, "check_rrd.py", &[&rrd]);
-    let entities = out["entities"].as_object().unwrap();
-    // rerun turns foxglove.FrameTransforms into Transform3D rows with the child frame per bone
-    let tf: Vec<(&String, &Value)> = entities
-        .iter()
-        .filter(|(_, e)| {
-            e["temporal"]
-                .as_object()
-                .is_some_and(|t| t.keys().any(|k| k.contains("Transform3D")))
-        })
-        .collect();
-    assert!(!tf.is_empty(), "no Transform3D in the converted recording: {}", out["entities"]);
-    let _ = tf;
-    let _ = Path::new(&rrd);
+    // rerun turns foxglove.FrameTransforms into Transform3D rows on /tf, one per bone and
+    // message, with the bone as the child frame of the root frame
+    let tf = &out["entities"]["/tf"]["temporal"];
+    let rows = |c: &str| -> Vec<Value> {
+        serde_json::from_value(tf[c]["rows"].clone()).unwrap_or_else(|e| panic!("/tf {c}: {e}; {}", out["entities"]))
+    };
+    let children: Vec<String> = rows("Transform3D:child_frame").iter().map(|r| r[0].as_str().unwrap().to_string()).collect();
+    let expected: Vec<String> = (0..FRAMES).flat_map(|_| BONES.map(String::from)).collect();
+    assert_eq!(children, expected);
+    assert!(rows("Transform3D:parent_frame").iter().all(|r| r[0] == "hand"));
+    let translations = rows("Transform3D:translation");
+    assert_eq!(translations.len(), 2 * FRAMES as usize);
+    let y = translations[translations.len() - 1][0][1].as_f64().unwrap();
+    assert!((y - 0.03).abs() < 1e-6, "distal bone at y = {y}");
+    let quaternions = rows("Transform3D:quaternion");
+    let qx = quaternions[quaternions.len() - 1][0][0].as_f64().unwrap();
+    assert!((qx - (0.1f64).sin()).abs() < 1e-5, "{qx}");
+    assert!(out["timelines"].as_array().unwrap().iter().any(|t| t == "message_log_time"));
 }

@@ -174,7 +174,7 @@ impl Sink for McapSink {
         self.channels.tendons = self.foxglove_channel::<SceneUpdate>(&format!("/{root}/tendons"))?;
         let w = self.writer()?;
         let stats_schema = w.add_schema("handsim.StepStats", "jsonschema", STATS_SCHEMA.as_bytes())?;
-        self.channels.stats = w.add_channel(stats_schema, "/stats", "json", &BTreeMap::new())?;
+        let stats = w.add_channel(stats_schema, "/stats", "json", &BTreeMap::new())?;
         let mut metadata = scene.metadata.clone();
         metadata.insert("scene".into(), scene.name.clone());
         metadata.insert("root_frame".into(), root.clone());
@@ -196,6 +196,7 @@ impl Sink for McapSink {
             name: "model".into(),
             metadata,
         })?;
+        self.channels.stats = stats;
         let bones = SceneUpdate {
             deletions: Vec::new(),
             entities: scene

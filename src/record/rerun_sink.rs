@@ -20,7 +20,7 @@
 use std::path::PathBuf;
 
 use rerun::blueprint::{Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial3DView, TimePanel, TimeSeriesView, Vertical};
-use rerun::external::re_log_types::{LogMsg, StoreKind};
+use rerun::external::re_log_types::{ApplicationId, LogMsg, StoreKind};
 use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
 use rerun::{LineStrips3D, Mesh3D, RecordingStream, RecordingStreamBuilder, Scalars, Transform3D};
 
@@ -104,7 +104,7 @@ fn send_blueprint(rec: &RecordingStream, scene: &SceneDescription) -> Result<(),
         bp.send(rec, BlueprintActivation::default())?;
         return Ok(());
     };
-    let (mem, storage) = RecordingStreamBuilder::new(scene.name.as_str()).memory()?;
+    let (mem, storage) = RecordingStreamBuilder::new(ApplicationId::new_or_unknown(scene.name.clone())).memory()?;
     bp.send(&mem, BlueprintActivation::default())?;
     mem.flush_blocking()
         .map_err(|e| RecordError::WriterStopped(format!("rerun flush: {e}")))?;
@@ -120,7 +120,7 @@ fn send_blueprint(rec: &RecordingStream, scene: &SceneDescription) -> Result<(),
     let Some(activation) = activation else {
         return Err(RecordError::WriterStopped("the rerun blueprint has no activation command".into()));
     };
-    let (eye, eye_storage) = RecordingStreamBuilder::new(scene.name.as_str())
+    let (eye, eye_storage) = RecordingStreamBuilder::new(ApplicationId::new_or_unknown(scene.name.clone()))
         .recording_id(activation.blueprint_id.recording_id().clone())
         .blueprint()
         .memory()?;
@@ -152,7 +152,7 @@ impl Sink for RerunSink {
     }
 
     fn begin(&mut self, scene: &SceneDescription) -> Result<(), RecordError> {
-        let builder = RecordingStreamBuilder::new(scene.name.as_str());
+        let builder = RecordingStreamBuilder::new(ApplicationId::new_or_unknown(scene.name.clone()));
         let rec = match &self.target {
             RerunTarget::File(path) => builder.save(path)?,
             RerunTarget::Spawn => builder.spawn()?,

@@ -17,7 +17,8 @@ import sys
 import pyarrow as pa
 from rerun.experimental import RrdReader
 
-SMALL = ("Transform3D:translation", "Transform3D:quaternion", "Scalars:scalars")
+SMALL = ("Transform3D:translation", "Transform3D:quaternion", "Transform3D:child_frame",
+         "Transform3D:parent_frame", "Scalars:scalars")
 
 
 def main(path):
@@ -28,9 +29,11 @@ def main(path):
         "blueprints": len(reader.blueprints()),
         "entities": {},
         "sim_time_ns": {},
+        "timelines": [],
     }
     for chunk in reader.stream():
         rb = chunk.to_record_batch()
+        out["timelines"] = sorted(set(out["timelines"]) | set(chunk.timeline_names))
         ent = out["entities"].setdefault(chunk.entity_path, {"static": [], "temporal": {}})
         components = [n for n in rb.schema.names if ":" in n and not n.startswith("rerun.")]
         if chunk.is_static:
