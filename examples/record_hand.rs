@@ -54,22 +54,37 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut recorder = if record {
         let dir = Path::new("recordings");
         std::fs::create_dir_all(dir)?;
-        let sinks = file_sinks(Some(&dir.join("hand_pose.rrd")), Some(&dir.join("hand_pose.mcap")))?;
-        Some(Recorder::new(builder.scene().clone(), sinks, RecorderSettings::default()))
+        let sinks = file_sinks(
+            cfg!(feature = "rerun").then(|| dir.join("hand_pose.rrd")).as_deref(),
+            cfg!(feature = "mcap").then(|| dir.join("hand_pose.mcap")).as_deref(),
+        )?;
+        Some(Recorder::new(
+            builder.scene().clone(),
+            sinks,
+            RecorderSettings::default(),
+        ))
     } else {
         None
     };
     let (mut build_seconds, mut solve_seconds) = (0.0, 0.0);
-    let mut record_frame = |f: usize, skeleton: &Skeleton, body: &HandBody, x: &[Vector3<f64>], report: &NewtonReport| {
-        if let Some(rec) = recorder.as_mut() {
-            let t = Instant::now();
-            let frame = builder.frame(f as u64, f as f64 * FRAME_SECONDS, skeleton.transforms(), body, x, report);
-            build_seconds += t.elapsed().as_secs_f64();
-            rec.record(frame)
-        } else {
-            Ok(())
-        }
-    };
+    let mut record_frame =
+        |f: usize, skeleton: &Skeleton, body: &HandBody, x: &[Vector3<f64>], report: &NewtonReport| {
+            if let Some(rec) = recorder.as_mut() {
+                let t = Instant::now();
+                let frame = builder.frame(
+                    f as u64,
+                    f as f64 * FRAME_SECONDS,
+                    skeleton.transforms(),
+                    body,
+                    x,
+                    report,
+                );
+                build_seconds += t.elapsed().as_secs_f64();
+                rec.record(frame)
+            } else {
+                Ok(())
+            }
+        };
     record_frame(0, &skeleton, &body, &x, &NewtonReport::default())?;
     for f in 1..=frames {
         let t = Instant::now();

@@ -45,7 +45,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .zip(names)
         .map(|(r, name)| {
             let p = r.problem();
-            SurfaceMap::new(name, OrganKind::Muscle, p, 0..p.mesh.n_tets(), boundary_faces(&p.mesh.tets))
+            SurfaceMap::new(
+                name,
+                OrganKind::Muscle,
+                p,
+                0..p.mesh.n_tets(),
+                boundary_faces(&p.mesh.tets),
+            )
         })
         .collect();
     let mut recorder = if recording_enabled() {
@@ -54,8 +60,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         desc.organs = surfaces.iter().map(SurfaceMap::description).collect();
         desc.solves = names.iter().map(|s| s.to_string()).collect();
         desc.strain_range = 0.2;
-        desc.metadata.insert("scene".into(), "straight muscle (seed, supplementary §1)".into());
-        desc.metadata.insert("tets".into(), runs[0].problem().mesh.n_tets().to_string());
+        desc.metadata
+            .insert("scene".into(), "straight muscle (seed, supplementary §1)".into());
+        desc.metadata
+            .insert("tets".into(), runs[0].problem().mesh.n_tets().to_string());
         desc.metadata.insert(
             "layout".into(),
             "no_contraction at x = -40 mm, contraction at x = +40 mm; muscle axis z, buckling along x".into(),
@@ -70,8 +78,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let dir = Path::new("recordings");
         std::fs::create_dir_all(dir)?;
         let sinks = file_sinks(
-            Some(&dir.join("straight_muscle.rrd")),
-            Some(&dir.join("straight_muscle.mcap")),
+            cfg!(feature = "rerun")
+                .then(|| dir.join("straight_muscle.rrd"))
+                .as_deref(),
+            cfg!(feature = "mcap")
+                .then(|| dir.join("straight_muscle.mcap"))
+                .as_deref(),
         )?;
         Some(Recorder::new(desc, sinks, RecorderSettings::default()))
     } else {
@@ -154,7 +166,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
     } else {
-        println!("\n(recording off) {} load steps x 2 in {:.2} s", scene.steps, solve_seconds);
+        println!(
+            "\n(recording off) {} load steps x 2 in {:.2} s",
+            scene.steps, solve_seconds
+        );
     }
     Ok(())
 }

@@ -20,7 +20,10 @@ use nalgebra::{Rotation3, Vector3};
 
 fn box_problem() -> QuasistaticProblem {
     let grid = box_grid(Vector3::new(0.02, 0.03, 0.01), [3, 4, 2]).unwrap();
-    QuasistaticProblem::new(grid.mesh, handsim::fem::Material::stable_neo_hookean(1e4, 0.45).unwrap())
+    QuasistaticProblem::new(
+        grid.mesh,
+        handsim::fem::Material::stable_neo_hookean(1e4, 0.45).unwrap(),
+    )
 }
 
 #[test]
@@ -40,7 +43,10 @@ fn surface_is_reindexed_to_surface_vertices() {
     assert!(used.iter().all(|&u| u), "every surface vertex is on a triangle");
     for (t, f) in map.triangles.iter().zip(&faces) {
         for k in 0..3 {
-            assert_eq!(map.vertices[t[k] as usize], f[k], "re-indexing keeps the triangle's vertices");
+            assert_eq!(
+                map.vertices[t[k] as usize], f[k],
+                "re-indexing keeps the triangle's vertices"
+            );
         }
     }
     assert!(map.vertices.windows(2).all(|w| w[0] < w[1]));
@@ -49,14 +55,30 @@ fn surface_is_reindexed_to_surface_vertices() {
 #[test]
 fn strain_is_zero_for_rigid_motion_and_exact_for_uniform_stretch() {
     let p = box_problem();
-    let map = SurfaceMap::new("box", OrganKind::Muscle, &p, 0..p.mesh.n_tets(), boundary_faces(&p.mesh.tets));
+    let map = SurfaceMap::new(
+        "box",
+        OrganKind::Muscle,
+        &p,
+        0..p.mesh.n_tets(),
+        boundary_faces(&p.mesh.tets),
+    );
     let r = Rotation3::from_euler_angles(0.3, -0.7, 1.1);
-    let rigid: Vec<_> = p.mesh.vertices.iter().map(|v| r * v + Vector3::new(0.1, -0.2, 0.05)).collect();
+    let rigid: Vec<_> = p
+        .mesh
+        .vertices
+        .iter()
+        .map(|v| r * v + Vector3::new(0.1, -0.2, 0.05))
+        .collect();
     let f = map.frame(&p, &rigid, Vector3::zeros());
     assert_eq!(f.strain.len(), map.n_vertices());
     let max = f.strain.iter().fold(0f32, |a, &b| a.max(b));
     assert!(max < 1e-5, "rigid motion strain {max}");
-    let stretched: Vec<_> = p.mesh.vertices.iter().map(|v| Vector3::new(v.x, 1.1 * v.y, v.z)).collect();
+    let stretched: Vec<_> = p
+        .mesh
+        .vertices
+        .iter()
+        .map(|v| Vector3::new(v.x, 1.1 * v.y, v.z))
+        .collect();
     let f = map.frame(&p, &stretched, Vector3::new(0.0, 0.0, 1.0));
     for s in &f.strain {
         assert!((s - 0.1).abs() < 1e-5, "uniform 10 % stretch gives {s}");
@@ -76,12 +98,21 @@ fn strain_is_zero_for_rigid_motion_and_exact_for_uniform_stretch() {
 #[test]
 fn inverted_tets_show_as_strained() {
     let p = box_problem();
-    let map = SurfaceMap::new("box", OrganKind::Muscle, &p, 0..p.mesh.n_tets(), boundary_faces(&p.mesh.tets));
+    let map = SurfaceMap::new(
+        "box",
+        OrganKind::Muscle,
+        &p,
+        0..p.mesh.n_tets(),
+        boundary_faces(&p.mesh.tets),
+    );
     // mirror the box: every tet inverted, singular values (1, 1, -1)
     let mirrored: Vec<_> = p.mesh.vertices.iter().map(|v| Vector3::new(-v.x, v.y, v.z)).collect();
     let f = map.frame(&p, &mirrored, Vector3::zeros());
     for s in &f.strain {
-        assert!((s - 2.0).abs() < 1e-5, "a mirrored tet has strain |(-1) - 1| = 2, got {s}");
+        assert!(
+            (s - 2.0).abs() < 1e-5,
+            "a mirrored tet has strain |(-1) - 1| = 2, got {s}"
+        );
     }
 }
 
@@ -159,7 +190,11 @@ fn recorder_writes_every_frame_in_order_on_its_thread() {
     assert_eq!(summary.frames, 6);
     assert_eq!(summary.sinks.len(), 1);
     assert_eq!(summary.sinks[0].bytes, Some(7));
-    assert!(summary.sinks[0].seconds >= 0.012, "six 2 ms frames: {}", summary.sinks[0].seconds);
+    assert!(
+        summary.sinks[0].seconds >= 0.012,
+        "six 2 ms frames: {}",
+        summary.sinks[0].seconds
+    );
     assert!(summary.blocked_seconds <= summary.record_seconds);
     let log = log.lock().unwrap();
     let expected: Vec<String> = std::iter::once("begin handsim_test_synthetic".to_string())
@@ -226,7 +261,37 @@ fn hand_frames_describe_the_level0_hand() {
     }
     // the bone transforms are the skeleton's, so a posed frame carries the pose
     skeleton.set_pose(&Pose::fist());
-    let posed = builder.frame(1, 1.0 / 30.0, skeleton.transforms(), &body, &x, &NewtonReport::default());
+    let posed = builder.frame(
+        1,
+        1.0 / 30.0,
+        skeleton.transforms(),
+        &body,
+        &x,
+        &NewtonReport::default(),
+    );
     assert_eq!(posed.bones, skeleton.transforms().to_vec());
     assert_ne!(posed.bones, frame.bones);
+}
+
+#[test]
+fn file_sinks_follow_the_cargo_features() {
+    let dir = std::env::temp_dir().join(format!("handsim-file-sinks-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (rrd, mcap) = (dir.join("a.rrd"), dir.join("a.mcap"));
+    let rerun = handsim::record::file_sinks(Some(&rrd), None);
+    let mcap_only = handsim::record::file_sinks(None, Some(&mcap));
+    assert_eq!(rerun.is_ok(), cfg!(feature = "rerun"));
+    assert_eq!(mcap_only.is_ok(), cfg!(feature = "mcap"));
+    if let Err(e) = &rerun {
+        assert!(
+            matches!(e, RecordError::FeatureDisabled { feature: "rerun", .. }),
+            "{e}"
+        );
+    }
+    if let Err(e) = &mcap_only {
+        assert!(matches!(e, RecordError::FeatureDisabled { feature: "mcap", .. }), "{e}");
+    }
+    assert_eq!(handsim::record::file_sinks(None, None).unwrap().len(), 0);
+    drop((rerun, mcap_only));
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -65,10 +65,17 @@ fn mcap_reads_back_with_foxglove_schemas() {
     // timestamps: simulated time, frame i at i/30 s
     let times: Vec<u64> = serde_json::from_value(out["channels"]["/tf"]["log_times"].clone()).unwrap();
     assert_eq!(times, vec![0, 33_333_333, 66_666_667]);
-    assert_eq!(out["channels"]["/tf"]["publish_times"], out["channels"]["/tf"]["log_times"]);
+    assert_eq!(
+        out["channels"]["/tf"]["publish_times"],
+        out["channels"]["/tf"]["log_times"]
+    );
     assert_eq!(out["statistics"]["message_end_time"], 66_666_667);
     // chunked (zstd), every chunk indexed, one chunk closed per frame at least
-    assert!(out["chunk_indexes"].as_u64().unwrap() > FRAMES, "{}", out["chunk_indexes"]);
+    assert!(
+        out["chunk_indexes"].as_u64().unwrap() > FRAMES,
+        "{}",
+        out["chunk_indexes"]
+    );
     assert_eq!(out["chunk_compression"], serde_json::json!(["zstd"]));
     // every chunk that holds messages has its message index (the first chunk holds only the
     // schema and channel records)
@@ -76,8 +83,9 @@ fn mcap_reads_back_with_foxglove_schemas() {
     assert_eq!(out["metadata_indexes"], 1);
     let model = &out["metadata"]["model"];
     assert_eq!(model["model"], "synthetic test scene");
-    assert_eq!(model["bones"], "proximal,distal");
-    assert_eq!(model["organs"], "skin,muscles/belly");
+    assert_eq!(model["bone_frames"], "proximal,distal");
+    assert_eq!(model["organ_entities"], "skin,muscles/belly");
+    assert_eq!(model["tendon_groups"], "flexor");
     assert!(out["library"].as_str().unwrap().starts_with("handsim"));
 
     // decoded Foxglove messages
@@ -133,12 +141,18 @@ fn an_interrupted_recording_keeps_its_completed_frames() {
     assert!(one_more.len() > after.len() && one_more.starts_with(&after));
     let cut_clean = dir.write("cut_clean.mcap", &after);
     // killed half-way through writing the next frame's chunk
-    let cut_mid = dir.write("cut_mid.mcap", &one_more[..after.len() + (one_more.len() - after.len()) / 2]);
+    let cut_mid = dir.write(
+        "cut_mid.mcap",
+        &one_more[..after.len() + (one_more.len() - after.len()) / 2],
+    );
 
     let Some(python) = python_tools() else { return };
     for (file, error) in [(&cut_clean, "clean"), (&cut_mid, "mid")] {
         let out = run_script(&python, "check_mcap.py", &["stream", &file.to_string_lossy()]);
-        assert!(!out["error"].is_null(), "{error}: the file has no end, the reader must notice");
+        assert!(
+            !out["error"].is_null(),
+            "{error}: the file has no end, the reader must notice"
+        );
         for (t, n) in TOPICS.iter().zip([FRAMES, 1, FRAMES, FRAMES, FRAMES]) {
             assert_eq!(count(&out, t), n, "{error} cut, {t}: every completed frame is readable");
         }
@@ -169,7 +183,10 @@ fn rerun_converts_the_mcap_and_shows_the_bone_transforms() {
     let rows = |c: &str| -> Vec<Value> {
         serde_json::from_value(tf[c]["rows"].clone()).unwrap_or_else(|e| panic!("/tf {c}: {e}; {}", out["entities"]))
     };
-    let children: Vec<String> = rows("Transform3D:child_frame").iter().map(|r| r[0].as_str().unwrap().to_string()).collect();
+    let children: Vec<String> = rows("Transform3D:child_frame")
+        .iter()
+        .map(|r| r[0].as_str().unwrap().to_string())
+        .collect();
     let expected: Vec<String> = (0..FRAMES).flat_map(|_| BONES.map(String::from)).collect();
     assert_eq!(children, expected);
     assert!(rows("Transform3D:parent_frame").iter().all(|r| r[0] == "hand"));
@@ -180,5 +197,11 @@ fn rerun_converts_the_mcap_and_shows_the_bone_transforms() {
     let quaternions = rows("Transform3D:quaternion");
     let qx = quaternions[quaternions.len() - 1][0][0].as_f64().unwrap();
     assert!((qx - (0.1f64).sin()).abs() < 1e-5, "{qx}");
-    assert!(out["timelines"].as_array().unwrap().iter().any(|t| t == "message_log_time"));
+    assert!(
+        out["timelines"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|t| t == "message_log_time")
+    );
 }

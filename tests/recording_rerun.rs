@@ -34,7 +34,10 @@ fn rrd_of_a_short_sequence_verifies_and_has_every_entity_and_frame() {
     let Some(python) = python_tools() else { return };
     let p = path.to_string_lossy().into_owned();
     let verify = rerun_cli(&python, &["rrd", "verify", &p]);
-    assert!(verify.contains("verified without error") || verify.is_empty(), "{verify}");
+    assert!(
+        verify.contains("verified without error") || verify.is_empty(),
+        "{verify}"
+    );
     let stats = rerun_cli(&python, &["rrd", "stats", &p]);
     assert!(stats.contains("/hand/bones/proximal"), "{stats}");
 
@@ -74,13 +77,24 @@ fn rrd_of_a_short_sequence_verifies_and_has_every_entity_and_frame() {
     for (i, path) in ["/hand/skin", "/hand/muscles/belly"].into_iter().enumerate() {
         let n = syn.scene.organs[i].n_vertices as u64;
         assert!(has_static(path, "Mesh3D:triangle_indices"), "{path}");
-        for comp in ["Mesh3D:vertex_positions", "Mesh3D:vertex_normals", "Mesh3D:vertex_colors"] {
+        for comp in [
+            "Mesh3D:vertex_positions",
+            "Mesh3D:vertex_normals",
+            "Mesh3D:vertex_colors",
+        ] {
             assert_eq!(frames_of(path, comp), frames, "{path} {comp}");
             let rows: Vec<u64> = serde_json::from_value(ent(path)["temporal"][comp]["rows"].clone()).unwrap();
-            assert_eq!(rows, vec![n; FRAMES as usize], "{path} {comp}: one value per surface vertex");
+            assert_eq!(
+                rows,
+                vec![n; FRAMES as usize],
+                "{path} {comp}: one value per surface vertex"
+            );
         }
     }
-    assert_eq!(frames_of("/hand/tendons/flexor/centreline", "LineStrips3D:strips"), frames);
+    assert_eq!(
+        frames_of("/hand/tendons/flexor/centreline", "LineStrips3D:strips"),
+        frames
+    );
     let iterations: Vec<Vec<f64>> =
         serde_json::from_value(ent("/stats/newton_iterations/hand")["temporal"]["Scalars:scalars"]["rows"].clone())
             .unwrap();

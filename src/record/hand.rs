@@ -65,6 +65,8 @@ impl HandFrameBuilder {
     pub fn new(model: &HandModel, body: &HandBody) -> Self {
         let mut scene = SceneDescription::new("handsim_hand");
         scene.solves = vec!["hand".into()];
+        // skin and tendons strain a lot while posing: full highlight at 50 %
+        scene.strain_range = 0.5;
         scene.bones = model
             .skeleton
             .bones
@@ -139,7 +141,7 @@ impl HandFrameBuilder {
         let (lo, hi) = body.problem.mesh.bounding_box();
         let (c, size) = ((lo + hi) / 2.0, (hi - lo).max());
         scene.camera = Some(Camera {
-            position: f32s(&(c + Vector3::new(0.45, -0.1, 1.1) * size)),
+            position: f32s(&(c + Vector3::new(0.3, -0.05, 0.85) * size)),
             look_target: f32s(&c),
             up: [0.0, 1.0, 0.0],
         });

@@ -178,12 +178,23 @@ impl Sink for McapSink {
         let mut metadata = scene.metadata.clone();
         metadata.insert("scene".into(), scene.name.clone());
         metadata.insert("root_frame".into(), root.clone());
-        metadata.insert("bones".into(), scene.bones.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(","));
         metadata.insert(
-            "organs".into(),
-            (0..scene.organs.len()).map(|i| scene.organ_path(i)).collect::<Vec<_>>().join(","),
+            "bone_frames".into(),
+            scene
+                .bones
+                .iter()
+                .map(|b| b.name.as_str())
+                .collect::<Vec<_>>()
+                .join(","),
         );
-        metadata.insert("tendons".into(), scene.tendons.join(","));
+        metadata.insert(
+            "organ_entities".into(),
+            (0..scene.organs.len())
+                .map(|i| scene.organ_path(i))
+                .collect::<Vec<_>>()
+                .join(","),
+        );
+        metadata.insert("tendon_groups".into(), scene.tendons.join(","));
         metadata.insert("solves".into(), scene.solves.join(","));
         metadata.insert(
             "colour".into(),
@@ -317,8 +328,11 @@ impl Sink for McapSink {
             .iter()
             .zip(&frame.stats)
             .map(|(name, s)| {
-                let m: serde_json::Map<String, serde_json::Value> =
-                    s.named().iter().map(|(k, v)| (k.to_string(), serde_json::json!(v))).collect();
+                let m: serde_json::Map<String, serde_json::Value> = s
+                    .named()
+                    .iter()
+                    .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
+                    .collect();
                 (name.clone(), serde_json::Value::Object(m))
             })
             .collect();

@@ -335,26 +335,42 @@ pub trait Sink: Send {
 /// (feature `mcap`); the MCAP file is created here, the `.rrd` when the
 /// recorder starts. Asking for a file whose feature is off is an error.
 pub fn file_sinks(rrd: Option<&Path>, mcap: Option<&Path>) -> Result<Vec<Box<dyn Sink>>, RecordError> {
-    let mut sinks: Vec<Box<dyn Sink>> = Vec::new();
+    let mut sinks = Vec::new();
     if let Some(path) = rrd {
-        #[cfg(feature = "rerun")]
-        sinks.push(Box::new(rerun_sink::RerunSink::new(rerun_sink::RerunTarget::File(
-            path.to_path_buf(),
-        ))));
-        #[cfg(not(feature = "rerun"))]
-        return Err(RecordError::FeatureDisabled {
-            what: path.display().to_string(),
-            feature: "rerun",
-        });
+        sinks.push(rrd_sink(path)?);
     }
     if let Some(path) = mcap {
-        #[cfg(feature = "mcap")]
-        sinks.push(Box::new(mcap_sink::McapSink::create(path)?));
-        #[cfg(not(feature = "mcap"))]
-        return Err(RecordError::FeatureDisabled {
-            what: path.display().to_string(),
-            feature: "mcap",
-        });
+        sinks.push(mcap_sink(path)?);
     }
     Ok(sinks)
+}
+
+fn rrd_sink(path: &Path) -> Result<Box<dyn Sink>, RecordError> {
+    #[cfg(feature = "rerun")]
+    {
+        Ok(Box::new(rerun_sink::RerunSink::new(rerun_sink::RerunTarget::File(
+            path.to_path_buf(),
+        ))))
+    }
+    #[cfg(not(feature = "rerun"))]
+    {
+        Err(RecordError::FeatureDisabled {
+            what: path.display().to_string(),
+            feature: "rerun",
+        })
+    }
+}
+
+fn mcap_sink(path: &Path) -> Result<Box<dyn Sink>, RecordError> {
+    #[cfg(feature = "mcap")]
+    {
+        Ok(Box::new(mcap_sink::McapSink::create(path)?))
+    }
+    #[cfg(not(feature = "mcap"))]
+    {
+        Err(RecordError::FeatureDisabled {
+            what: path.display().to_string(),
+            feature: "mcap",
+        })
+    }
 }

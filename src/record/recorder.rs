@@ -136,7 +136,9 @@ impl Recorder {
 
     fn join(&mut self) -> WriterResult {
         let Some(handle) = self.handle.take() else {
-            return Err(RecordError::WriterStopped("no writer thread (could not start, or already joined)".into()));
+            return Err(RecordError::WriterStopped(
+                "no writer thread (could not start, or already joined)".into(),
+            ));
         };
         match handle.join() {
             Ok(r) => r,
@@ -156,12 +158,13 @@ impl Drop for Recorder {
 /// The writer thread: the scene, every frame, then finish every sink.
 fn write_all(scene: &SceneDescription, mut sinks: Vec<Box<dyn Sink>>, rx: Receiver<Box<Frame>>) -> WriterResult {
     let mut seconds = vec![0.0; sinks.len()];
-    let mut timed = |i: usize, sink: &mut Box<dyn Sink>, f: &mut dyn FnMut(&mut Box<dyn Sink>) -> Result<(), RecordError>| {
-        let t = Instant::now();
-        let r = f(sink);
-        seconds[i] += t.elapsed().as_secs_f64();
-        r
-    };
+    let mut timed =
+        |i: usize, sink: &mut Box<dyn Sink>, f: &mut dyn FnMut(&mut Box<dyn Sink>) -> Result<(), RecordError>| {
+            let t = Instant::now();
+            let r = f(sink);
+            seconds[i] += t.elapsed().as_secs_f64();
+            r
+        };
     let mut error = None;
     for (i, sink) in sinks.iter_mut().enumerate() {
         if let Err(e) = timed(i, sink, &mut |s| s.begin(scene)) {

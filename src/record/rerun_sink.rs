@@ -19,7 +19,11 @@
 
 use std::path::PathBuf;
 
-use rerun::blueprint::{Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial3DView, TimePanel, TimeSeriesView, Vertical};
+use rerun::blueprint::components::PanelState;
+use rerun::blueprint::{
+    Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial3DView,
+    TimePanel, TimeSeriesView, Vertical,
+};
 use rerun::external::re_log_types::{ApplicationId, LogMsg, StoreKind};
 use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
 use rerun::{LineStrips3D, Mesh3D, RecordingStream, RecordingStreamBuilder, Scalars, Transform3D};
@@ -65,7 +69,11 @@ impl RerunSink {
 /// The viewer layout for `scene`, and the blueprint paths of its 3D views.
 pub fn blueprint(scene: &SceneDescription) -> (Blueprint, Vec<String>) {
     let root = format!("/{}", scene.root);
-    let mut views: Vec<ContainerLike> = vec![Spatial3DView::new(scene.root.as_str()).with_origin(root.as_str()).into()];
+    let mut views: Vec<ContainerLike> = vec![
+        Spatial3DView::new(scene.root.as_str())
+            .with_origin(root.as_str())
+            .into(),
+    ];
     if scene.organs.iter().any(|o| o.kind == OrganKind::Envelope) {
         views.push(
             Spatial3DView::new("bones, muscles, tendons")
@@ -85,9 +93,17 @@ pub fn blueprint(scene: &SceneDescription) -> (Blueprint, Vec<String>) {
         .iter()
         .map(|s| TimeSeriesView::new(*s).with_origin(format!("/stats/{s}")).into())
         .collect();
-    let layout = Vertical::new([Horizontal::new(views).into(), Horizontal::new(plots).into()]).with_row_shares([3.0, 1.0]);
+    let layout =
+        Vertical::new([Horizontal::new(views).into(), Horizontal::new(plots).into()]).with_row_shares([3.0, 1.0]);
     (
-        Blueprint::new(layout).with_time_panel(TimePanel::new().with_timeline("frame")),
+        Blueprint::new(layout)
+            .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+            .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+            .with_time_panel(
+                TimePanel::new()
+                    .with_timeline("frame")
+                    .with_state(PanelState::Collapsed),
+            ),
         view_paths,
     )
 }
@@ -118,7 +134,9 @@ fn send_blueprint(rec: &RecordingStream, scene: &SceneDescription) -> Result<(),
         }
     }
     let Some(activation) = activation else {
-        return Err(RecordError::WriterStopped("the rerun blueprint has no activation command".into()));
+        return Err(RecordError::WriterStopped(
+            "the rerun blueprint has no activation command".into(),
+        ));
     };
     let (eye, eye_storage) = RecordingStreamBuilder::new(ApplicationId::new_or_unknown(scene.name.clone()))
         .recording_id(activation.blueprint_id.recording_id().clone())
@@ -184,7 +202,8 @@ impl Sink for RerunSink {
         }
         rec.log_static(
             "model",
-            &rerun::TextDocument::new(format!("# {}\n\n{info}", scene.name)).with_media_type(rerun::MediaType::markdown()),
+            &rerun::TextDocument::new(format!("# {}\n\n{info}", scene.name))
+                .with_media_type(rerun::MediaType::markdown()),
         )?;
         self.rec = Some(rec);
         Ok(())

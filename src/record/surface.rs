@@ -58,7 +58,10 @@ impl SurfaceMap {
     ) -> Self {
         let mesh = &problem.mesh;
         let n = mesh.n_vertices();
-        let triangles: Vec<[u32; 3]> = triangles.into_iter().filter(|t| t.iter().all(|&v| (v as usize) < n)).collect();
+        let triangles: Vec<[u32; 3]> = triangles
+            .into_iter()
+            .filter(|t| t.iter().all(|&v| (v as usize) < n))
+            .collect();
         let mut vertices: Vec<u32> = triangles.iter().flatten().copied().collect();
         vertices.sort_unstable();
         vertices.dedup();
@@ -129,9 +132,9 @@ impl SurfaceMap {
         let strain = (0..self.vertices.len())
             .map(|i| {
                 let list = &self.incident[self.offsets[i] as usize..self.offsets[i + 1] as usize];
-                let (s, w) = list
-                    .iter()
-                    .fold((0.0, 0.0), |(s, w), &(t, vol)| (s + vol * strain_per_tet[t as usize], w + vol));
+                let (s, w) = list.iter().fold((0.0, 0.0), |(s, w), &(t, vol)| {
+                    (s + vol * strain_per_tet[t as usize], w + vol)
+                });
                 if w > 0.0 { (s / w) as f32 } else { 0.0 }
             })
             .collect();

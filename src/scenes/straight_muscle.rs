@@ -164,7 +164,14 @@ impl StraightMuscleRun {
         }
         let s = sc.shortening * step as f64 / sc.steps as f64;
         let n_origin = self.n_origin;
-        for (i, att) in self.problem.attachments.attachments.iter_mut().enumerate().skip(n_origin) {
+        for (i, att) in self
+            .problem
+            .attachments
+            .attachments
+            .iter_mut()
+            .enumerate()
+            .skip(n_origin)
+        {
             let rest = self.problem.mesh.vertices[self.insertion[i - n_origin]];
             att.target = rest - Vector3::z() * (s * sc.length);
         }

@@ -108,7 +108,12 @@ impl Synthetic {
             .iter()
             .zip(&self.maps)
             .map(|(p, m)| {
-                let x: Vec<_> = p.mesh.vertices.iter().map(|v| Vector3::new(v.x, v.y * stretch, v.z)).collect();
+                let x: Vec<_> = p
+                    .mesh
+                    .vertices
+                    .iter()
+                    .map(|v| Vector3::new(v.x, v.y * stretch, v.z))
+                    .collect();
                 m.frame(p, &x, Vector3::zeros())
             })
             .collect();
@@ -188,7 +193,9 @@ pub fn run_script(python: &Path, script: &str, args: &[&str]) -> serde_json::Val
 
 /// Runs the `rerun` command of the Python package (`python -m rerun ARGS`), analytics off.
 pub fn rerun_cli(python: &Path, args: &[&str]) -> String {
-    let _ = Command::new(python).args(["-m", "rerun", "analytics", "disable"]).output();
+    let _ = Command::new(python)
+        .args(["-m", "rerun", "analytics", "disable"])
+        .output();
     let mut all = vec!["-m", "rerun"];
     all.extend_from_slice(args);
     run(python, &all)
