@@ -158,16 +158,12 @@ impl Drop for Recorder {
 /// The writer thread: the scene, every frame, then finish every sink.
 fn write_all(scene: &SceneDescription, mut sinks: Vec<Box<dyn Sink>>, rx: Receiver<Box<Frame>>) -> WriterResult {
     let mut seconds = vec![0.0; sinks.len()];
-    let mut timed =
-        |i: usize, sink: &mut Box<dyn Sink>, f: &mut dyn FnMut(&mut Box<dyn Sink>) -> Result<(), RecordError>| {
-            let t = Instant::now();
-            let r = f(sink);
-            seconds[i] += t.elapsed().as_secs_f64();
-            r
-        };
     let mut error = None;
     for (i, sink) in sinks.iter_mut().enumerate() {
-        if let Err(e) = timed(i, sink, &mut |s| s.begin(scene)) {
+        let t = Instant::now();
+        let r = sink.begin(scene);
+        seconds[i] += t.elapsed().as_secs_f64();
+        if let Err(e) = r {
             error = Some(e);
             break;
         }
@@ -176,7 +172,10 @@ fn write_all(scene: &SceneDescription, mut sinks: Vec<Box<dyn Sink>>, rx: Receiv
     if error.is_none() {
         'frames: for frame in rx.iter() {
             for (i, sink) in sinks.iter_mut().enumerate() {
-                if let Err(e) = timed(i, sink, &mut |s| s.frame(scene, &frame)) {
+                let t = Instant::now();
+                let r = sink.frame(scene, &frame);
+                seconds[i] += t.elapsed().as_secs_f64();
+                if let Err(e) = r {
                     error = Some(e);
                     break 'frames;
                 }
