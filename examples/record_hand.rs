@@ -3,10 +3,12 @@
 //! records every frame, the neutral one included, to
 //! `recordings/hand_pose.rrd` and `recordings/hand_pose.mcap`.
 //!
-//! Run: `cargo run --release --example record_hand [-- FRAMES [FRACTION]] [--no-record]`:
+//! Run: `cargo run --release --example record_hand [-- FRAMES [FRACTION]] [--no-record] [--spawn]`:
 //! FRAMES solved frames (default 6) reaching FRACTION of the fist pose
 //! (default 0.5). `--no-record` or `HANDSIM_RECORD=0` solves the same frames
-//! without recording (to measure the overhead). Open with
+//! without recording (to measure the overhead); `--spawn` streams to a newly
+//! spawned rerun viewer instead of the `.rrd` file (the `rerun` command on
+//! PATH). Open the file with
 //! `rerun recordings/hand_pose.rrd`.
 
 use std::path::Path;
@@ -54,10 +56,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut recorder = if record {
         let dir = Path::new("recordings");
         std::fs::create_dir_all(dir)?;
-        let sinks = file_sinks(
-            cfg!(feature = "rerun").then(|| dir.join("hand_pose.rrd")).as_deref(),
+        let spawn = std::env::args().any(|a| a == "--spawn");
+        #[cfg_attr(not(feature = "rerun"), allow(unused_mut))]
+        let mut sinks = file_sinks(
+            (cfg!(feature = "rerun") && !spawn)
+                .then(|| dir.join("hand_pose.rrd"))
+                .as_deref(),
             cfg!(feature = "mcap").then(|| dir.join("hand_pose.mcap")).as_deref(),
         )?;
+        #[cfg(feature = "rerun")]
+        if spawn {
+            use handsim::record::rerun_sink::{RerunSink, RerunTarget};
+            sinks.push(Box::new(RerunSink::new(RerunTarget::Spawn)));
+        }
+        #[cfg(not(feature = "rerun"))]
+        if spawn {
+            return Err("--spawn needs the cargo feature 'rerun'".into());
+        }
         Some(Recorder::new(
             builder.scene().clone(),
             sinks,
