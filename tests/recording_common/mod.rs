@@ -160,9 +160,13 @@ pub fn python_tools() -> Option<PathBuf> {
     if std::env::var_os("CI").is_some() {
         panic!("{msg}");
     }
-    eprintln!("\n!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!");
-    eprintln!("!!! SKIPPING the checks with the real tools: {msg}");
-    eprintln!("!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!!\n");
+    // straight to stderr, past the test harness's output capture, so that it shows
+    use std::io::Write;
+    let bang = "!".repeat(76);
+    let _ = writeln!(
+        std::io::stderr(),
+        "\n{bang}\n!!! SKIPPING the checks with the real tools: {msg}\n{bang}\n"
+    );
     None
 }
 
