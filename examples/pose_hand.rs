@@ -4,8 +4,10 @@
 //! frame and the tendon excursions.
 //!
 //! Run: `cargo run --release --example pose_hand [-- FRAMES [LOD [TARGET]]]`,
-//! TARGET `fist` (default), `index-mcp` (index MCP flexion 0 -> 90°) or
-//! `opposition`.
+//! TARGET `fist` (default), `extension`, `index-mcp` (index MCP flexion
+//! 0 -> 90°) or `opposition`. After the last frame it prints the checks of
+//! [`handsim::body::checks`]: inverted tets, tissue inside bones, organs out of
+//! the envelope, tendons out of their sheaths, and the tendon excursions.
 
 use handsim::body::{BodySettings, HandBody};
 use handsim::model::HandModel;
@@ -17,7 +19,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let frames: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10);
     let lod: u8 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(0);
     let model = HandModel::generate(lod)?;
-    let mut body = HandBody::new(&model, &BodySettings::default())?;
+    // HANDSIM_CONTACT=<factor> overrides the tissue-on-bone contact stiffness (0: off)
+    let mut body_settings = BodySettings::default();
+    if let Some(c) = std::env::var("HANDSIM_CONTACT").ok().and_then(|v| v.parse().ok()) {
+        body_settings.contact = c;
+    }
+    let mut body = HandBody::new(&model, &body_settings)?;
     println!(
         "hand at level of detail {lod}: {} organs, {} tets, {} vertices, {} bone ties",
         body.organs.len(),
@@ -43,7 +50,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             p
         }
         Some("opposition") => Pose::thumb_opposition(),
-        Some(other) => return Err(format!("unknown target pose '{other}' (fist, index-mcp, opposition)").into()),
+        Some("extension") => Pose::extension(),
+        Some(other) => {
+            return Err(format!("unknown target pose '{other}' (fist, extension, index-mcp, opposition)").into());
+        }
     };
     for f in 1..=frames {
         let pose = Pose::lerp(&Pose::default(), &fist, f as f64 / frames as f64);
@@ -52,10 +62,31 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let report = solver.solve(&body.problem, &mut x)?;
         println!("frame {f:2}: {report}");
     }
+    println!(
+        "coupling: {} muscle vertices tied to the envelope, {} outside it at rest",
+        body.coupling.tied, body.coupling.outside
+    );
     for (name, n) in body.inverted_per_organ(&x) {
         if n > 0 {
             println!("  {name:24} {n} inverted tets");
         }
+    }
+    let pen = body.bone_penetration(&model.skeleton, skeleton.transforms(), &x, 0.5e-3);
+    for p in pen.iter().filter(|p| p.max_depth > 0.0) {
+        println!(
+            "  {:24} deepest {:.2} mm inside a bone, {} vertices deeper than 0.5 mm",
+            p.organ,
+            p.max_depth * 1e3,
+            p.beyond
+        );
+    }
+    for (name, n) in body.outside_envelope(&x) {
+        if n > 0 {
+            println!("  {name:24} {n} vertices out of the envelope");
+        }
+    }
+    for (name, d) in body.sheath_deviation(&x) {
+        println!("  {name:24} {:.2} mm off its sheath at most", d * 1e3);
     }
     for (name, e) in body.tendon_excursions(&x) {
         println!("  {name:24} excursion {:+.1} mm", e * 1e3);

@@ -33,6 +33,18 @@ fn setup(seed: u64) -> (handsim::solver::QuasistaticProblem, Vec<Vector3<f64>>) 
     .unwrap()
     .sliding(Vector3::new(0.3, 0.1, 1.0));
     problem.attachments.attachments.push(sheath);
+    // a tie of a far vertex to the embedded point (a 5-vertex attachment, off the tets' pattern)
+    let far = problem.mesh.n_vertices() - 1;
+    problem
+        .attachments
+        .attachments
+        .push(Attachment::tie(&problem.mesh, far, tet, 40.0).unwrap());
+    // a contact plane 3 mm into vertex 11 (pressed whatever the jitter)
+    let n = Vector3::new(0.5, -0.2, 1.0).normalize();
+    let contact = Attachment::vertex(&problem.mesh, 11, 90.0, problem.mesh.vertices[11] + n * 3e-3)
+        .unwrap()
+        .contact(n);
+    problem.attachments.attachments.push(contact);
     problem.gravity = Some(Vector3::new(0.0, -9.81, 0.0));
     let strains: Vec<_> = (0..problem.mesh.n_tets())
         .map(|_| {
@@ -155,14 +167,28 @@ fn attachment_energy_gradient_hessian_match_finite_differences() {
     let mut moved = sliding;
     moved.target += s_dir * 0.003;
     assert!((moved.energy(&problem.mesh.vertices) - sliding.energy(&problem.mesh.vertices)).abs() < 1e-15);
-    for att in [plain, sliding] {
-        let x = jitter(&problem.mesh.vertices, &mut rng, 0.002);
-        // the material point is reproduced at rest
-        assert!((att.point(&problem.mesh.vertices) - p).norm() < 1e-15);
+    // the material point is reproduced at rest
+    assert!((plain.point(&problem.mesh.vertices) - p).norm() < 1e-15);
+    // a tie of a vertex to a point embedded in a tet: zero at rest
+    let tie = Attachment::tie(&problem.mesh, 0, 5, 80.0).unwrap();
+    assert_eq!(tie.len, 5);
+    assert!(tie.energy(&problem.mesh.vertices).abs() < 1e-20);
+    // contact planes: one pressed into (g = -2 mm), one clear of (g = +2 mm) the material point
+    let n = Vector3::new(0.2, 1.0, -0.3).normalize();
+    let pressed = Attachment::embedded(&problem.mesh, 3, &p, 150.0, p + n * 2e-3)
+        .unwrap()
+        .contact(n);
+    let clear = Attachment::embedded(&problem.mesh, 3, &p, 150.0, p - n * 2e-3)
+        .unwrap()
+        .contact(n);
+    assert!(pressed.energy(&problem.mesh.vertices) > 0.0);
+    assert_eq!(clear.energy(&problem.mesh.vertices), 0.0);
+    for att in [plain, sliding, tie, pressed, clear] {
+        let x = jitter(&problem.mesh.vertices, &mut rng, 0.0002);
         let mut grad = vec![Vector3::zeros(); x.len()];
         att.add_gradient(&x, &mut grad);
         let h = 1e-7;
-        for slot in 0..4 {
+        for slot in 0..att.len as usize {
             let v = att.vertices[slot] as usize;
             for i in 0..3 {
                 let mut xp = x.clone();
@@ -175,10 +201,18 @@ fn attachment_energy_gradient_hessian_match_finite_differences() {
                 let mut gm = vec![Vector3::zeros(); x.len()];
                 att.add_gradient(&xp, &mut gp);
                 att.add_gradient(&xm, &mut gm);
-                for other in 0..4 {
+                for other in 0..att.len as usize {
                     let u = att.vertices[other] as usize;
+                    if att.vertices[..att.len as usize]
+                        .iter()
+                        .filter(|&&w| w as usize == u)
+                        .count()
+                        > 1
+                    {
+                        continue; // a repeated vertex: its blocks add up
+                    }
                     let fd_h = (gp[u] - gm[u]) / (2.0 * h);
-                    let block = att.hessian_block(other, slot);
+                    let block = att.hessian_block(&x, other, slot);
                     assert!(
                         (block.column(i) - fd_h).norm() < 1e-6,
                         "attachment Hessian block ({other},{slot})"

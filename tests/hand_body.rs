@@ -65,11 +65,79 @@ fn index_flexor_excursion_over_mcp_flexion_matches_its_moment_arm() {
     let exc: std::collections::HashMap<String, f64> = body.tendon_excursions(&x).into_iter().collect();
     let expected = 10.1e-3 * std::f64::consts::FRAC_PI_2;
     let got = -exc["tendon_index_palmar"];
-    // measured 14.6 mm (-8 %) with 10 frames at level 0
+    // passes at level 0; `cargo run --release --example pose_hand -- 10 0 index-mcp` prints it
     assert!(
         (got - expected).abs() < 0.3 * expected,
         "index flexor excursion {:.1} mm, expected {:.1} mm ± 30 %",
         got * 1e3,
         expected * 1e3
     );
+}
+
+/// Tissue may sit this far inside a bone (the organ meshes and the bone
+/// capsules approximate the same surfaces differently; at rest the deepest
+/// vertex is 0.4 mm in).
+const BONE_TOLERANCE: f64 = 1.0e-3;
+/// A sheathed tendon vertex may sit this far from its sheath, across the tendon.
+const SHEATH_TOLERANCE: f64 = 1.5e-3;
+
+/// Poses the level-0 hand from the neutral pose to `target` in `frames`
+/// frames, checking every frame, and then the final state.
+fn pose_and_check(target: &Pose, frames: usize) {
+    let model = HandModel::generate(0).unwrap();
+    let mut body = HandBody::new(&model, &BodySettings::default()).unwrap();
+    let mut skeleton = Skeleton::new(model.skeleton.clone());
+    let settings = NewtonSettings {
+        max_iterations: 100,
+        ..Default::default()
+    };
+    let mut solver = NewtonSolver::new(&body.problem, settings).unwrap();
+    let mut x = body.problem.mesh.vertices.clone();
+    for f in 1..=frames {
+        skeleton.set_pose(&Pose::lerp(&Pose::default(), target, f as f64 / frames as f64));
+        body.move_bones(skeleton.transforms(), &x);
+        let report = solver.solve(&body.problem, &mut x).unwrap();
+        assert!(report.converged, "frame {f}: {report}");
+        assert_eq!(report.inverted_tets, 0, "frame {f}: {report}");
+    }
+    for p in body.bone_penetration(&model.skeleton, skeleton.transforms(), &x, BONE_TOLERANCE) {
+        assert_eq!(
+            p.beyond,
+            0,
+            "{}: {} vertices deeper than {} mm inside a bone (deepest {:.2} mm)",
+            p.organ,
+            p.beyond,
+            BONE_TOLERANCE * 1e3,
+            p.max_depth * 1e3
+        );
+    }
+    for (name, d) in body.sheath_deviation(&x) {
+        assert!(d < SHEATH_TOLERANCE, "{name} is {:.2} mm off its sheath", d * 1e3);
+    }
+}
+
+// The three acceptance checks of the posed hand. They do not pass yet (issue 3
+// stays open): run them with `cargo test --release --test hand_body -- --ignored`.
+// Measured at level 0 (2026-12-13): the fist converges through frame 25 and
+// then has 2-13 inverted tets (palmar tendons at the DIP, skin at the palmar
+// creases) and skin up to 3 mm inside the bones; the extension converges with
+// no inverted tets but the thumb metacarpal sinks 3.5 mm into the skin; the
+// opposition inverts 2 skin tets at frame 6 of 10.
+
+#[test]
+#[ignore = "known failure: inverted tets from frame 26 of the fist (issue 3)"]
+fn full_fist_reaches_equilibrium_without_inverted_tets_or_tissue_in_bone() {
+    pose_and_check(&Pose::fist(), 30);
+}
+
+#[test]
+#[ignore = "known failure: skin 3.5 mm inside the extended thumb metacarpal (issue 3)"]
+fn full_extension_reaches_equilibrium_without_inverted_tets_or_tissue_in_bone() {
+    pose_and_check(&Pose::extension(), 10);
+}
+
+#[test]
+#[ignore = "known failure: 2 inverted skin tets at frame 6 of the opposition (issue 3)"]
+fn thumb_opposition_reaches_equilibrium_without_inverted_tets_or_tissue_in_bone() {
+    pose_and_check(&Pose::thumb_opposition(), 10);
 }

@@ -11,22 +11,38 @@
 //! - tendon vertices inside their insertion regions;
 //! - every other tendon vertex whose centreline point runs in a bone's sheath:
 //!   a *sliding* spring ([`crate::fem::Attachment::sliding`]) that holds it
-//!   across the sheath and lets it slide along the tendon (the sheath
-//!   direction turns with the bone). Past the wrist a tendon is free, so it
+//!   across the sheath and lets it slide along the tendon. The sheath path
+//!   bends around each joint in an arc ([`sheath`]), and every step re-seats
+//!   each tendon vertex in the posed path segment nearest to it, so tendon
+//!   material slides past the joints. Past the wrist a tendon is free, so it
 //!   slides in or out as the digits move; its **excursion** is how far its
 //!   proximal end moved along its axis.
 //!
-//! Not modelled yet: ties between the organs (muscles and tendons are not
-//! coupled to the envelope), contact with the bones beyond the ties.
+//! Organs are coupled ([`coupling`]): every boundary vertex of a muscle is tied
+//! ([`crate::fem::Attachment::tie`]) to the point of the envelope it lies in at
+//! rest, so muscles stay inside the fat and their bulging shows on the skin.
+//! Tendons are not tied to the envelope (they must slide through it); instead
+//! the envelope's vertices inside a tendon's tube get the same sliding sheath
+//! springs as the tendon (the fat the sheath runs through moves with it), so
+//! tendon and envelope follow the same path around the joints.
+//! [`checks`] measures what the ties are meant to ensure: tissue inside bones,
+//! organs outside the envelope, tendons out of their sheaths.
+
+pub mod checks;
+mod contact;
+pub mod coupling;
+pub mod sheath;
 
 use std::ops::Range;
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
+use sheath::{SheathPath, point_segment_distance};
+
 use crate::fem::{Attachment, Tet4Mesh};
 use crate::model::HandModel;
 use crate::procedural::organs::{OrganKind, bone_sdf};
-use crate::skeleton::{BoneId, Pose};
+use crate::skeleton::{BoneId, HandSkeleton, Pose};
 use crate::solver::{ProblemError, QuasistaticProblem};
 
 /// Spring stiffnesses, as multiples of an organ's shear modulus times its
@@ -44,6 +60,19 @@ pub struct BodySettings {
     /// Envelope vertices closer to a joint centre than this many bone radii are
     /// not tied to the bones. Default 2.0.
     pub joint_free: f64,
+    /// Muscle-to-envelope ties, as a multiple of the muscle's $\mu \bar h$. Default 5.
+    pub coupling: f64,
+    /// Tissue-on-bone contact springs, as a multiple of the organ's $\mu \bar h$.
+    /// Default 0 (off): with 50, the tissue in a joint's gap is trapped between
+    /// the two bone capsules as the joint flexes, and Newton needs 4–8× the
+    /// iterations (see [`contact`]).
+    pub contact: f64,
+    /// Vertices closer to a bone than this get a contact plane for the step, m. Default 1e-3.
+    pub contact_margin: f64,
+    /// The contact plane lies this far below the bone surface, m (the organ
+    /// meshes and the bone capsules approximate the same surfaces differently,
+    /// by up to about half a millimetre at rest). Default 0.5e-3.
+    pub contact_depth: f64,
 }
 
 impl Default for BodySettings {
@@ -54,6 +83,10 @@ impl Default for BodySettings {
             on_bone: 1e-4,
             tendon_end: 5e-3,
             joint_free: 2.0,
+            coupling: 5.0,
+            contact: 0.0,
+            contact_margin: 1e-3,
+            contact_depth: 0.5e-3,
         }
     }
 }
@@ -82,17 +115,14 @@ struct BoneTie {
     slide: Option<Vector3<f64>>,
 }
 
-/// A centreline point and its sheath bone.
-type LinePoint = (Vector3<f64>, Option<BoneId>);
-
 /// A tendon vertex held in the sheaths along its group's centreline.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct SheathTie {
     attachment: usize,
     vertex: usize,
-    /// Index of the group's centreline in `HandBody::sheath_lines`.
+    /// Index of the group's path in `HandBody::sheath_paths`.
     line: usize,
-    /// Rest offset of the vertex from the centreline, in the frame of the bone it was nearest to.
+    /// Rest offset of the vertex from the sheath path (hand frame).
     offset: Vector3<f64>,
 }
 
@@ -116,13 +146,23 @@ pub struct HandBody {
     pub organs: Vec<OrganSlice>,
     /// Proximal ends of the tendon groups.
     pub tendon_ends: Vec<TendonEnd>,
+    /// Muscle-to-envelope ties (indices of their attachments).
+    pub couplings: Range<usize>,
+    /// How many muscle vertices were tied to the envelope.
+    pub coupling: coupling::CouplingReport,
     ties: Vec<BoneTie>,
     sheaths: Vec<SheathTie>,
-    /// Per tendon group: centreline points in the frame of their sheath bone.
-    sheath_lines: Vec<Vec<LinePoint>>,
+    /// Per tendon group: its sheath path.
+    sheath_paths: Vec<SheathPath>,
+    /// Rest transforms of the bones.
+    rest: Vec<Isometry3<f64>>,
+    /// Tissue-on-bone contact springs.
+    contacts: Vec<contact::ContactSpring>,
+    skeleton: HandSkeleton,
+    settings: BodySettings,
 }
 
-fn mean_edge(mesh: &Tet4Mesh) -> f64 {
+pub(crate) fn mean_edge(mesh: &Tet4Mesh) -> f64 {
     let sum: f64 = mesh.volumes.iter().map(|v| (6.0 * 2f64.sqrt() * v).cbrt()).sum();
     sum / mesh.n_tets().max(1) as f64
 }
@@ -147,9 +187,20 @@ impl HandBody {
         let mut organs = Vec::new();
         // (vertex, bone, stiffness, slide direction in world at rest)
         let mut springs: Vec<(usize, BoneId, f64, Option<Vector3<f64>>)> = Vec::new();
-        // (vertex, line, rest offset in world, bone, stiffness)
-        let mut sheath_springs: Vec<(usize, usize, Vector3<f64>, BoneId, f64)> = Vec::new();
-        let mut sheath_lines: Vec<Vec<(Vector3<f64>, Option<BoneId>)>> = Vec::new();
+        // (vertex, path, stiffness)
+        let mut sheath_springs: Vec<(usize, usize, f64)> = Vec::new();
+        // every tendon group's sheath path, in organ order
+        let tendons: Vec<&crate::procedural::organs::TendonGroup> = model
+            .organs
+            .iter()
+            .filter(|o| o.kind == OrganKind::Tendon)
+            .filter_map(|o| o.tendon.as_ref())
+            .collect();
+        let sheath_paths: Vec<SheathPath> = tendons
+            .iter()
+            .map(|t| SheathPath::new(sk, &rest, &t.centreline, 2.0 * t.radius))
+            .collect();
+        let mut next_path = 0;
         let mut tendon_ends = Vec::new();
         for (oi, organ) in model.organs.iter().enumerate() {
             let v0 = vertices.len();
@@ -179,6 +230,9 @@ impl HandBody {
                         let near_joint = joints.iter().any(|(c, r)| (p - c).norm() < settings.joint_free * r);
                         if d < settings.on_bone && !near_joint {
                             springs.push((v, BoneId(bone as u16), k(settings.bone_tie), None));
+                        } else if let Some(line) = tendons.iter().position(|t| in_tendon(p, t)) {
+                            // the fat a tendon runs through moves with its sheath
+                            sheath_springs.push((v, line, k(settings.sheath)));
                         }
                     }
                     OrganKind::Muscle => {
@@ -198,26 +252,15 @@ impl HandBody {
                                 .map(|(s, w)| (s, point_segment_distance(p, &w[0].0, &w[1].0)))
                                 .fold((0, f64::INFINITY), |acc, x| if x.1 < acc.1 { x } else { acc });
                             let (a, b) = (t.centreline[seg], t.centreline[seg + 1]);
-                            if let (Some(bone), Some(_)) = (a.1, b.1) {
-                                let c = closest_on_segment(p, &a.0, &b.0);
-                                sheath_springs.push((v, sheath_lines.len(), p - c, bone, k(settings.sheath)));
+                            if a.1.is_some() && b.1.is_some() {
+                                sheath_springs.push((v, next_path, k(settings.sheath)));
                             }
                         }
                     }
                 }
             }
             if let (OrganKind::Tendon, Some(t)) = (organ.kind, &organ.tendon) {
-                sheath_lines.push(
-                    t.centreline
-                        .iter()
-                        .map(|(p, b)| {
-                            let local = b.map_or(*p, |b| {
-                                rest[b.0 as usize].inverse_transform_point(&Point3::from(*p)).coords
-                            });
-                            (local, *b)
-                        })
-                        .collect(),
-                );
+                next_path += 1;
                 let n = t.centreline.len();
                 let (end, before) = (t.centreline[n - 1].0, t.centreline[n - 2].0);
                 let axis = (end - before).normalize();
@@ -261,66 +304,86 @@ impl HandBody {
             problem.attachments.attachments.push(att);
         }
         let mut sheaths = Vec::with_capacity(sheath_springs.len());
-        for (v, line, offset, bone, k) in sheath_springs {
+        let rest_paths: Vec<_> = sheath_paths.iter().map(|p| p.posed(&rest, &rest)).collect();
+        for (v, line, k) in sheath_springs {
             let target = problem.mesh.vertices[v];
             let att = Attachment::vertex(&problem.mesh, v, k, target)?;
+            let offset = rest_paths[line]
+                .nearest(&target)
+                .map_or(Vector3::zeros(), |(_, c, _)| target - c);
             sheaths.push(SheathTie {
                 attachment: problem.attachments.len(),
                 vertex: v,
                 line,
-                offset: rest[bone.0 as usize].inverse_transform_vector(&offset),
+                offset,
             });
             problem.attachments.attachments.push(att);
         }
+        let tied: std::collections::BTreeSet<usize> = ties
+            .iter()
+            .map(|t| problem.attachments.attachments[t.attachment].vertices[0] as usize)
+            .collect();
+        let mut contacts = Vec::new();
+        // tendons are held clear of the bones by their sheaths
+        let with_contact = settings.contact > 0.0;
+        for (organ, slice) in model
+            .organs
+            .iter()
+            .zip(&organs)
+            .filter(|(o, _)| with_contact && o.kind != OrganKind::Tendon)
+        {
+            let k = settings.contact * organ.material.lame.mu * mean_edge(&organ.mesh);
+            for v in slice.vertices.clone().filter(|v| !tied.contains(v)) {
+                let att = Attachment::vertex(&problem.mesh, v, 0.0, problem.mesh.vertices[v])?.contact(Vector3::z());
+                contacts.push(contact::ContactSpring {
+                    attachment: problem.attachments.len(),
+                    vertex: v,
+                    stiffness: k,
+                });
+                problem.attachments.attachments.push(att);
+            }
+        }
+        let c0 = problem.attachments.len();
+        let coupling = coupling::tie_muscles_to_envelope(&mut problem, &organs, &model.organs, settings.coupling)?;
+        let couplings = c0..problem.attachments.len();
         let mut body = Self {
             problem,
             organs,
             tendon_ends,
+            couplings,
+            coupling,
             ties,
             sheaths,
-            sheath_lines,
+            sheath_paths,
+            rest,
+            contacts,
+            skeleton: sk.clone(),
+            settings: *settings,
         };
         let x = body.problem.mesh.vertices.clone();
-        body.move_bones(&rest, &x);
+        let rest = body.rest.clone();
+        let _ = body.move_bones(&rest, &x);
         Ok(body)
     }
 
-    /// Moves every tie's target with its bone, and re-seats every tendon
-    /// vertex in the sheath of the posed centreline segment nearest its current
-    /// position `x` (the previous solution): tendon material that slides past
-    /// a joint moves into the next bone's sheath.
-    pub fn move_bones(&mut self, transforms: &[Isometry3<f64>], x: &[Vector3<f64>]) {
-        let posed: Vec<Vec<LinePoint>> = self
-            .sheath_lines
+    /// Moves every tie's target with its bone, re-seats every tendon vertex in
+    /// the sheath of the posed path segment nearest its current position `x`
+    /// (the previous solution: tendon material that slides past a joint moves
+    /// into the next bone's sheath), and places the contact planes of the
+    /// vertices near a bone ([`contact`]). Returns how many vertices are in
+    /// contact range.
+    pub fn move_bones(&mut self, transforms: &[Isometry3<f64>], x: &[Vector3<f64>]) -> usize {
+        let posed: Vec<_> = self
+            .sheath_paths
             .iter()
-            .map(|line| {
-                line.iter()
-                    .map(|(p, b)| {
-                        (
-                            b.map_or(*p, |b| (transforms[b.0 as usize] * Point3::from(*p)).coords),
-                            *b,
-                        )
-                    })
-                    .collect()
-            })
+            .map(|p| p.posed(&self.rest, transforms))
             .collect();
         for sh in &self.sheaths {
-            let line = &posed[sh.line];
-            let p = x[sh.vertex];
-            let best = line
-                .windows(2)
-                .filter(|w| w[0].1.is_some() && w[1].1.is_some())
-                .map(|w| (w, point_segment_distance(&p, &w[0].0, &w[1].0)))
-                .fold(None, |acc: Option<(&[LinePoint], f64)>, (w, d)| match acc {
-                    Some((_, bd)) if bd <= d => acc,
-                    _ => Some((w, d)),
-                });
-            if let Some((w, _)) = best {
-                let bone = w[0].1.unwrap_or(BoneId(0));
-                let c = closest_on_segment(&p, &w[0].0, &w[1].0);
+            let path = &posed[sh.line];
+            if let Some((seg, c, _)) = path.nearest(&x[sh.vertex]) {
                 let att = &mut self.problem.attachments.attachments[sh.attachment];
-                att.target = c + transforms[bone.0 as usize] * sh.offset;
-                att.slide = Some((w[1].0 - w[0].0).normalize());
+                att.target = c + path.rotations[seg] * sh.offset;
+                att.slide = Some(path.direction(seg));
             }
         }
         for tie in &self.ties {
@@ -331,6 +394,16 @@ impl HandBody {
                 att.slide = Some(t * s);
             }
         }
+        self.place_contacts(transforms, x)
+    }
+
+    /// The sheath paths of the tendon groups with the bones at `transforms`
+    /// (in the order of [`Self::tendon_ends`]).
+    pub fn sheath_paths(&self, transforms: &[Isometry3<f64>]) -> Vec<sheath::PosedPath> {
+        self.sheath_paths
+            .iter()
+            .map(|p| p.posed(&self.rest, transforms))
+            .collect()
     }
 
     /// Inverted tets ($\det F \le 0$) of each organ at positions `x`.
@@ -372,12 +445,9 @@ impl HandBody {
     }
 }
 
-fn closest_on_segment(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
-    let ab = b - a;
-    let t = ((p - a).dot(&ab) / ab.norm_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
-    a + ab * t
-}
-
-fn point_segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    (p - closest_on_segment(p, a, b)).norm()
+/// True when `p` lies inside the tube of tendon group `t` where a sheath holds it.
+fn in_tendon(p: &Vector3<f64>, t: &crate::procedural::organs::TendonGroup) -> bool {
+    t.centreline
+        .windows(2)
+        .any(|w| w[0].1.is_some() && w[1].1.is_some() && point_segment_distance(p, &w[0].0, &w[1].0) <= t.radius)
 }

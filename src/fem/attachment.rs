@@ -3,26 +3,40 @@
 //! bone's frame).
 //!
 //! The material point is $p(x) = \sum_a w_a x_a$, either a single vertex
-//! ($w = 1$) or a point embedded in a tet by its barycentric coordinates. With
-//! stiffness $k$ (N/m) and target $t$:
+//! ($w = 1$) or a point embedded in a tet by its barycentric coordinates. A
+//! *tie* between two organs is the same spring on the difference of two
+//! material points, $p(x) = x_v - \sum_a w_a x_a$ (a vertex of one organ and a
+//! point embedded in a tet of another, weights summing to 0), with target
+//! $t = 0$. With stiffness $k$ (N/m) and target $t$:
 //! $$E = \frac{k}{2}\,(p(x) - t)^T P\,(p(x) - t),\qquad \frac{\partial E}{\partial x_a} = k\, w_a P (p - t),\qquad
 //! \frac{\partial^2 E}{\partial x_a \partial x_b} = k\, w_a w_b\, P,$$
 //! with $P = I$ for an ordinary spring, and $P = I - s s^T$ for a *sliding*
 //! spring that exerts no force along the unit direction $s$ (a tendon sheath or
 //! pulley: the tendon slides freely along it and is held across it).
+//!
+//! A *contact* spring (a unilateral plane, [`Attachment::contact`]) pushes the
+//! point out of the half-space behind a plane through $t$ with outward unit
+//! normal $n$ and does nothing in front of it:
+//! $E = \frac{k}{2}\min(0, g)^2$, $g = n^T(p(x) - t)$, with gradient
+//! $k\,w_a \min(0, g)\, n$ and Hessian $k\,w_a w_b\, n n^T$ where $g < 0$ (0 elsewhere):
+//! a $C^1$ penalty that keeps tissue out of bone.
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::mesh::{Tet4, Tet4Mesh, shape_matrix};
 
+/// Most vertices one attachment may span (two embedded points).
+pub const MAX_ATTACHMENT_VERTICES: usize = 8;
+
 /// One spring from an embedded material point to a target.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Attachment {
     /// Vertices spanning the material point (unused slots repeat the first and have weight 0).
-    pub vertices: [u32; 4],
-    /// Barycentric weights (sum to 1).
-    pub weights: [f64; 4],
-    /// Number of vertices used (1 for a vertex attachment, 4 for an embedded point).
+    pub vertices: [u32; MAX_ATTACHMENT_VERTICES],
+    /// Weights: barycentric (sum to 1) for a point, summing to 0 for a tie.
+    pub weights: [f64; MAX_ATTACHMENT_VERTICES],
+    /// Number of vertices used (1 for a vertex attachment, 4 for an embedded
+    /// point, 5 for a tie of a vertex to an embedded point).
     pub len: u8,
     /// Stiffness $k$, N/m.
     pub stiffness: f64,
@@ -30,6 +44,9 @@ pub struct Attachment {
     pub target: Vector3<f64>,
     /// Unit direction of free sliding (`None`: an ordinary spring).
     pub slide: Option<Vector3<f64>>,
+    /// Outward unit normal of a unilateral contact plane through the target
+    /// (`None`: not a contact spring). Takes precedence over `slide`.
+    pub normal: Option<Vector3<f64>>,
 }
 
 /// Why an attachment cannot be built.
@@ -67,13 +84,16 @@ impl Attachment {
             });
         }
         let v = vertex as u32;
+        let mut weights = [0.0; MAX_ATTACHMENT_VERTICES];
+        weights[0] = 1.0;
         Ok(Self {
-            vertices: [v; 4],
-            weights: [1.0, 0.0, 0.0, 0.0],
+            vertices: [v; MAX_ATTACHMENT_VERTICES],
+            weights,
             len: 1,
             stiffness,
             target,
             slide: None,
+            normal: None,
         })
     }
 
@@ -93,14 +113,35 @@ impl Attachment {
             index: tet,
             count: mesh.n_tets(),
         })?;
+        let mut vertices = [t[0]; MAX_ATTACHMENT_VERTICES];
+        vertices[..4].copy_from_slice(&t);
+        let mut weights = [0.0; MAX_ATTACHMENT_VERTICES];
+        weights[..4].copy_from_slice(&barycentric(&mesh.vertices, &t, point));
         Ok(Self {
-            vertices: t,
-            weights: barycentric(&mesh.vertices, &t, point),
+            vertices,
+            weights,
             len: 4,
             stiffness,
             target,
             slide: None,
+            normal: None,
         })
+    }
+
+    /// A tie of vertex `vertex` to the material point at its rest position
+    /// embedded in tet `tet` (usually of another organ): the spring
+    /// $\frac{k}{2}\lVert x_v - \sum_a w_a x_a \rVert^2$, zero at rest.
+    pub fn tie(mesh: &Tet4Mesh, vertex: usize, tet: usize, stiffness: f64) -> Result<Self, AttachmentError> {
+        let single = Self::vertex(mesh, vertex, stiffness, Vector3::zeros())?;
+        let point = mesh.vertices[vertex];
+        let embedded = Self::embedded(mesh, tet, &point, stiffness, Vector3::zeros())?;
+        let mut out = single;
+        for a in 0..4 {
+            out.vertices[1 + a] = embedded.vertices[a];
+            out.weights[1 + a] = -embedded.weights[a];
+        }
+        out.len = 5;
+        Ok(out)
     }
 
     /// Current material point $p(x)$.
@@ -119,18 +160,36 @@ impl Attachment {
         self
     }
 
-    /// $P$: the identity, or $I - s s^T$ for a sliding spring.
+    /// The same spring made a unilateral contact plane with outward `normal`
+    /// (normalized here; a zero normal leaves it unchanged).
+    pub fn contact(mut self, normal: Vector3<f64>) -> Self {
+        let n = normal.norm();
+        if n > 0.0 && n.is_finite() {
+            self.normal = Some(normal / n);
+        }
+        self
+    }
+
+    /// $P$ at positions `x`: the identity, $I - s s^T$ for a sliding spring,
+    /// $n n^T$ for a contact spring in contact and 0 out of contact.
     #[inline]
-    pub fn projector(&self) -> Matrix3<f64> {
+    pub fn projector(&self, x: &[Vector3<f64>]) -> Matrix3<f64> {
+        if let Some(n) = self.normal {
+            let g = n.dot(&(self.point(x) - self.target));
+            return if g < 0.0 { n * n.transpose() } else { Matrix3::zeros() };
+        }
         match self.slide {
             Some(s) => Matrix3::identity() - s * s.transpose(),
             None => Matrix3::identity(),
         }
     }
 
-    /// The part of `r` the spring resists: $P r$.
+    /// The part of `r` the spring resists: $P r$ (for contact, $n \min(0, n^T r)$).
     #[inline]
     fn project(&self, r: Vector3<f64>) -> Vector3<f64> {
+        if let Some(n) = self.normal {
+            return n * n.dot(&r).min(0.0);
+        }
         match self.slide {
             Some(s) => r - s * s.dot(&r),
             None => r,
@@ -152,10 +211,10 @@ impl Attachment {
         }
     }
 
-    /// The 3×3 Hessian block between local slots `a` and `b`: $k w_a w_b P$.
+    /// The 3×3 Hessian block between local slots `a` and `b` at `x`: $k w_a w_b P$.
     #[inline]
-    pub fn hessian_block(&self, a: usize, b: usize) -> Matrix3<f64> {
-        self.projector() * (self.stiffness * self.weights[a] * self.weights[b])
+    pub fn hessian_block(&self, x: &[Vector3<f64>], a: usize, b: usize) -> Matrix3<f64> {
+        self.projector(x) * (self.stiffness * self.weights[a] * self.weights[b])
     }
 }
 

@@ -13,6 +13,7 @@
 pub mod attachment;
 pub mod element;
 pub mod error;
+pub mod locate;
 pub mod material;
 pub mod mesh;
 pub mod mesh_io;
@@ -22,9 +23,10 @@ pub mod stvk;
 pub mod svd3;
 pub mod topology;
 
-pub use attachment::{Attachment, AttachmentSet};
+pub use attachment::{Attachment, AttachmentSet, MAX_ATTACHMENT_VERTICES};
 pub use element::TetElement;
 pub use error::{MeshError, MeshFileError};
+pub use locate::TetLocator;
 pub use material::{LameParams, Material, MaterialKind};
 pub use mesh::{MeshReport, Tet4, Tet4Mesh};
 pub use spd::PlasticStrain;

@@ -32,19 +32,29 @@ pub struct LevelOfDetail {
 pub const MAX_LEVEL: u8 = 3;
 
 impl LevelOfDetail {
-    /// Level 0 (coarsest, for tests) to [`MAX_LEVEL`] (finest); each level
-    /// divides the spacings by about 1.4 (about 2.5× the tets; measured with
-    /// `cargo bench --bench organs`).
+    /// Level 0 (coarsest: the shipped hand, for animation and tests) to
+    /// [`MAX_LEVEL`] (finest). Level 0 meshes every tissue at about its
+    /// thinnest feature (6.5 mm fat, 4.5 mm muscle, tendons one cell across
+    /// with 6 mm layers); from level 1 on each level divides the spacings by
+    /// about 1.4 (about 2.5× the tets; measured with `cargo bench --bench organs`).
     pub fn level(n: u8) -> Option<Self> {
         if n > MAX_LEVEL {
             return None;
         }
-        let f = std::f64::consts::SQRT_2.powi(-(n as i32));
+        if n == 0 {
+            return Some(Self {
+                envelope: 6.5e-3,
+                muscle: 4.5e-3,
+                tendon: 6e-3,
+                tendon_across: 1,
+            });
+        }
+        let f = std::f64::consts::SQRT_2.powi(1 - n as i32);
         Some(Self {
             envelope: 5e-3 * f,
             muscle: 3e-3 * f,
             tendon: 4e-3 * f,
-            tendon_across: if n < 2 { 2 } else { 3 },
+            tendon_across: if n < 3 { 2 } else { 3 },
         })
     }
 }

@@ -133,6 +133,10 @@ pub const PULP: f64 = 4.5e-3;
 
 const MM: f64 = 1e-3;
 
+/// Gap between a tendon and the bone surface under it, m (the sheath wall and
+/// synovium; also keeps the smoothed tube clear of the tapered bones).
+pub const TENDON_CLEARANCE: f64 = 1.2e-3;
+
 fn union_all(mut parts: Vec<BoxSdf>) -> BoxSdf {
     let mut acc = parts.remove(0);
     for p in parts {
@@ -191,6 +195,21 @@ fn digit_chain(sk: &HandSkeleton, d: Digit) -> Vec<BoneId> {
 
 /// The fat/skin envelope: hand volume minus bones, neutral pose.
 pub fn envelope(sk: &HandSkeleton) -> OrganSpec {
+    let sdf = hand_volume(sk).difference(bones_sdf(sk, &Pose::default())).boxed();
+    OrganSpec {
+        name: "skin".into(),
+        kind: OrganKind::Envelope,
+        sdf,
+        material: Material::stable_neo_hookean(FAT_YOUNG, 0.45).expect("valid constants"),
+        origin: Vec::new(),
+        insertion: Vec::new(),
+        tendon: None,
+        feature_size: 4.0 * MM,
+    }
+}
+
+/// The whole hand's volume (bones included), neutral pose.
+pub fn hand_volume(sk: &HandSkeleton) -> BoxSdf {
     let t = sk.forward_kinematics(&Pose::default());
     let mut parts: Vec<BoxSdf> = Vec::new();
     for d in Digit::ALL {
@@ -242,19 +261,11 @@ pub fn envelope(sk: &HandSkeleton) -> OrganSpec {
         )
         .boxed(),
     );
-    let hand = smooth_union_all(parts, 6.0 * MM);
-    let sdf = hand.difference(bones_sdf(sk, &Pose::default())).boxed();
-    OrganSpec {
-        name: "skin".into(),
-        kind: OrganKind::Envelope,
-        sdf,
-        material: Material::stable_neo_hookean(FAT_YOUNG, 0.45).expect("valid constants"),
-        origin: Vec::new(),
-        insertion: Vec::new(),
-        tendon: None,
-        feature_size: 4.0 * MM,
-    }
+    smooth_union_all(parts, 6.0 * MM)
 }
+
+/// Depth below the skin that muscles are kept from, m.
+pub const MUSCLE_SKIN_CLEARANCE: f64 = 1.0 * MM;
 
 fn muscle(
     name: &str,
@@ -450,7 +461,7 @@ pub fn tendons(sk: &HandSkeleton) -> Vec<OrganSpec> {
             for &b in chain.iter().rev() {
                 let bone = &sk.bones[b.0 as usize];
                 let (r0, r1) = bone.radii;
-                let depth = |r: f64| sign * (r + radius + 0.3 * MM);
+                let depth = |r: f64| sign * (r + radius + TENDON_CLEARANCE);
                 let (y_hi, y_lo) = if b == *chain.last().unwrap_or(&b) {
                     (0.35 * bone.length, 0.0)
                 } else {
@@ -475,28 +486,13 @@ pub fn tendons(sk: &HandSkeleton) -> Vec<OrganSpec> {
                 .windows(2)
                 .map(|w| RoundCone::new(w[0].0, w[1].0, radius, radius).boxed())
                 .collect();
-            let insertion_bone = match (d, side) {
-                (Digit::Thumb, Side::Dorsal) | (Digit::Thumb, Side::Palmar) => bone(sk, d, Segment::Distal),
-                (_, Side::Palmar) => bone(sk, d, Segment::Distal),
-                (_, Side::Dorsal) => bone(sk, d, Segment::Middle),
-            };
-            let mut insertion = vec![region(insertion_bone, line[0].0, 3.0 * MM)];
-            if side == Side::Palmar && d != Digit::Thumb {
-                // flexor digitorum superficialis inserts on the middle phalanx
-                let mid = bone(sk, d, Segment::Middle);
-                let ml = sk.bones[mid.0 as usize].length;
-                insertion.push(region(
-                    mid,
-                    at(
-                        &t,
-                        mid,
-                        0.0,
-                        0.5 * ml,
-                        sign * (sk.bones[mid.0 as usize].radii.0 + radius),
-                    ),
-                    3.0 * MM,
-                ));
-            }
+            // One insertion per group, on the distal phalanx: FDP, FPL and EPL
+            // insert there, and so does the extensor mechanism's terminal tendon.
+            // A merged group is one mesh, so tying it to two bones (FDS or the
+            // central slip on the middle phalanx as well) would stretch or crush
+            // the piece between the two insertions whenever the DIP flexes; the
+            // members that insert on the middle phalanx follow the group.
+            let insertion = vec![region(bone(sk, d, Segment::Distal), line[0].0, 3.0 * MM)];
             let name = format!(
                 "tendon_{}_{}",
                 d.name(),
@@ -523,10 +519,21 @@ pub fn tendons(sk: &HandSkeleton) -> Vec<OrganSpec> {
     out
 }
 
-/// Every organ of the hand: envelope, muscles, tendon groups.
+/// Every organ of the hand: envelope, muscles, tendon groups. The muscles are
+/// clipped to the hand (at least [`MUSCLE_SKIN_CLEARANCE`] below the skin) and
+/// cut away from the bones, so that they lie inside the envelope and outside
+/// the bones.
 pub fn hand_organs(sk: &HandSkeleton) -> Vec<OrganSpec> {
     let mut v = vec![envelope(sk)];
-    v.extend(muscles(sk));
+    v.extend(muscles(sk).into_iter().map(|mut m| {
+        let inside = hand_volume(sk).offset(-MUSCLE_SKIN_CLEARANCE);
+        m.sdf = m
+            .sdf
+            .intersection(inside)
+            .difference(bones_sdf(sk, &Pose::default()))
+            .boxed();
+        m
+    }));
     v.extend(tendons(sk));
     v
 }

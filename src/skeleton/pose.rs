@@ -216,6 +216,24 @@ impl Pose {
         p
     }
 
+    /// Full extension: every flexion at its lower limit (the fingers straight,
+    /// the thumb's CMC extended), abductions neutral.
+    pub fn extension() -> Pose {
+        let mut p = Pose::default();
+        for dof in Dof::ALL {
+            match dof {
+                Dof::McpFlexion(_) | Dof::PipFlexion(_) | Dof::DipFlexion(_) => {
+                    p.set(dof, dof.limits().0);
+                }
+                Dof::ThumbCmcFlexion | Dof::ThumbMcpFlexion | Dof::ThumbIpFlexion => {
+                    p.set(dof, dof.limits().0);
+                }
+                _ => {}
+            }
+        }
+        p
+    }
+
     /// Thumb opposition: the thumb turned toward the little finger.
     pub fn thumb_opposition() -> Pose {
         let mut p = Pose::default();

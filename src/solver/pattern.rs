@@ -12,10 +12,21 @@
 use nalgebra::Vector3;
 
 use super::ordering::{FillOrdering, VertexGraph, vertex_permutation};
+use crate::fem::attachment::MAX_ATTACHMENT_VERTICES;
 use crate::fem::{AttachmentSet, Tet4Mesh};
 
 /// Local vertex pairs of a tet, in the order of the rank arrays.
 pub const TET_PAIRS: [(usize, usize); 6] = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
+
+/// Vertex pairs (a < b) of an attachment with [`MAX_ATTACHMENT_VERTICES`] slots.
+pub const ATTACHMENT_PAIRS: usize = MAX_ATTACHMENT_VERTICES * (MAX_ATTACHMENT_VERTICES - 1) / 2;
+
+/// Index of the local pair (a, b), a < b, of an attachment (row-major upper triangle).
+#[inline]
+pub fn attachment_pair(a: usize, b: usize) -> usize {
+    debug_assert!(a < b && b < MAX_ATTACHMENT_VERTICES);
+    a * (2 * MAX_ATTACHMENT_VERTICES - a - 1) / 2 + (b - a - 1)
+}
 
 /// Upper-triangular CSC pattern of the Hessian with scatter maps.
 #[derive(Clone, Debug)]
@@ -35,7 +46,7 @@ pub struct HessianPattern {
     /// (n_tets) rank of the lower vertex in the higher vertex's lower list, per [`TET_PAIRS`].
     pub tet_ranks: Vec<[u32; 6]>,
     /// (n_attachments) same for the vertex pairs of each attachment.
-    pub attachment_ranks: Vec<[u32; 6]>,
+    pub attachment_ranks: Vec<[u32; ATTACHMENT_PAIRS]>,
     /// (n_dofs) position of each diagonal entry in `row_idx` (by permuted DOF).
     pub diagonal: Vec<u32>,
     /// (n_attachments) the vertices each attachment spans (topology check).
@@ -62,7 +73,7 @@ impl HessianPattern {
         let n = mesh.n_vertices();
         for (index, att) in attachments.attachments.iter().enumerate() {
             let len = att.len as usize;
-            if !(1..=4).contains(&len) || att.vertices[..len].iter().any(|&v| v as usize >= n) {
+            if !(1..=MAX_ATTACHMENT_VERTICES).contains(&len) || att.vertices[..len].iter().any(|&v| v as usize >= n) {
                 return Err(PatternError::Attachment { index, n_vertices: n });
             }
         }
@@ -170,13 +181,14 @@ impl HessianPattern {
             .attachments
             .iter()
             .map(|att| {
-                TET_PAIRS.map(|(a, b)| {
-                    if a < att.len as usize && b < att.len as usize {
-                        rank(att.vertices[a], att.vertices[b])
-                    } else {
-                        0
+                let mut ranks = [0u32; ATTACHMENT_PAIRS];
+                let len = att.len as usize;
+                for a in 0..len {
+                    for b in a + 1..len {
+                        ranks[attachment_pair(a, b)] = rank(att.vertices[a], att.vertices[b]);
                     }
-                })
+                }
+                ranks
             })
             .collect();
         let n_lower = lower.iter().map(|l| l.len() as u32).collect();

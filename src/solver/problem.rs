@@ -12,7 +12,7 @@
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
-use super::pattern::{HessianPattern, TET_PAIRS};
+use super::pattern::{HessianPattern, TET_PAIRS, attachment_pair};
 use crate::fem::element::{Mat12, TetElement};
 use crate::fem::mesh::signed_volume;
 use crate::fem::spd::SpdError;
@@ -302,7 +302,7 @@ impl QuasistaticProblem {
         for (s, att) in self.attachments.attachments.iter().enumerate() {
             let ranks = &pattern.attachment_ranks[s];
             let len = att.len as usize;
-            let p3 = att.projector();
+            let p3 = att.projector(x);
             for a in 0..len {
                 for b in a..len {
                     let block = p3 * (att.stiffness * att.weights[a] * att.weights[b]);
@@ -318,7 +318,7 @@ impl QuasistaticProblem {
                             }
                         }
                     } else {
-                        let r = ranks[pair_index(a, b)];
+                        let r = ranks[attachment_pair(a, b)];
                         for i in 0..3 {
                             for k in 0..3 {
                                 if let Some(pos) = pattern.entry(va, i, vb, k, r) {
@@ -338,13 +338,6 @@ impl QuasistaticProblem {
 /// Tets per chunk of the deterministic parallel energy sum.
 const CHUNK: usize = 4096;
 
-/// Index into [`TET_PAIRS`] of local pair (a, b), a < b.
-const PAIR_INDEX: [[usize; 4]; 4] = [[0, 0, 1, 2], [0, 0, 3, 4], [1, 3, 0, 5], [2, 4, 5, 0]];
-
-#[inline]
-fn pair_index(a: usize, b: usize) -> usize {
-    PAIR_INDEX[a][b]
-}
 /// Adds a tet's 12×12 Hessian into the upper-triangular values: per vertex
 /// pair, the three columns of the higher (permuted) vertex each get a
 /// contiguous run of three rows.

@@ -1,0 +1,110 @@
+//! Measurements of a posed body against what its constraints are meant to
+//! ensure (SPEC §2): no tissue inside a bone, muscles and tendons inside the
+//! envelope, tendons in their sheaths. Tests and examples use them; none is
+//! on the solver's hot path.
+
+use nalgebra::{Isometry3, Vector3};
+
+use super::HandBody;
+use crate::fem::TetLocator;
+use crate::procedural::organs::{OrganKind, bone_sdf};
+use crate::skeleton::HandSkeleton;
+
+/// Barycentric slack for "inside the envelope".
+const INSIDE_TOLERANCE: f64 = 1e-6;
+
+/// Per organ: how deep its vertices are inside the bones.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Penetration {
+    /// Organ name.
+    pub organ: String,
+    /// Deepest vertex below a bone surface, m (0 when none is inside).
+    pub max_depth: f64,
+    /// Vertices deeper than the tolerance given.
+    pub beyond: usize,
+}
+
+impl HandBody {
+    /// How far each organ's vertices `x` are inside the bones of `skeleton` posed
+    /// at `transforms`; `tolerance` (m) sets [`Penetration::beyond`].
+    pub fn bone_penetration(
+        &self,
+        skeleton: &HandSkeleton,
+        transforms: &[Isometry3<f64>],
+        x: &[Vector3<f64>],
+        tolerance: f64,
+    ) -> Vec<Penetration> {
+        let bones: Vec<_> = skeleton
+            .bones
+            .iter()
+            .map(|b| bone_sdf(b, &transforms[b.id.0 as usize]))
+            .collect();
+        self.organs
+            .iter()
+            .map(|o| {
+                let mut out = Penetration {
+                    organ: o.name.clone(),
+                    max_depth: 0.0,
+                    beyond: 0,
+                };
+                for p in &x[o.vertices.clone()] {
+                    let d = bones.iter().map(|s| s.distance(p)).fold(f64::INFINITY, f64::min);
+                    let depth = (-d).max(0.0);
+                    out.max_depth = out.max_depth.max(depth);
+                    out.beyond += usize::from(depth > tolerance);
+                }
+                out
+            })
+            .collect()
+    }
+
+    /// Per muscle and tendon: how many of its vertices that lie inside the
+    /// envelope at rest are outside the envelope at `x`.
+    pub fn outside_envelope(&self, x: &[Vector3<f64>]) -> Vec<(String, usize)> {
+        let Some(env) = self.organs.iter().find(|o| o.kind == OrganKind::Envelope) else {
+            return Vec::new();
+        };
+        let rest = &self.problem.mesh.vertices;
+        let tets = &self.problem.mesh.tets[env.tets.clone()];
+        let at_rest = TetLocator::new(rest, tets);
+        let posed = TetLocator::new(x, tets);
+        self.organs
+            .iter()
+            .filter(|o| o.kind != OrganKind::Envelope)
+            .map(|o| {
+                let n = o
+                    .vertices
+                    .clone()
+                    .filter(|&v| {
+                        at_rest.locate(rest, tets, &rest[v], INSIDE_TOLERANCE).is_some()
+                            && posed.locate(x, tets, &x[v], INSIDE_TOLERANCE).is_none()
+                    })
+                    .count();
+                (o.name.clone(), n)
+            })
+            .collect()
+    }
+
+    /// Per tendon group: the largest distance of a sheathed vertex from its
+    /// sheath, across the tendon, m (call after [`HandBody::move_bones`] for
+    /// the pose `x` was solved in).
+    pub fn sheath_deviation(&self, x: &[Vector3<f64>]) -> Vec<(String, f64)> {
+        self.organs
+            .iter()
+            .filter(|o| o.kind == OrganKind::Tendon)
+            .map(|o| {
+                let d = self
+                    .sheaths
+                    .iter()
+                    .filter(|s| o.vertices.contains(&s.vertex))
+                    .map(|s| {
+                        let a = &self.problem.attachments.attachments[s.attachment];
+                        let r = a.point(x) - a.target;
+                        a.slide.map_or(r, |d| r - d * d.dot(&r)).norm()
+                    })
+                    .fold(0.0, f64::max);
+                (o.name.clone(), d)
+            })
+            .collect()
+    }
+}
