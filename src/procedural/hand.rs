@@ -98,7 +98,14 @@ pub fn mesh_organs(organs: &[OrganSpec], lod: &LevelOfDetail) -> Result<Vec<Orga
                     };
                     let out =
                         stuff(&o.sdf, &StuffingSettings::with_spacing(spacing)).map_err(|e| (o.name.clone(), e))?;
-                    (out.mesh, out.quality)
+                    if o.kind == OrganKind::Muscle {
+                        // cutting the bones out can split off a sliver: keep the main piece
+                        let main = largest_piece(&out.mesh).map_err(|e| (o.name.clone(), MesherError::from(e)))?;
+                        let quality = MeshQuality::of(&main);
+                        (main, quality)
+                    } else {
+                        (out.mesh, out.quality)
+                    }
                 }
             };
             Ok(OrganMesh {
@@ -110,4 +117,46 @@ pub fn mesh_organs(organs: &[OrganSpec], lod: &LevelOfDetail) -> Result<Vec<Orga
             })
         })
         .collect()
+}
+
+/// The connected piece of `mesh` with the most tets (the mesh itself when it
+/// is one piece), vertices renumbered in their original order.
+pub fn largest_piece(mesh: &Tet4Mesh) -> Result<Tet4Mesh, crate::fem::MeshError> {
+    // one label per tet
+    let label = crate::fem::topology::components(mesh.n_vertices(), &mesh.tets);
+    let mut count = std::collections::BTreeMap::new();
+    for &l in &label {
+        *count.entry(l).or_insert(0usize) += 1;
+    }
+    if count.len() <= 1 {
+        return Ok(mesh.clone());
+    }
+    let main = count
+        .iter()
+        .max_by_key(|(l, n)| (**n, std::cmp::Reverse(**l)))
+        .map_or(0, |(l, _)| *l);
+    let mut used = vec![false; mesh.n_vertices()];
+    for (t, &l) in mesh.tets.iter().zip(&label) {
+        if l == main {
+            for &v in t {
+                used[v as usize] = true;
+            }
+        }
+    }
+    let mut index = vec![u32::MAX; mesh.n_vertices()];
+    let mut vertices = Vec::new();
+    for (v, p) in mesh.vertices.iter().enumerate() {
+        if used[v] {
+            index[v] = vertices.len() as u32;
+            vertices.push(*p);
+        }
+    }
+    let tets = mesh
+        .tets
+        .iter()
+        .zip(&label)
+        .filter(|(_, l)| **l == main)
+        .map(|(t, _)| t.map(|v| index[v as usize]))
+        .collect();
+    Tet4Mesh::new(vertices, tets)
 }
