@@ -101,7 +101,8 @@ impl TetLocator {
         let rel = (p - self.origin) / self.cell;
         let mut c = [0usize; 3];
         for k in 0..3 {
-            if !(rel[k] >= 0.0) || rel[k] >= self.dims[k] as f64 {
+            // also rejects NaN
+            if !(0.0..self.dims[k] as f64).contains(&rel[k]) {
                 return None;
             }
             c[k] = rel[k] as usize;
