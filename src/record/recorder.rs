@@ -155,16 +155,18 @@ impl Drop for Recorder {
     }
 }
 
+/// One sink operation, timed by the writer thread.
+type SinkOp<'a> = dyn FnMut(&mut Box<dyn Sink>) -> Result<(), RecordError> + 'a;
+
 /// The writer thread: the scene, every frame, then finish every sink.
 fn write_all(scene: &SceneDescription, mut sinks: Vec<Box<dyn Sink>>, rx: Receiver<Box<Frame>>) -> WriterResult {
     let mut seconds = vec![0.0; sinks.len()];
-    let mut timed =
-        |i: usize, sink: &mut Box<dyn Sink>, f: &mut dyn FnMut(&mut Box<dyn Sink>) -> Result<(), RecordError>| {
-            let t = Instant::now();
-            let r = f(sink);
-            seconds[i] += t.elapsed().as_secs_f64();
-            r
-        };
+    let mut timed = |i: usize, sink: &mut Box<dyn Sink>, f: &mut SinkOp| {
+        let t = Instant::now();
+        let r = f(sink);
+        seconds[i] += t.elapsed().as_secs_f64();
+        r
+    };
     let mut error = None;
     for (i, sink) in sinks.iter_mut().enumerate() {
         if let Err(e) = timed(i, sink, &mut |s| s.begin(scene)) {
