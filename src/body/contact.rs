@@ -55,6 +55,10 @@ impl HandBody {
     /// Places the contact planes for the bones at `transforms` and the tissue at
     /// `x` (see the module docs); returns how many vertices are near a bone.
     pub(super) fn place_contacts(&mut self, transforms: &[Isometry3<f64>], x: &[Vector3<f64>]) -> usize {
+        if self.contacts.is_empty() {
+            // contact off (the default): no bone SDFs to build on the per-frame path
+            return 0;
+        }
         let bones: Vec<_> = self
             .skeleton
             .bones

@@ -76,11 +76,6 @@ impl PosedPath {
     pub fn direction(&self, i: usize) -> Vector3<f64> {
         (self.points[i + 1] - self.points[i]).normalize()
     }
-
-    /// Total length, m.
-    pub fn length(&self) -> f64 {
-        self.points.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
-    }
 }
 
 /// A tendon group's sheath path (only the part inside the hand).
