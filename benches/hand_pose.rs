@@ -51,7 +51,7 @@ fn run(model: &HandModel, frames: usize, tolerance: f64) -> Run {
     for f in 1..=frames {
         let t = Instant::now();
         skeleton.set_pose(&Pose::lerp(&Pose::default(), &Pose::fist(), f as f64 / frames as f64));
-        body.move_bones(skeleton.transforms(), &x);
+        body.move_bones(skeleton.transforms(), &mut x);
         let report = body.solve(&mut solver, &mut x).expect("solve");
         out.seconds.push(t.elapsed().as_secs_f64());
         out.iterations.push(report.iterations);

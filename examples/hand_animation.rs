@@ -131,6 +131,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 s.clamped_joints,
                 s.clamped_strains
             );
+            let line = if std::env::var("HANDSIM_HISTORY").is_ok_and(|v| v == "1") {
+                let h: Vec<String> = frame
+                    .report()
+                    .residual_history
+                    .iter()
+                    .map(|r| format!("{r:.1e}"))
+                    .collect();
+                format!(
+                    "{line}\n    residuals {} (exact steps {}, rejected {})",
+                    h.join(" "),
+                    frame.report().exact_hessian_steps,
+                    frame.report().exact_hessian_rejections
+                )
+            } else {
+                line
+            };
             // a hidden bar (not a terminal) drops its println
             if bar.is_hidden() {
                 println!("{line}");

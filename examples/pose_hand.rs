@@ -64,7 +64,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for f in 1..=frames {
         let pose = Pose::lerp(&Pose::default(), &fist, f as f64 / frames as f64);
         skeleton.set_pose(&pose);
-        body.move_bones(skeleton.transforms(), &x);
+        body.move_bones(skeleton.transforms(), &mut x);
         let report = body.solve(&mut solver, &mut x)?;
         println!("frame {f:2}: {report}");
         if history {
@@ -75,6 +75,43 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 report.exact_hessian_steps,
                 report.exact_hessian_rejections
             );
+            // where the residual is left: the vertices with the largest gradient
+            let mut g = vec![nalgebra::Vector3::zeros(); x.len()];
+            body.problem.energy_gradient(&x, &mut g);
+            let mut order: Vec<usize> = (0..x.len()).collect();
+            order.sort_by(|a, b| g[*b].norm().total_cmp(&g[*a].norm()));
+            for &v in order.iter().take(4) {
+                let organ = body
+                    .organs
+                    .iter()
+                    .find(|o| o.vertices.contains(&v))
+                    .map_or("?", |o| o.name.as_str());
+                let atts: Vec<String> = body
+                    .problem
+                    .attachments
+                    .attachments
+                    .iter()
+                    .filter(|a| a.vertices[..a.len as usize].contains(&(v as u32)) && a.stiffness > 0.0)
+                    .map(|a| {
+                        (if a.normal.is_some() {
+                            "contact"
+                        } else if a.slide.is_some() {
+                            "sliding"
+                        } else if a.len > 1 {
+                            "tie"
+                        } else {
+                            "spring"
+                        })
+                        .to_string()
+                    })
+                    .collect();
+                println!(
+                    "          |g| {:.2e} N at vertex {v} ({organ}) {:?} attachments {}",
+                    g[v].norm(),
+                    x[v] * 1e3,
+                    atts.join(",")
+                );
+            }
         }
     }
     println!(

@@ -105,7 +105,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t = Instant::now();
         let pose = Pose::lerp(&Pose::default(), &target, f as f64 / frames as f64);
         skeleton.set_pose(&pose);
-        body.move_bones(skeleton.transforms(), &x);
+        body.move_bones(skeleton.transforms(), &mut x);
         let report = body.solve(&mut solver, &mut x)?;
         solve_seconds += t.elapsed().as_secs_f64();
         println!("frame {f:2}: {report}");

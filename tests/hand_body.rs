@@ -25,7 +25,7 @@ fn small_index_flexion_reaches_equilibrium_and_moves_its_tendons() {
     // a 20° jump in one frame: re-seat the tendons in their sheaths once more
     // after the first solve (the sheath assignment follows the solution)
     for _ in 0..2 {
-        body.move_bones(skeleton.transforms(), &x);
+        body.move_bones(skeleton.transforms(), &mut x);
         let report = body.solve(&mut solver, &mut x).unwrap();
         assert!(report.converged, "{report}");
         assert_eq!(report.inverted_tets, 0, "{report}");
@@ -58,7 +58,7 @@ fn index_flexor_excursion_over_mcp_flexion_matches_its_moment_arm() {
             std::f64::consts::FRAC_PI_2 * f as f64 / frames as f64,
         );
         skeleton.set_pose(&pose);
-        body.move_bones(skeleton.transforms(), &x);
+        body.move_bones(skeleton.transforms(), &mut x);
         let report = body.solve(&mut solver, &mut x).unwrap();
         assert!(report.converged && report.inverted_tets == 0, "frame {f}: {report}");
     }
@@ -95,7 +95,7 @@ fn pose_and_check(target: &Pose, frames: usize) {
     let mut x = body.problem.mesh.vertices.clone();
     for f in 1..=frames {
         skeleton.set_pose(&Pose::lerp(&Pose::default(), target, f as f64 / frames as f64));
-        body.move_bones(skeleton.transforms(), &x);
+        body.move_bones(skeleton.transforms(), &mut x);
         let report = body.solve(&mut solver, &mut x).unwrap();
         assert!(report.converged, "frame {f}: {report}");
         assert_eq!(report.inverted_tets, 0, "frame {f}: {report}");

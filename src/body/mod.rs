@@ -28,6 +28,7 @@
 //! [`checks`] measures what the ties are meant to ensure: tissue inside bones,
 //! organs outside the envelope, tendons out of their sheaths.
 
+pub mod carry;
 pub mod checks;
 mod contact;
 pub mod coupling;
@@ -78,6 +79,10 @@ pub struct BodySettings {
     /// converges only linearly (the Newton Hessian does not see the seat move)
     /// and, on the level-0 fist, cycled between neighbouring seats.
     pub refresh_steps: usize,
+    /// [`HandBody::move_bones`] carries the tissue with the bones
+    /// ([`carry`]) before the solve, so that it starts near the new
+    /// equilibrium. Default true.
+    pub carry: bool,
 }
 
 impl Default for BodySettings {
@@ -92,7 +97,8 @@ impl Default for BodySettings {
             contact: 50.0,
             contact_margin: 1e-3,
             contact_depth: 0.5e-3,
-            refresh_steps: 3,
+            refresh_steps: 1,
+            carry: true,
         }
     }
 }
@@ -167,6 +173,8 @@ pub struct HandBody {
     /// The sheath paths and bone transforms of the last [`HandBody::move_bones`].
     posed: Vec<sheath::PosedPath>,
     transforms: Vec<Isometry3<f64>>,
+    /// Skinning weights of the warm start.
+    carry: carry::CarryWeights,
     skeleton: HandSkeleton,
     settings: BodySettings,
 }
@@ -370,23 +378,33 @@ impl HandBody {
             contacts,
             posed: Vec::new(),
             transforms: Vec::new(),
+            carry: carry::CarryWeights::default(),
             skeleton: sk.clone(),
             settings: *settings,
         };
-        let x = body.problem.mesh.vertices.clone();
+        if settings.carry {
+            body.carry = carry::CarryWeights::new(&body.problem.mesh.vertices, &bone_sdfs);
+        }
+        let mut x = body.problem.mesh.vertices.clone();
         let rest = body.rest.clone();
-        let _ = body.move_bones(&rest, &x);
+        let _ = body.move_bones(&rest, &mut x);
         Ok(body)
     }
 
-    /// Moves every tie's target with its bone, re-seats every tendon vertex in
-    /// the sheath of the posed path segment nearest its current position `x`
+    /// Carries the tissue `x` with the bones from the last call's transforms to
+    /// these ([`carry`], when [`BodySettings::carry`]: the warm start of the
+    /// next solve), moves every tie's target with its bone, re-seats every
+    /// tendon vertex in the sheath of the posed path segment nearest its
+    /// position in `x`
     /// (the previous solution: tendon material that slides past a joint moves
     /// into the next bone's sheath), and places the contact planes of the
     /// vertices near a bone ([`contact`]). Returns how many vertices are in
     /// contact range. [`HandBody::solve`] repeats the re-seating and the
     /// contact planes after every Newton step.
-    pub fn move_bones(&mut self, transforms: &[Isometry3<f64>], x: &[Vector3<f64>]) -> usize {
+    pub fn move_bones(&mut self, transforms: &[Isometry3<f64>], x: &mut [Vector3<f64>]) -> usize {
+        if self.settings.carry && self.transforms.len() == transforms.len() && self.carry.len() == x.len() {
+            self.carry.carry(&self.transforms, transforms, x);
+        }
         self.posed = self
             .sheath_paths
             .iter()

@@ -129,7 +129,7 @@ pub fn simulate_scan(
         let q = Pose::lerp(&Pose::default(), &pose.pose, f as f64 / frames as f64);
         body.problem.set_strains(&field.body_strains(&q)).map_err(problem)?;
         skeleton.set_pose(&q);
-        body.move_bones(skeleton.transforms(), &x);
+        body.move_bones(skeleton.transforms(), &mut x);
         let report = body.solve(&mut solver, &mut x).map_err(|source| ScanError::Solver {
             pose: pose.name.clone(),
             source,

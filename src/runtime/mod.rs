@@ -501,7 +501,8 @@ impl Runtime {
             .map_err(|source| RuntimeError::Strains { frame, source })?;
         let strain_seconds = lap(&mut since);
 
-        // 4. attachment targets follow the bones, tendons re-seat in their sheaths
+        // 4. the tissue is carried with the bones (warm start), attachment targets
+        //    follow them, tendons re-seat in their sheaths
         body.move_bones(skeleton.transforms(), x);
         let bone_seconds = lap(&mut since);
 

@@ -65,6 +65,12 @@ pub struct NewtonSettings {
     /// decides is the one before the step just taken (one step of lag).
     /// 0 disables. Default 1e-2.
     pub exact_hessian_below: f64,
+    /// After the exact Hessian was found indefinite at residual $r$, it is
+    /// tried again below $r$ times this (0: never again in this solve).
+    /// Default 0.1: near folding tissue the exact Hessian is indefinite until
+    /// close to the minimum, and the projected one converges only linearly
+    /// there (tens of steps per frame of the level-0 fist).
+    pub exact_hessian_retry: f64,
 }
 
 impl Default for NewtonSettings {
@@ -78,6 +84,7 @@ impl Default for NewtonSettings {
             ordering: FillOrdering::default(),
             factorization_threads: 1,
             exact_hessian_below: 1e-2,
+            exact_hessian_retry: 0.1,
         }
     }
 }
@@ -297,7 +304,10 @@ impl NewtonSolver {
         let f_ref = access.problem().force_scale();
         let mut report = NewtonReport::default();
         // exact Hessian first when the previous solve ended close to here
-        let mut exact_allowed = s.exact_hessian_below > 0.0;
+        let exact_allowed = s.exact_hessian_below > 0.0;
+        // the exact Hessian is tried below this residual; an indefinite one
+        // lowers it tenfold (closer to a stable minimum it is definite)
+        let mut exact_below = s.exact_hessian_below;
         let mut project = !(exact_allowed && self.last_exact);
         let mut energy = self.assemble(access.problem(), x, project, &mut report)?;
         loop {
@@ -324,7 +334,7 @@ impl NewtonSolver {
                 // the exact Hessian is indefinite here: project from now on
                 report.seconds.factorization += t.elapsed().as_secs_f64();
                 report.exact_hessian_rejections += 1;
-                exact_allowed = false;
+                exact_below = exact_below.min(report.residual) * s.exact_hessian_retry;
                 project = true;
                 energy = self.assemble(access.problem(), x, project, &mut report)?;
             }
@@ -369,7 +379,7 @@ impl NewtonSolver {
                     // an exact step that needed backtracking: its quadratic model is not
                     // trustworthy here, so project on the next step (and retry exact later)
                     let exact_backtracked = !project && alpha < 1.0;
-                    project = !(exact_allowed && !exact_backtracked && report.residual < s.exact_hessian_below);
+                    project = !(exact_allowed && !exact_backtracked && report.residual < exact_below);
                     energy = self.assemble(access.problem(), x, project, &mut report)?;
                 }
                 None => {
