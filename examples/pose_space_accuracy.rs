@@ -1,0 +1,217 @@
+//! The accuracy harness of the pose space (issue 5): at the held-out
+//! validation poses, how far the runtime's organ surfaces lie from the
+//! ground-truth scans, for log-Euclidean and linear interpolation of the
+//! per-pose strains, and for the ground truth itself evaluated on the runtime
+//! mesh (what is left is the level of detail's error).
+//!
+//! For every validation pose ([`validation_poses`]) it simulates the scan on
+//! the finer level of detail ([`simulate_scan`] with the hidden
+//! [`GroundTruthField`]), then drives the runtime model (`assets/hand`, or
+//! `--lod L` generated) from the neutral pose to that pose along the same
+//! path with each strain source, and prints per pose and source the
+//! symmetric surface error ([`handsim::groundtruth::distance`]) of the skin
+//! (the envelope's surface more than 1 mm from the bones at rest),
+//! of the muscles and of the tendons (mean and max, mm), the Newton
+//! iterations and the median step time, then the means over the poses. The
+//! first row compares the two levels' rest surfaces (the meshing floor).
+//!
+//! Run: `cargo run --release --example pose_space_accuracy [-- OPTIONS]`
+//! (about ten minutes on 2 cores): `--scan-lod L` (default 1), `--frames N`
+//! (default 6), `--poses a,b` (default all), `--examples` (the example poses
+//! instead: the runtime must reproduce them), `--csv FILE` (every organ's
+//! errors).
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Parser;
+use handsim::groundtruth::{
+    GroundTruthField, GroundTruthSettings, OrganError, ScanSettings, ScannedOrgan, example_poses, organ_errors,
+    rest_surfaces, runtime_surfaces, simulate_scan, skin_only, validation_poses,
+};
+use handsim::model::HandModel;
+use handsim::posespace::{Blend, HandPoseSpace, HandPoseSpaceSettings, InterpolationSettings, StrainSource};
+use handsim::procedural::organs::OrganKind;
+use handsim::runtime::RuntimeSettings;
+
+#[derive(Parser)]
+#[command(about = "Runtime surfaces against the ground-truth scans at the held-out poses")]
+struct Args {
+    /// Level of detail of the scans.
+    #[arg(long, default_value_t = 1)]
+    scan_lod: u8,
+    /// Runtime hand asset folder.
+    #[arg(long, default_value = "assets/hand", conflicts_with = "lod")]
+    model: PathBuf,
+    /// Generate the runtime model at this level of detail instead.
+    #[arg(long)]
+    lod: Option<u8>,
+    /// Frames from the neutral pose to each pose (scan and runtime).
+    #[arg(long, default_value_t = 6)]
+    frames: usize,
+    /// Comma-separated pose names (default: all).
+    #[arg(long, value_delimiter = ',')]
+    poses: Vec<String>,
+    /// Measure at the example poses instead of the validation poses.
+    #[arg(long)]
+    examples: bool,
+    /// Write every organ's errors to this CSV file.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+}
+
+/// Mean of the means and max of the maxima over the organs of a kind, mm.
+fn summarize(errors: &[OrganError], kinds: &[(String, OrganKind)], kind: OrganKind) -> (f64, f64) {
+    let of_kind: Vec<&OrganError> = errors
+        .iter()
+        .filter(|e| kinds.iter().any(|(n, k)| *n == e.name && *k == kind))
+        .collect();
+    let n = of_kind.len().max(1) as f64;
+    (
+        1e3 * of_kind.iter().map(|e| e.error.mean).sum::<f64>() / n,
+        1e3 * of_kind.iter().map(|e| e.error.max).fold(0.0, f64::max),
+    )
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s.get(s.len() / 2).copied().unwrap_or(0.0)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args = Args::parse();
+    let t = Instant::now();
+    let model = match args.lod {
+        Some(l) => HandModel::generate_with_pose_space(l)?,
+        None => HandModel::load(&args.model)?,
+    };
+    let fine = HandModel::generate(args.scan_lod)?;
+    let gt_settings = GroundTruthSettings::default();
+    let fine_field = GroundTruthField::new(&fine, &gt_settings)?;
+    let runtime_tets: usize = model.organs.iter().map(|o| o.mesh.n_tets()).sum();
+    let fine_tets: usize = fine.organs.iter().map(|o| o.mesh.n_tets()).sum();
+    println!(
+        "runtime model: {runtime_tets} tets; scans: level {} ({fine_tets} tets); {} frames from neutral; set up in {:.1} s",
+        args.scan_lod,
+        args.frames,
+        t.elapsed().as_secs_f64()
+    );
+    let kinds: Vec<(String, OrganKind)> = model.organs.iter().map(|o| (o.name.clone(), o.kind)).collect();
+    // the skin: the envelope's surface away from the bones
+    let skin_margin = 1e-3;
+    let poses: Vec<_> = if args.examples { example_poses() } else { validation_poses() }
+        .into_iter()
+        .filter(|p| args.poses.is_empty() || args.poses.contains(&p.name))
+        .collect();
+    if poses.is_empty() {
+        return Err(format!("no pose named {:?}", args.poses).into());
+    }
+    let settings = RuntimeSettings::default();
+    let scan_settings = ScanSettings {
+        frames: args.frames,
+        ..Default::default()
+    };
+    let pose_space = |blend| -> Result<Box<dyn StrainSource>, Box<dyn std::error::Error>> {
+        let s = HandPoseSpaceSettings {
+            interpolation: InterpolationSettings {
+                blend,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        Ok(Box::new(HandPoseSpace::new(&model, &s)?))
+    };
+    let mut csv = match &args.csv {
+        Some(p) => {
+            let mut f = std::io::BufWriter::new(std::fs::File::create(p)?);
+            writeln!(f, "pose,source,organ,kind,mean_mm,max_mm")?;
+            Some(f)
+        }
+        None => None,
+    };
+    println!(
+        "{:18} {:14} {:>17} {:>17} {:>17} {:>6} {:>9} {:>5}",
+        "pose", "strains", "skin mean/max mm", "muscle mean/max", "tendon mean/max", "its", "median ms", "inv"
+    );
+    let row = |pose: &str, source: &str, errors: &[OrganError], its: usize, ms: f64, inverted: usize| {
+        let (s, m, t) = (
+            summarize(errors, &kinds, OrganKind::Envelope),
+            summarize(errors, &kinds, OrganKind::Muscle),
+            summarize(errors, &kinds, OrganKind::Tendon),
+        );
+        println!(
+            "{pose:18} {source:14} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {its:>6} {ms:>9.0} {inverted:>5}",
+            s.0, s.1, m.0, m.1, t.0, t.1
+        );
+        (s, m, t)
+    };
+    let (mut rest_model, mut rest_fine) = (rest_surfaces(&model), rest_surfaces(&fine));
+    skin_only(&mut rest_model, &model, skin_margin);
+    skin_only(&mut rest_fine, &fine, skin_margin);
+    let rest = organ_errors(&rest_model, &rest_fine);
+    row("(rest, meshing)", "-", &rest, 0, 0.0, 0);
+    let sources = ["log-Euclidean", "linear", "ground truth"];
+    // per source: sums of skin mean, max of skin max
+    let mut totals = vec![(0.0, 0.0f64, 0.0, 0.0f64); sources.len()];
+    for pose in &poses {
+        let (mut scan, report) = simulate_scan(&fine, &fine_field, pose, &scan_settings)?;
+        skin_only(&mut scan, &fine, skin_margin);
+        if !report.converged || report.inverted_tets > 0 {
+            println!(
+                "  warning: the scan of {} did not converge cleanly (residual {:.2e} N, {} inverted tets)",
+                pose.name, report.residual_inf, report.inverted_tets
+            );
+        }
+        for (i, name) in sources.iter().enumerate() {
+            let source: Box<dyn StrainSource> = match i {
+                0 => pose_space(Blend::LogEuclidean)?,
+                1 => pose_space(Blend::Linear)?,
+                _ => Box::new(GroundTruthField::new(&model, &gt_settings)?),
+            };
+            let (mut surfaces, run): (Vec<ScannedOrgan>, _) =
+                runtime_surfaces(&model, source, pose, args.frames, &settings)?;
+            skin_only(&mut surfaces, &model, skin_margin);
+            let errors = organ_errors(&surfaces, &scan);
+            let (skin, muscle, _) = row(
+                &pose.name,
+                name,
+                &errors,
+                run.newton_iterations,
+                1e3 * median(&run.step_seconds),
+                run.inverted_tets,
+            );
+            totals[i].0 += skin.0;
+            totals[i].1 = totals[i].1.max(skin.1);
+            totals[i].2 += muscle.0;
+            totals[i].3 = totals[i].3.max(muscle.1);
+            if let Some(f) = csv.as_mut() {
+                for e in &errors {
+                    let kind = kinds.iter().find(|(n, _)| *n == e.name).map(|(_, k)| *k);
+                    writeln!(
+                        f,
+                        "{},{name},{},{kind:?},{:.4},{:.4}",
+                        pose.name,
+                        e.name,
+                        1e3 * e.error.mean,
+                        1e3 * e.error.max
+                    )?;
+                }
+            }
+        }
+    }
+    println!("over {} poses (mean of the skin means, max of the skin maxima; same for the muscles):", poses.len());
+    for (name, t) in sources.iter().zip(&totals) {
+        let n = poses.len() as f64;
+        println!(
+            "  {name:14} skin mean {:.3} mm, max {:.3} mm; muscles mean {:.3} mm, max {:.3} mm",
+            t.0 / n,
+            t.1,
+            t.2 / n,
+            t.3
+        );
+    }
+    println!("total {:.0} s", t.elapsed().as_secs_f64());
+    Ok(())
+}

@@ -1,0 +1,139 @@
+//! Accuracy against the synthetic scans: how far the runtime's organ
+//! surfaces at a pose lie from the ground-truth scan of that pose (issue 5's
+//! accuracy harness, `examples/pose_space_accuracy.rs`).
+//!
+//! [`runtime_surfaces`] drives a [`Runtime`] from the neutral pose to the pose
+//! along the same path as [`super::simulate_scan`] (frame $f$ of $n$ at
+//! $\tfrac{f}{n} q$), with any [`StrainSource`]: the model's pose space
+//! (log-Euclidean or linear), or the ground truth itself evaluated on the
+//! runtime's mesh (which isolates the level of detail's share of the error).
+//! [`organ_errors`] compares two sets of organ surfaces by name with the
+//! symmetric [`surface_error`]; [`skin_only`] keeps of the fat/skin
+//! envelope only its outer surface, the skin.
+
+use super::distance::{SurfaceError, surface_error};
+use super::scans::ScannedOrgan;
+use crate::mesher::sdf::Sdf;
+use crate::model::{HandModel, TriSurface};
+use crate::procedural::organs::{OrganKind, bone_sdf};
+use crate::posespace::StrainSource;
+use crate::runtime::{Runtime, RuntimeError, RuntimeSettings};
+use crate::skeleton::{NamedPose, Pose};
+
+/// What driving the runtime to a pose did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RuntimeRun {
+    /// Newton iterations over all frames.
+    pub newton_iterations: usize,
+    /// Whether every frame converged.
+    pub converged: bool,
+    /// Step wall times, s (one per frame).
+    pub step_seconds: Vec<f64>,
+    /// Inverted tets at the end.
+    pub inverted_tets: usize,
+    /// Strains clamped by the source, summed over the frames.
+    pub clamped_strains: usize,
+}
+
+/// One organ's error against its scan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OrganError {
+    /// Organ name.
+    pub name: String,
+    /// Symmetric surface error, m.
+    pub error: SurfaceError,
+}
+
+/// Runs `model` with `source` from the neutral pose to `pose` in `frames`
+/// frames and returns every organ's surface there.
+pub fn runtime_surfaces(
+    model: &HandModel,
+    source: Box<dyn StrainSource>,
+    pose: &NamedPose,
+    frames: usize,
+    settings: &RuntimeSettings,
+) -> Result<(Vec<ScannedOrgan>, RuntimeRun), RuntimeError> {
+    let mut runtime = Runtime::new(model.clone(), settings.clone())?;
+    runtime.set_strain_source(source);
+    let frames = frames.max(1);
+    let mut run = RuntimeRun {
+        converged: true,
+        ..Default::default()
+    };
+    for f in 1..=frames {
+        runtime.set_pose(Pose::lerp(&Pose::default(), &pose.pose, f as f64 / frames as f64));
+        let frame = runtime.step()?;
+        let s = frame.stats();
+        run.newton_iterations += s.newton_iterations;
+        run.converged &= s.converged;
+        run.step_seconds.push(s.seconds.total);
+        run.inverted_tets = s.inverted_tets;
+        run.clamped_strains += s.clamped_strains;
+    }
+    let x = runtime.positions();
+    let organs = model
+        .organs
+        .iter()
+        .zip(&runtime.body().organs)
+        .map(|(o, slice)| ScannedOrgan {
+            name: o.name.clone(),
+            surface: crate::model::hand::compact_surface(&x[slice.vertices.clone()], &o.surface),
+        })
+        .collect();
+    Ok((organs, run))
+}
+
+/// The error of every organ of `simulated` that `scan` also has (matched by
+/// name, in `simulated`'s order).
+pub fn organ_errors(simulated: &[ScannedOrgan], scan: &[ScannedOrgan]) -> Vec<OrganError> {
+    simulated
+        .iter()
+        .filter_map(|o| {
+            let s = scan.iter().find(|s| s.name == o.name)?;
+            Some(OrganError {
+                name: o.name.clone(),
+                error: surface_error(&o.surface, &s.surface),
+            })
+        })
+        .collect()
+}
+
+/// Replaces the envelope's surface in `organs` (surfaces of `model`'s organs,
+/// in its order, as [`runtime_surfaces`] and [`super::simulate_scan`] give
+/// them) by its skin: the triangles whose vertices all lie farther than
+/// `margin` from every bone at rest. The rest are the walls of the bones'
+/// holes, which a scan of the skin does not see.
+pub fn skin_only(organs: &mut [ScannedOrgan], model: &HandModel, margin: f64) {
+    let rest = model.skeleton.forward_kinematics(&Pose::default());
+    let bones: Vec<_> = model
+        .skeleton
+        .bones
+        .iter()
+        .map(|b| bone_sdf(b, &rest[b.id.0 as usize]))
+        .collect();
+    for (organ, out) in model.organs.iter().zip(organs.iter_mut()) {
+        if organ.kind != OrganKind::Envelope {
+            continue;
+        }
+        let at_rest = crate::model::hand::compact_surface(&organ.mesh.vertices, &organ.surface);
+        let skin: Vec<bool> = at_rest
+            .vertices
+            .iter()
+            .map(|p| bones.iter().all(|b| b.distance(p) > margin))
+            .collect();
+        let mut index = vec![u32::MAX; skin.len()];
+        let mut vertices = Vec::new();
+        let mut triangles = Vec::new();
+        for t in at_rest.triangles.iter().filter(|t| t.iter().all(|&v| skin[v as usize])) {
+            triangles.push(t.map(|v| {
+                let v = v as usize;
+                if index[v] == u32::MAX {
+                    index[v] = vertices.len() as u32;
+                    vertices.push(out.surface.vertices[v]);
+                }
+                index[v]
+            }));
+        }
+        out.surface = TriSurface { vertices, triangles };
+    }
+}
