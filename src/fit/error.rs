@@ -159,3 +159,48 @@ pub enum BbwError {
     #[error("biharmonic solve: {0}")]
     Solve(#[from] LinearSolveError),
 }
+
+/// Why a contraction fit (the seed's Eq. 1 / Eq. 2) could not run.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum ContractionError {
+    /// An input has the wrong length.
+    #[error("expected {expected} {what}, got {got}")]
+    Count {
+        /// What was given.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Length given.
+        got: usize,
+    },
+    /// The quasistatic problem rejected the strains or the attachments.
+    #[error("problem: {0}")]
+    Problem(#[from] crate::solver::ProblemError),
+    /// An attachment cannot enter the Hessian pattern.
+    #[error("pattern: {0}")]
+    Pattern(#[from] crate::solver::PatternError),
+    /// The symbolic Cholesky analysis failed.
+    #[error("symbolic Cholesky analysis failed: {0}")]
+    Symbolic(String),
+    /// Even the largest diagonal shift did not make the Hessian factorizable.
+    #[error("Cholesky factorization failed at (permuted) pivot {index} after {retries} diagonal shifts")]
+    Factorization {
+        /// Permuted index of the failing pivot.
+        index: usize,
+        /// Shifts tried.
+        retries: usize,
+    },
+    /// The starting contraction lies outside the bounds.
+    #[error("the starting contraction {value} lies outside the bounds [{min}, {max}]")]
+    StartOutOfBounds {
+        /// The starting value.
+        value: f64,
+        /// Lower bound.
+        min: f64,
+        /// Upper bound.
+        max: f64,
+    },
+    /// The objective or its gradient became NaN or infinite.
+    #[error("non-finite {0} during the fit")]
+    NonFinite(&'static str),
+}

@@ -24,14 +24,25 @@
 
 pub mod active_set;
 pub mod bbw;
+pub mod contraction;
+pub mod contraction_objective;
+pub mod contraction_step;
+pub mod contraction_tet;
 pub mod dirichlet;
 pub mod error;
 pub mod fiber;
 pub mod handles;
+pub mod muscle_pose;
 pub mod operators;
 
 pub use active_set::{ActiveSetReport, ActiveSetSettings};
 pub use bbw::{BbwReport, BbwSettings, Biharmonic, ContractionBasis, bounded_biharmonic_weights};
-pub use error::{BbwError, FiberError, HandleError, LinearSolveError, RegionRole};
+pub use contraction::{
+    ContractionFit, ContractionProblem, ContractionReport, ContractionSeconds, ContractionSettings,
+    contraction_objective, fit_contraction, fit_contraction_per_tet,
+};
+pub use contraction_objective::{ContractionObjective, ContractionSpace, ObjectiveParts, tet_laplacian};
+pub use error::{BbwError, ContractionError, FiberError, HandleError, LinearSolveError, RegionRole};
 pub use fiber::{EmptyRegion, FiberField, FiberReport, FiberSettings, fiber_field, organ_fiber_field, region_vertices};
 pub use handles::{DEFAULT_HANDLES, automatic_handles, check_handles};
+pub use muscle_pose::{MusclePose, MusclePoseSettings, muscle_pose};

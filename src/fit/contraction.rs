@@ -1,0 +1,394 @@
+//! The initial guess of a muscle in an example pose (the seed's
+//! supplementary §1, Eq. 1 and Eq. 2; SPEC §4.3): the contraction that,
+//! at its static equilibrium, lets the muscle reach the bones.
+//!
+//! With the contraction strain $F_{p,t} = R_t\,\mathrm{diag}(a_t,1,1)\,R_t^T$ of
+//! each tet ([`super::fiber`]), the seed minimizes over the contraction and the
+//! vertex positions $x$
+//! $$\text{Eq. 1:}\quad \min_{a, x}\; \|L a\|^2 + c_1 E_{el}(a, x) + c_2 E_{att}(x),\qquad
+//! \text{Eq. 2:}\quad \min_{\hat a, x}\; \|L U \hat a\|^2 + c_1 E_{el}(U\hat a, x) + c_2 E_{att}(x),$$
+//! where $E_{el} = \sum_t V_t \det F_{p,t}\, \psi(F_t F_{p,t}^{-1})$ is the stable
+//! neo-Hookean energy under the neutral rest shape, $E_{att}$ the
+//! zero-rest-length springs from the muscle's origin and insertion vertices to
+//! where the bones carry them in the pose, and $U$ the bounded biharmonic
+//! basis of a few handle tets ([`super::bbw`]). Here $c_1 = 1$ (energies in
+//! J), $c_2$ is in the springs' stiffnesses (N/m, [`super::muscle_pose`]), and
+//! the smoothness term is $w\|La\|^2$ with $L$ the face-adjacency graph
+//! Laplacian of the tets and $w = $ [`ContractionSettings::smoothness`]
+//! $\cdot\,\mu \bar V$ (J; $\bar V$ the mean tet volume) — see
+//! [`super::contraction_objective`] for the objective and its derivatives.
+//!
+//! **Newton's method on the joint unknowns** $(p, x)$, $p = \hat a$ (Eq. 2) or
+//! $p = a$ (Eq. 1), from $p = 1$ (no contraction) and the given positions. Each
+//! iteration assembles the gradient and the coupled Hessian — the $x$–$x$ block
+//! per tet projected to PSD as the runtime solver does, the $x$–$p$ and $p$–$p$
+//! blocks from the derivatives of the elastic energy in the contraction
+//! ([`super::contraction_tet`]) — and solves for the step with a matrix kept
+//! positive definite ([`super::contraction_step`]: a Schur complement onto the
+//! few handles for Eq. 2, one sparse factorization of the whole system for
+//! Eq. 1). Below a residual of [`ContractionSettings::exact_hessian_below`] it
+//! tries the exact $x$–$x$ block, for quadratic convergence, and falls back to
+//! the projected one when the exact system is not definite or its step needs
+//! backtracking (as [`crate::solver::NewtonSolver`] does).
+//!
+//! **Line search and $a > 0$.** The step is backtracked (halving) until the
+//! Armijo condition holds. The contraction stays linear in $p$ ($a = U\hat a$,
+//! as in the seed) and is kept inside
+//! [`ContractionSettings::contraction_bounds`] by the line search: a trial
+//! with any $a_t$ outside is rejected and the step shortened (counted,
+//! [`ContractionReport::bound_cuts`]). Since $E_{el} \to \infty$ as $a_t \to 0^+$,
+//! the minimizer never sits at the lower bound; the bounds only keep trials
+//! away from the singularity. With $U \ge 0$ and rows summing to one, $a$ lies
+//! between the smallest and the largest $\hat a_j$.
+//!
+//! **Convergence** when both relative residuals are at most
+//! [`ContractionSettings::tolerance`]: $\|\nabla_x J\|_\infty / f_{ref}$ with the
+//! runtime solver's force scale $f_{ref} = \overline{\mu V_t^{2/3}}$, and
+//! $\max_j |\partial J/\partial p_j| / (\mu \sum_t U_{tj} V_t)$, the energy change
+//! per unit contraction relative to the muscle volume the parameter governs.
+//!
+//! # References
+//! - Zheng, M., Wang, B., Huang, J., Barbič, J. (2022). Simulation of hand anatomy using medical imaging. ACM TOG 41(6), supplementary material §1.
+//! - Saito, S., Zhou, Z., Kavan, L. (2015). Computational bodybuilding: anatomically-based modeling of human bodies. ACM TOG 34(4).
+//! - Wang, B., Matcuk, G., Barbič, J. (2021). Modeling of personalized anatomy using plastic strains. ACM TOG 40(2).
+//! - Nocedal, J., Wright, S. (2006). Numerical Optimization, 2nd ed., §3.1 (backtracking), §3.4 (modified Newton), §16.2 (Schur complement).
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+
+use super::bbw::ContractionBasis;
+use super::contraction_objective::{ContractionObjective, ContractionSpace, ObjectiveParts, dot};
+use super::contraction_step::StepSolver;
+use super::error::ContractionError;
+use super::fiber::FiberField;
+use crate::fem::{AttachmentSet, Material, Tet4Mesh};
+use crate::solver::FillOrdering;
+
+/// Settings of the contraction fit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContractionSettings {
+    /// Smoothness weight $w$ as a multiple of $\mu \bar V$ (dimensionless). Default 1.
+    pub smoothness: f64,
+    /// Stop when both relative residuals (module docs) fall to this. Default 1e-6.
+    pub tolerance: f64,
+    /// Iteration cap. Default 100.
+    pub max_iterations: usize,
+    /// Armijo sufficient-decrease constant. Default 1e-4.
+    pub armijo: f64,
+    /// Step shrink factor per backtrack. Default 0.5.
+    pub backtrack: f64,
+    /// Backtracks before the line search counts as stalled. Default 40.
+    pub max_backtracks: usize,
+    /// Bounds on every tet's contraction $a_t$ along a line search
+    /// (dimensionless). Default (0.1, 10).
+    pub contraction_bounds: (f64, f64),
+    /// Starting contraction of every parameter (dimensionless). Default 1 (rest).
+    pub initial_contraction: f64,
+    /// Below this residual, try the exact $x$–$x$ block (0 disables). Default 1e-2.
+    pub exact_hessian_below: f64,
+    /// Fill-reducing ordering of the $x$–$x$ block. Default [`FillOrdering::Amd`].
+    pub ordering: FillOrdering,
+}
+
+impl Default for ContractionSettings {
+    fn default() -> Self {
+        Self {
+            smoothness: 1.0,
+            tolerance: 1e-6,
+            max_iterations: 100,
+            armijo: 1e-4,
+            backtrack: 0.5,
+            max_backtracks: 40,
+            contraction_bounds: (0.1, 10.0),
+            initial_contraction: 1.0,
+            exact_hessian_below: 1e-2,
+            ordering: FillOrdering::Amd,
+        }
+    }
+}
+
+/// Wall-clock seconds of each stage of a fit.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContractionSeconds {
+    /// Setup: the objective, the pattern, the symbolic analyses.
+    pub setup: f64,
+    /// Gradient and Hessian assembly.
+    pub assembly: f64,
+    /// Factorizations and solves of the Newton direction.
+    pub direction: f64,
+    /// Objective evaluations of the line search.
+    pub line_search: f64,
+    /// Whole fit.
+    pub total: f64,
+}
+
+/// What one contraction fit did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ContractionReport {
+    /// Newton steps taken.
+    pub iterations: usize,
+    /// Whether the tolerance was reached.
+    pub converged: bool,
+    /// Final $\|\nabla_x J\|_\infty / f_{ref}$.
+    pub residual_x: f64,
+    /// Final $\max_j |\partial J / \partial p_j| / (\mu \sum_t U_{tj} V_t)$.
+    pub residual_p: f64,
+    /// Final $\|\nabla_x J\|_\infty$, N.
+    pub gradient_x_inf: f64,
+    /// Final $\|\nabla_p J\|_\infty$, J.
+    pub gradient_p_inf: f64,
+    /// The larger relative residual before each step and at the end.
+    pub residual_history: Vec<f64>,
+    /// Final terms of the objective, J.
+    pub objective: ObjectiveParts,
+    /// Largest distance of an attached point from its target, m.
+    pub attachment_residual_max: f64,
+    /// Root-mean-square distance of the attached points from their targets, m.
+    pub attachment_residual_rms: f64,
+    /// Smallest and largest tet contraction $a_t$.
+    pub contraction_range: (f64, f64),
+    /// Tets with $\det F \le 0$ at the end.
+    pub inverted_tets: usize,
+    /// Contraction parameters (handles, or tets).
+    pub n_params: usize,
+    /// Stored values of the Cholesky factor.
+    pub factor_nnz: usize,
+    /// Line-search trials rejected for leaving the contraction bounds.
+    pub bound_cuts: usize,
+    /// Line searches that found no acceptable step.
+    pub line_search_stalls: usize,
+    /// Factorizations that needed a diagonal shift (each retry counted).
+    pub regularizations: usize,
+    /// Steps whose Schur complement had to be made definite (Eq. 2).
+    pub schur_modifications: usize,
+    /// Newton directions that were not descent directions (replaced by a scaled gradient step).
+    pub non_descent_steps: usize,
+    /// Steps that used the exact $x$–$x$ block.
+    pub exact_hessian_steps: usize,
+    /// Exact systems found indefinite (then projected).
+    pub exact_hessian_rejections: usize,
+    /// Time split.
+    pub seconds: ContractionSeconds,
+}
+
+/// The result of a contraction fit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContractionFit {
+    /// (n_params) the contraction parameters: $\hat a$ per handle (Eq. 2) or $a$ per tet (Eq. 1).
+    pub params: Vec<f64>,
+    /// (n_tets) the contraction $a_t$ of every tet.
+    pub contraction: Vec<f64>,
+    /// (n_vertices) the equilibrium positions, m: the initial guess of the muscle in the pose.
+    pub positions: Vec<Vector3<f64>>,
+    /// What the fit did.
+    pub report: ContractionReport,
+}
+
+/// One muscle in one pose: what both equations share.
+#[derive(Clone, Copy, Debug)]
+pub struct ContractionProblem<'a> {
+    /// Neutral rest mesh.
+    pub mesh: &'a Tet4Mesh,
+    /// The muscle's material.
+    pub material: Material,
+    /// Its fiber field (frames of the contraction strain).
+    pub fiber: &'a FiberField,
+    /// Springs from its attachment vertices to their targets in the pose.
+    pub attachments: &'a AttachmentSet,
+}
+
+/// Eq. 2: the contraction in the subspace of `basis` ($a = U\hat a$), from
+/// the positions `initial` (m).
+pub fn fit_contraction(
+    problem: &ContractionProblem<'_>,
+    basis: &ContractionBasis,
+    initial: &[Vector3<f64>],
+    settings: &ContractionSettings,
+) -> Result<ContractionFit, ContractionError> {
+    fit(problem, ContractionSpace::Subspace(basis.tet_weights.clone()), initial, settings)
+}
+
+/// Eq. 1: one contraction per tet, from the positions `initial` (m).
+pub fn fit_contraction_per_tet(
+    problem: &ContractionProblem<'_>,
+    initial: &[Vector3<f64>],
+    settings: &ContractionSettings,
+) -> Result<ContractionFit, ContractionError> {
+    fit(problem, ContractionSpace::PerTet, initial, settings)
+}
+
+/// The objective of `problem` in `space` with the settings' smoothness weight.
+pub fn contraction_objective(
+    problem: &ContractionProblem<'_>,
+    space: ContractionSpace,
+    settings: &ContractionSettings,
+) -> Result<ContractionObjective, ContractionError> {
+    let mesh = problem.mesh;
+    let mean_volume = mesh.total_volume() / mesh.n_tets().max(1) as f64;
+    let weight = settings.smoothness * problem.material.lame.mu * mean_volume;
+    ContractionObjective::new(
+        mesh,
+        problem.material,
+        &problem.fiber.fibers,
+        problem.attachments,
+        space,
+        weight,
+        settings.ordering,
+    )
+}
+
+fn fit(
+    problem: &ContractionProblem<'_>,
+    space: ContractionSpace,
+    initial: &[Vector3<f64>],
+    s: &ContractionSettings,
+) -> Result<ContractionFit, ContractionError> {
+    let start = Instant::now();
+    let n_vertices = problem.mesh.n_vertices();
+    if initial.len() != n_vertices {
+        return Err(ContractionError::Count {
+            what: "initial positions",
+            expected: n_vertices,
+            got: initial.len(),
+        });
+    }
+    let (a_min, a_max) = s.contraction_bounds;
+    if !(a_min..=a_max).contains(&s.initial_contraction) {
+        return Err(ContractionError::StartOutOfBounds {
+            value: s.initial_contraction,
+            min: a_min,
+            max: a_max,
+        });
+    }
+    let mut objective = contraction_objective(problem, space, s)?;
+    let mut solver = StepSolver::new(&objective)?;
+    let n_params = objective.n_params();
+    let mut report = ContractionReport {
+        n_params,
+        factor_nnz: solver.factor_nnz(),
+        ..ContractionReport::default()
+    };
+    report.seconds.setup = start.elapsed().as_secs_f64();
+    let f_ref = objective.problem().force_scale();
+    let mut p = vec![s.initial_contraction; n_params];
+    let mut x = initial.to_vec();
+    let (mut dx, mut dp) = (vec![Vector3::zeros(); n_vertices], vec![0.0; n_params]);
+    let mut exact_allowed = s.exact_hessian_below > 0.0;
+    let mut project = true;
+    let timed = |t: Instant, acc: &mut f64| *acc += t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    report.objective = objective.assemble(&p, &x, project)?;
+    timed(t, &mut report.seconds.assembly);
+    loop {
+        report.gradient_x_inf = objective.gradient_x().iter().fold(0.0, |m, g| m.max(g.amax()));
+        report.gradient_p_inf = objective.gradient_p().iter().fold(0.0, |m, g| m.max(g.abs()));
+        report.residual_x = report.gradient_x_inf / f_ref;
+        report.residual_p = objective
+            .gradient_p()
+            .iter()
+            .zip(&objective.param_scale)
+            .fold(0.0, |m, (g, d)| m.max(g.abs() / d));
+        let residual = report.residual_x.max(report.residual_p);
+        report.residual_history.push(residual);
+        if residual <= s.tolerance {
+            report.converged = true;
+            break;
+        }
+        if report.iterations >= s.max_iterations {
+            break;
+        }
+        // Newton direction
+        let t = Instant::now();
+        let info = match solver.direction(&objective, !project, &mut dx, &mut dp)? {
+            Some(info) => info,
+            None => {
+                report.exact_hessian_rejections += 1;
+                exact_allowed = false;
+                project = true;
+                let ta = Instant::now();
+                report.objective = objective.assemble(&p, &x, project)?;
+                timed(ta, &mut report.seconds.assembly);
+                solver
+                    .direction(&objective, false, &mut dx, &mut dp)?
+                    .expect("the projected system is made definite")
+            }
+        };
+        timed(t, &mut report.seconds.direction);
+        report.regularizations += info.regularizations;
+        report.schur_modifications += info.schur_modified as usize;
+        report.exact_hessian_steps += !project as usize;
+        let gx = objective.gradient_x();
+        let mut slope = gx.iter().zip(&dx).map(|(g, d)| g.dot(d)).sum::<f64>() + dot(objective.gradient_p(), &dp);
+        if !(slope < 0.0) {
+            // a scaled gradient step: springs of the largest stiffness, and the parameters' own scale
+            report.non_descent_steps += 1;
+            let k = objective.problem().attachments.attachments.iter().map(|a| a.stiffness).fold(f_ref, f64::max);
+            dx.iter_mut().zip(gx).for_each(|(d, g)| *d = -g / k);
+            dp.iter_mut()
+                .zip(objective.gradient_p().iter().zip(&objective.param_scale))
+                .for_each(|(d, (g, scale))| *d = -g / scale);
+            slope = gx.iter().zip(&dx).map(|(g, d)| g.dot(d)).sum::<f64>() + dot(objective.gradient_p(), &dp);
+        }
+        // line search
+        let t = Instant::now();
+        let energy = objective.energy(&p, &x).total();
+        let noise = 1e3 * f64::EPSILON * (energy.abs() + f_ref * 1e-3);
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for _ in 0..=s.max_backtracks {
+            let p_trial: Vec<f64> = p.iter().zip(&dp).map(|(p, d)| p + alpha * d).collect();
+            if objective.contraction(&p_trial).iter().any(|a| !(a_min..=a_max).contains(a)) {
+                report.bound_cuts += 1;
+                alpha *= s.backtrack;
+                continue;
+            }
+            let x_trial: Vec<Vector3<f64>> = x.iter().zip(&dx).map(|(x, d)| x + d * alpha).collect();
+            let full_at_noise = alpha == 1.0 && -slope <= noise;
+            let e = objective.energy(&p_trial, &x_trial).total();
+            if full_at_noise || (e.is_finite() && e <= energy + s.armijo * alpha * slope + noise) {
+                accepted = Some((alpha, p_trial, x_trial));
+                break;
+            }
+            alpha *= s.backtrack;
+        }
+        timed(t, &mut report.seconds.line_search);
+        report.iterations += 1;
+        let Some((alpha, p_new, x_new)) = accepted else {
+            report.line_search_stalls += 1;
+            break;
+        };
+        p = p_new;
+        x = x_new;
+        let exact_backtracked = !project && alpha < 1.0;
+        project = !(exact_allowed && !exact_backtracked && residual < s.exact_hessian_below);
+        let t = Instant::now();
+        report.objective = objective.assemble(&p, &x, project)?;
+        timed(t, &mut report.seconds.assembly);
+    }
+    let contraction = objective.contraction(&p);
+    finish_report(&mut report, &objective, &x, &contraction);
+    report.seconds.total = start.elapsed().as_secs_f64();
+    Ok(ContractionFit {
+        params: p,
+        contraction,
+        positions: x,
+        report,
+    })
+}
+
+/// Attachment residuals, contraction range and inverted tets at the end.
+fn finish_report(report: &mut ContractionReport, objective: &ContractionObjective, x: &[Vector3<f64>], a: &[f64]) {
+    let atts = &objective.problem().attachments.attachments;
+    let distances: Vec<f64> = atts.iter().map(|s| (s.point(x) - s.target).norm()).collect();
+    report.attachment_residual_max = distances.iter().fold(0.0, |m, &d| m.max(d));
+    report.attachment_residual_rms = if distances.is_empty() {
+        0.0
+    } else {
+        (distances.iter().map(|d| d * d).sum::<f64>() / distances.len() as f64).sqrt()
+    };
+    report.contraction_range = a
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| (lo.min(a), hi.max(a)));
+    report.inverted_tets = objective.problem().count_inverted(x);
+}
