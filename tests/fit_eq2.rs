@@ -4,7 +4,8 @@
 //! whole objective, in the subspace and per tet; the straight muscle whose
 //! insertions come 20 % closer, where the fit recovers the length ratio as
 //! the contraction and the muscle stays straight while with a = 1 it buckles;
-//! a fixed point at rest; and a shipped muscle in the fist.
+//! a box constraint that holds the contraction; a fixed point at rest; and a
+//! shipped muscle in the fist (quadratic convergence at the end).
 
 mod common;
 
@@ -287,10 +288,11 @@ fn straight_muscle_contracts_by_the_length_ratio_and_stays_straight() {
         let r = &fit.report;
         assert!(r.converged && r.inverted_tets == 0, "{name}: {r:?}");
         let (deflection, length) = centreline(&grid, &fit.positions);
-        // within 10 % of the length ratio (measured: within 1 %)
+        // every tet within 2 % of the length ratio (measured: within 1.8 % for
+        // Eq. 1 and 0.7 % for Eq. 2; the fibers bend slightly near the ends)
         let (lo, hi) = r.contraction_range;
         assert!(
-            (lo - ratio).abs() < 0.1 * ratio && (hi - ratio).abs() < 0.1 * ratio,
+            (lo - ratio).abs() < 0.02 * ratio && (hi - ratio).abs() < 0.02 * ratio,
             "{name}: contraction in [{lo}, {hi}], length ratio {ratio}"
         );
         assert!((length / scene.length - ratio).abs() < 0.01, "{name}: length {length}");
@@ -306,8 +308,29 @@ fn straight_muscle_contracts_by_the_length_ratio_and_stays_straight() {
     }
     assert_eq!(eq2.params.len(), 4);
     for a in &eq2.params {
-        assert!((a - ratio).abs() < 0.1 * ratio, "handle contraction {a}");
+        assert!((a - ratio).abs() < 0.01 * ratio, "handle contraction {a}");
     }
+}
+
+#[test]
+fn a_bound_holds_the_contraction_at_the_box() {
+    // the insertion 20 % closer, but the contraction may not go below 0.9
+    let muscle = small_muscle(1, 8, 3, 80.0, Vector3::new(0.0, 0.0, -0.012));
+    let settings = ContractionSettings {
+        contraction_bounds: (0.9, 10.0),
+        ..ContractionSettings::default()
+    };
+    let x = muscle.grid.mesh.vertices.clone();
+    let fit = fit_contraction(&muscle.problem(), &muscle.basis, &x, &settings).unwrap();
+    let r = &fit.report;
+    assert!(r.converged, "{r:?}");
+    assert_eq!(r.params_at_bounds, 3);
+    assert!(r.clamped_steps >= 1);
+    assert!(fit.params.iter().all(|&a| a == 0.9), "{:?}", fit.params);
+    // free: the contraction goes below the bound
+    let free = fit_contraction(&muscle.problem(), &muscle.basis, &x, &ContractionSettings::default()).unwrap();
+    assert!(free.report.converged && free.report.params_at_bounds == 0);
+    assert!(free.params.iter().all(|&a| a < 0.85), "{:?}", free.params);
 }
 
 #[test]
@@ -341,6 +364,9 @@ fn a_shipped_muscle_in_the_fist_converges_without_inverting() {
     assert!(r.converged, "{r:?}");
     assert_eq!(r.inverted_tets, 0);
     assert!(r.attachment_residual_max < 1e-3, "{r:?}");
+    // Newton's quadratic convergence at the end: the last step gains far more than the tolerance asks
+    let h = &r.residual_history;
+    assert!(h[h.len() - 1] < 1e-3 * h[h.len() - 2], "{h:?}");
     println!(
         "lumbrical_2 in the fist: {} iterations, {:.1} ms, â = {:?}, attachment residual {:.3} mm",
         r.iterations,

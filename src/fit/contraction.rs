@@ -31,15 +31,22 @@
 //! the projected one when the exact system is not definite or its step needs
 //! backtracking (as [`crate::solver::NewtonSolver`] does).
 //!
-//! **Line search and $a > 0$.** The step is backtracked (halving) until the
-//! Armijo condition holds. The contraction stays linear in $p$ ($a = U\hat a$,
-//! as in the seed) and is kept inside
-//! [`ContractionSettings::contraction_bounds`] by the line search: a trial
-//! with any $a_t$ outside is rejected and the step shortened (counted,
-//! [`ContractionReport::bound_cuts`]). Since $E_{el} \to \infty$ as $a_t \to 0^+$,
-//! the minimizer never sits at the lower bound; the bounds only keep trials
-//! away from the singularity. With $U \ge 0$ and rows summing to one, $a$ lies
-//! between the smallest and the largest $\hat a_j$.
+//! **Line search and $a > 0$.** The contraction stays linear in $p$
+//! ($a = U\hat a$, as in the seed), and $p$ is kept in the box
+//! [`ContractionSettings::contraction_bounds`] by bound-constrained projected
+//! Newton (Bertsekas 1982): a parameter at a bound whose gradient points out
+//! of the box is held there for the step (its row and column left out of the
+//! system), and the step is backtracked (halving) along the projection arc
+//! $p(\alpha) = \mathrm{clamp}(p + \alpha d_p)$, $x(\alpha) = x + \alpha d_x$ until
+//! the Armijo condition $J(\alpha) \le J + c\,(g_x^T \alpha d_x + g_p^T (p(\alpha) - p))$
+//! holds. Steps that the box clamped and the parameters left at a bound are
+//! counted ([`ContractionReport::clamped_steps`],
+//! [`ContractionReport::params_at_bounds`]). With $U \ge 0$ and rows summing to
+//! one (normalized bounded biharmonic weights) every $a_t$ lies between the
+//! smallest and the largest $\hat a_j$, so the box on $\hat a$ bounds $a$;
+//! and since $E_{el} \to \infty$ as $a_t \to 0^+$ (unless a tet collapses along
+//! its fiber) the minimizer stays off the lower bound — a parameter at a
+//! bound flags a pose the muscle cannot reach sensibly.
 //!
 //! **Convergence** when both relative residuals are at most
 //! [`ContractionSettings::tolerance`]: $\|\nabla_x J\|_\infty / f_{ref}$ with the
@@ -51,6 +58,7 @@
 //! - Zheng, M., Wang, B., Huang, J., Barbič, J. (2022). Simulation of hand anatomy using medical imaging. ACM TOG 41(6), supplementary material §1.
 //! - Saito, S., Zhou, Z., Kavan, L. (2015). Computational bodybuilding: anatomically-based modeling of human bodies. ACM TOG 34(4).
 //! - Wang, B., Matcuk, G., Barbič, J. (2021). Modeling of personalized anatomy using plastic strains. ACM TOG 40(2).
+//! - Bertsekas, D. (1982). Projected Newton methods for optimization problems with simple constraints. SIAM J. Control Optim. 20(2).
 //! - Nocedal, J., Wright, S. (2006). Numerical Optimization, 2nd ed., §3.1 (backtracking), §3.4 (modified Newton), §16.2 (Schur complement).
 
 use std::time::Instant;
@@ -80,12 +88,16 @@ pub struct ContractionSettings {
     pub backtrack: f64,
     /// Backtracks before the line search counts as stalled. Default 40.
     pub max_backtracks: usize,
-    /// Bounds on every tet's contraction $a_t$ along a line search
-    /// (dimensionless). Default (0.1, 10).
+    /// Bounds of the contraction parameters (the box of the projected
+    /// Newton; dimensionless). Default (0.1, 10).
     pub contraction_bounds: (f64, f64),
     /// Starting contraction of every parameter (dimensionless). Default 1 (rest).
     pub initial_contraction: f64,
-    /// Below this residual, try the exact $x$–$x$ block (0 disables). Default 1e-2.
+    /// Below this residual, try the exact $x$–$x$ block (0 disables); after
+    /// an exact system is found indefinite, only below a tenth of that
+    /// residual. Default 0.1 (measured on the hand's muscles: 1e-2 left long
+    /// linearly converging tails, 1 wasted factorizations far from the
+    /// solution).
     pub exact_hessian_below: f64,
     /// Fill-reducing ordering of the $x$–$x$ block. Default [`FillOrdering::Amd`].
     pub ordering: FillOrdering,
@@ -102,7 +114,7 @@ impl Default for ContractionSettings {
             max_backtracks: 40,
             contraction_bounds: (0.1, 10.0),
             initial_contraction: 1.0,
-            exact_hessian_below: 1e-2,
+            exact_hessian_below: 0.1,
             ordering: FillOrdering::Amd,
         }
     }
@@ -154,8 +166,10 @@ pub struct ContractionReport {
     pub n_params: usize,
     /// Stored values of the Cholesky factor.
     pub factor_nnz: usize,
-    /// Line-search trials rejected for leaving the contraction bounds.
-    pub bound_cuts: usize,
+    /// Accepted steps that the contraction bounds clamped.
+    pub clamped_steps: usize,
+    /// Parameters at a bound at the end.
+    pub params_at_bounds: usize,
     /// Line searches that found no acceptable step.
     pub line_search_stalls: usize,
     /// Factorizations that needed a diagonal shift (each retry counted).
@@ -274,21 +288,34 @@ fn fit(
     let mut p = vec![s.initial_contraction; n_params];
     let mut x = initial.to_vec();
     let (mut dx, mut dp) = (vec![Vector3::zeros(); n_vertices], vec![0.0; n_params]);
-    let mut exact_allowed = s.exact_hessian_below > 0.0;
+    // the exact x–x block is tried below `exact_below`; after a rejection, only
+    // once the residual has fallen tenfold below the rejected one
+    let mut exact_below = s.exact_hessian_below;
     let mut project = true;
     let timed = |t: Instant, acc: &mut f64| *acc += t.elapsed().as_secs_f64();
     let t = Instant::now();
     report.objective = objective.assemble(&p, &x, project)?;
     timed(t, &mut report.seconds.assembly);
     loop {
-        report.gradient_x_inf = objective.gradient_x().iter().fold(0.0, |m, g| m.max(g.amax()));
-        report.gradient_p_inf = objective.gradient_p().iter().fold(0.0, |m, g| m.max(g.abs()));
-        report.residual_x = report.gradient_x_inf / f_ref;
-        report.residual_p = objective
-            .gradient_p()
+        // parameters at a bound whose gradient points out of the box are held
+        let held: Vec<bool> = p
             .iter()
-            .zip(&objective.param_scale)
-            .fold(0.0, |m, (g, d)| m.max(g.abs() / d));
+            .zip(objective.gradient_p())
+            .map(|(&p, &g)| (p <= a_min && g > 0.0) || (p >= a_max && g < 0.0))
+            .collect();
+        report.gradient_x_inf = objective.gradient_x().iter().fold(0.0, |m, g| m.max(g.amax()));
+        report.residual_x = report.gradient_x_inf / f_ref;
+        let free_p = || {
+            objective
+                .gradient_p()
+                .iter()
+                .zip(&objective.param_scale)
+                .zip(&held)
+                .filter(|(_, h)| !**h)
+                .map(|(gd, _)| gd)
+        };
+        report.gradient_p_inf = free_p().fold(0.0, |m, (g, _)| m.max(g.abs()));
+        report.residual_p = free_p().fold(0.0, |m, (g, d)| m.max(g.abs() / d));
         let residual = report.residual_x.max(report.residual_p);
         report.residual_history.push(residual);
         if residual <= s.tolerance {
@@ -300,17 +327,17 @@ fn fit(
         }
         // Newton direction
         let t = Instant::now();
-        let info = match solver.direction(&objective, !project, &mut dx, &mut dp)? {
+        let info = match solver.direction(&objective, !project, &held, &mut dx, &mut dp)? {
             Some(info) => info,
             None => {
                 report.exact_hessian_rejections += 1;
-                exact_allowed = false;
+                exact_below = exact_below.min(0.1 * residual);
                 project = true;
                 let ta = Instant::now();
                 report.objective = objective.assemble(&p, &x, project)?;
                 timed(ta, &mut report.seconds.assembly);
                 solver
-                    .direction(&objective, false, &mut dx, &mut dp)?
+                    .direction(&objective, false, &held, &mut dx, &mut dp)?
                     .expect("the projected system is made definite")
             }
         };
@@ -319,34 +346,31 @@ fn fit(
         report.schur_modifications += info.schur_modified as usize;
         report.exact_hessian_steps += !project as usize;
         let gx = objective.gradient_x();
-        let mut slope = gx.iter().zip(&dx).map(|(g, d)| g.dot(d)).sum::<f64>() + dot(objective.gradient_p(), &dp);
+        let gp = objective.gradient_p();
+        let slope = gx.iter().zip(&dx).map(|(g, d)| g.dot(d)).sum::<f64>() + dot(gp, &dp);
         if !(slope < 0.0) {
             // a scaled gradient step: springs of the largest stiffness, and the parameters' own scale
             report.non_descent_steps += 1;
             let k = objective.problem().attachments.attachments.iter().map(|a| a.stiffness).fold(f_ref, f64::max);
             dx.iter_mut().zip(gx).for_each(|(d, g)| *d = -g / k);
-            dp.iter_mut()
-                .zip(objective.gradient_p().iter().zip(&objective.param_scale))
-                .for_each(|(d, (g, scale))| *d = -g / scale);
-            slope = gx.iter().zip(&dx).map(|(g, d)| g.dot(d)).sum::<f64>() + dot(objective.gradient_p(), &dp);
+            for (j, d) in dp.iter_mut().enumerate() {
+                *d = if held[j] { 0.0 } else { -gp[j] / objective.param_scale[j] };
+            }
         }
-        // line search
+        // backtracking along the projection arc p(α) = clamp(p + α d_p), x(α) = x + α d_x
         let t = Instant::now();
         let energy = objective.energy(&p, &x).total();
         let noise = 1e3 * f64::EPSILON * (energy.abs() + f_ref * 1e-3);
         let mut alpha = 1.0;
         let mut accepted = None;
         for _ in 0..=s.max_backtracks {
-            let p_trial: Vec<f64> = p.iter().zip(&dp).map(|(p, d)| p + alpha * d).collect();
-            if objective.contraction(&p_trial).iter().any(|a| !(a_min..=a_max).contains(a)) {
-                report.bound_cuts += 1;
-                alpha *= s.backtrack;
-                continue;
-            }
+            let p_trial: Vec<f64> = p.iter().zip(&dp).map(|(p, d)| (p + alpha * d).clamp(a_min, a_max)).collect();
             let x_trial: Vec<Vector3<f64>> = x.iter().zip(&dx).map(|(x, d)| x + d * alpha).collect();
-            let full_at_noise = alpha == 1.0 && -slope <= noise;
+            let change = alpha * gx.iter().zip(&dx).map(|(g, d)| g.dot(d)).sum::<f64>()
+                + gp.iter().zip(p_trial.iter().zip(&p)).map(|(g, (a, b))| g * (a - b)).sum::<f64>();
+            let full_at_noise = alpha == 1.0 && -change <= noise;
             let e = objective.energy(&p_trial, &x_trial).total();
-            if full_at_noise || (e.is_finite() && e <= energy + s.armijo * alpha * slope + noise) {
+            if full_at_noise || (e.is_finite() && e <= energy + s.armijo * change.min(0.0) + noise) {
                 accepted = Some((alpha, p_trial, x_trial));
                 break;
             }
@@ -358,14 +382,17 @@ fn fit(
             report.line_search_stalls += 1;
             break;
         };
+        let clamped = p_new.iter().zip(&p).zip(&dp).any(|((&n, &o), &d)| n != o + alpha * d);
+        report.clamped_steps += clamped as usize;
         p = p_new;
         x = x_new;
         let exact_backtracked = !project && alpha < 1.0;
-        project = !(exact_allowed && !exact_backtracked && residual < s.exact_hessian_below);
+        project = exact_backtracked || residual >= exact_below;
         let t = Instant::now();
         report.objective = objective.assemble(&p, &x, project)?;
         timed(t, &mut report.seconds.assembly);
     }
+    report.params_at_bounds = p.iter().filter(|&&p| p <= a_min || p >= a_max).count();
     let contraction = objective.contraction(&p);
     finish_report(&mut report, &objective, &x, &contraction);
     report.seconds.total = start.elapsed().as_secs_f64();

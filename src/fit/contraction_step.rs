@@ -20,9 +20,13 @@
 //! faer's AMD. Where the Cholesky meets a non-positive pivot, the contraction
 //! diagonal is raised by $\delta\,\mu V_t$ (and the $x$ diagonal by
 //! $10^{-4}\delta$ times its largest entry), $\delta = 10^{-6}, 10^{-5}, \dots$
-//! (a Levenberg–Marquardt damping of the contractions; each retry counted).
+//! (a Levenberg–Marquardt damping of the contractions; each retry counted);
+//! the next iteration starts at a tenth of the shift that worked.
 //! Raising it far enough always succeeds when $H_{xx}$ is definite, since then
 //! the Schur complement onto $x$ becomes definite.
+//!
+//! Parameters held at a bound ([`super::contraction`]) are left out: their
+//! rows and columns are replaced by the identity (scaled) and their step is 0.
 //!
 //! With the exact (unprojected) $H_{xx}$ neither fix is applied: an
 //! indefinite exact Hessian is reported (`None`) and the caller falls back to
@@ -83,18 +87,20 @@ impl StepSolver {
     }
 
     /// The Newton direction at the objective's last assembly into `dx`
-    /// (n_vertices) and `dp` (n_params); `exact`: the assembly was not
+    /// (n_vertices) and `dp` (n_params), with `dp` zero where `held`
+    /// (n_params: parameters held at a bound); `exact`: the assembly was not
     /// projected, and `None` says that the matrix is not definite.
     pub fn direction(
         &mut self,
         objective: &ContractionObjective,
         exact: bool,
+        held: &[bool],
         dx: &mut [Vector3<f64>],
         dp: &mut [f64],
     ) -> Result<Option<StepInfo>, ContractionError> {
         match self {
-            Self::Schur { cholesky } => schur_direction(cholesky, objective, exact, dx, dp),
-            Self::Joint(joint) => joint.direction(objective, exact, dx, dp),
+            Self::Schur { cholesky } => schur_direction(cholesky, objective, exact, held, dx, dp),
+            Self::Joint(joint) => joint.direction(objective, exact, held, dx, dp),
         }
     }
 }
@@ -103,6 +109,7 @@ fn schur_direction(
     cholesky: &mut SparseCholesky,
     obj: &ContractionObjective,
     exact: bool,
+    held: &[bool],
     dx: &mut [Vector3<f64>],
     dp: &mut [f64],
 ) -> Result<Option<StepInfo>, ContractionError> {
@@ -149,7 +156,14 @@ fn schur_direction(
     let y_g = DVector::from_vec(y_g);
     let mut s = obj.hessian_pp_dense() - b.transpose() * &y_b;
     s = (&s + s.transpose()) * 0.5;
-    let rhs = -(DVector::from_column_slice(obj.gradient_p()) - b.transpose() * &y_g);
+    let mut rhs = -(DVector::from_column_slice(obj.gradient_p()) - b.transpose() * &y_g);
+    // held parameters: d_p = 0 (their rows and columns replaced by the identity)
+    for j in (0..h).filter(|&j| held[j]) {
+        s.row_mut(j).fill(0.0);
+        s.column_mut(j).fill(0.0);
+        s[(j, j)] = 1.0;
+        rhs[j] = 0.0;
+    }
     let step = match s.clone().cholesky() {
         Some(c) => c.solve(&rhs),
         None if exact => return Ok(None),
@@ -188,8 +202,10 @@ pub(crate) struct JointSystem {
     xa: Vec<[u32; 12]>,
     /// (n_tets) position of the $a_t$ diagonal.
     aa: Vec<u32>,
-    /// Positions and values ($2 w G_{st}$, $s \le t$) of the smoothness entries.
-    gram: Vec<(u32, f64)>,
+    /// Positions, values ($2 w G_{st}$) and tets $(s, t)$, $s \le t$, of the smoothness entries.
+    gram: Vec<(u32, f64, u32, u32)>,
+    /// The shift of the last factorization ($\delta$; 0: none).
+    delta: f64,
     cholesky: SparseCholesky,
 }
 
@@ -217,7 +233,7 @@ impl JointSystem {
             for (&s, &value) in cols.iter().zip(vals) {
                 if (s as usize) <= t {
                     rows.push(((n3 + s as usize) as u32, Slot::Gram(gram.len())));
-                    gram.push((0, w2 * value));
+                    gram.push((0, w2 * value, s, t as u32));
                 }
             }
             rows.sort_by_key(|r| r.0);
@@ -247,21 +263,41 @@ impl JointSystem {
             xa,
             aa,
             gram,
+            delta: 0.0,
             cholesky,
         })
     }
 
-    fn fill(&mut self, obj: &ContractionObjective) {
+    /// The matrix with the $a$ diagonal raised by `delta` $\mu V_t$ and the $x$
+    /// diagonal by $10^{-4}$ `delta` times its largest entry; held contractions
+    /// decoupled (their row and column the diagonal $\mu V_t$ alone).
+    fn fill(&mut self, obj: &ContractionObjective, held: &[bool], delta: f64) {
         self.values[..self.nnz_x].copy_from_slice(obj.buffers.values());
         self.values[self.nnz_x..].fill(0.0);
-        for &(pos, value) in &self.gram {
-            self.values[pos as usize] += value;
+        for &(pos, value, s, t) in &self.gram {
+            if !(held[s as usize] || held[t as usize]) {
+                self.values[pos as usize] += value;
+            }
         }
         for (t, d) in obj.tets.iter().enumerate() {
+            if held[t] {
+                self.values[self.aa[t] as usize] = obj.param_scale[t];
+                continue;
+            }
             for (k, &pos) in self.xa[t].iter().enumerate() {
                 self.values[pos as usize] += d.hess_xa[k];
             }
-            self.values[self.aa[t] as usize] += d.hess_aa;
+            self.values[self.aa[t] as usize] += d.hess_aa + delta * obj.param_scale[t];
+        }
+        if delta > 0.0 {
+            let diagonal = &obj.pattern.diagonal;
+            let max_x = diagonal
+                .iter()
+                .map(|&d| self.values[d as usize].abs())
+                .fold(f64::MIN_POSITIVE, f64::max);
+            for &d in diagonal {
+                self.values[d as usize] += 1e-4 * delta * max_x;
+            }
         }
     }
 
@@ -269,45 +305,42 @@ impl JointSystem {
         &mut self,
         obj: &ContractionObjective,
         exact: bool,
+        held: &[bool],
         dx: &mut [Vector3<f64>],
         dp: &mut [f64],
     ) -> Result<Option<StepInfo>, ContractionError> {
         let mut info = StepInfo::default();
-        self.fill(obj);
-        let mut result = self.cholesky.factorize_upper(&self.col_ptr, &self.row_idx, &self.values);
-        if result.is_err() && exact {
-            return Ok(None);
+        // Levenberg–Marquardt-like: start a tenth below the last shift that worked
+        let mut delta = if exact || self.delta < 1e-5 { 0.0 } else { 0.1 * self.delta };
+        loop {
+            self.fill(obj, held, delta);
+            match self.cholesky.factorize_upper(&self.col_ptr, &self.row_idx, &self.values) {
+                Ok(()) => break,
+                Err(_) if exact => return Ok(None),
+                Err(index) if info.regularizations == MAX_RETRIES => {
+                    return Err(ContractionError::Factorization {
+                        index,
+                        retries: MAX_RETRIES,
+                    });
+                }
+                Err(_) => {
+                    info.regularizations += 1;
+                    delta = if delta == 0.0 { 1e-6 } else { 10.0 * delta };
+                }
+            }
+        }
+        if !exact {
+            self.delta = delta;
         }
         let pattern = &obj.pattern;
-        let max_x = pattern
-            .diagonal
-            .iter()
-            .map(|&d| obj.buffers.values()[d as usize].abs())
-            .fold(f64::MIN_POSITIVE, f64::max);
-        let mut delta = 1e-6;
-        while let Err(index) = result {
-            if info.regularizations == MAX_RETRIES {
-                return Err(ContractionError::Factorization {
-                    index,
-                    retries: MAX_RETRIES,
-                });
-            }
-            info.regularizations += 1;
-            self.fill(obj);
-            for &d in &pattern.diagonal {
-                self.values[d as usize] += 1e-4 * delta * max_x;
-            }
-            for (t, &pos) in self.aa.iter().enumerate() {
-                self.values[pos as usize] += delta * obj.param_scale[t];
-            }
-            result = self.cholesky.factorize_upper(&self.col_ptr, &self.row_idx, &self.values);
-            delta *= 10.0;
-        }
         let n3 = pattern.n_dofs;
         let mut rhs = vec![0.0; n3 + dp.len()];
         pattern.to_permuted(obj.gradient_x(), &mut rhs[..n3]);
         rhs[n3..].copy_from_slice(obj.gradient_p());
         rhs.iter_mut().for_each(|r| *r = -*r);
+        for (r, _) in rhs[n3..].iter_mut().zip(held).filter(|(_, h)| **h) {
+            *r = 0.0;
+        }
         self.cholesky.solve_in_place(&mut rhs);
         pattern.from_permuted(&rhs[..n3], dx);
         dp.copy_from_slice(&rhs[n3..]);
