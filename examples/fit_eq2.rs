@@ -12,8 +12,11 @@
 //! machine is shared) and include each fit's setup (objective, pattern,
 //! symbolic analysis). "res" is the attachment residual (largest distance of
 //! an attached vertex from its target), "inv" the inverted tets at the end,
-//! "iters" Newton iterations (a star: not converged). For the neutral pose
-//! the start is the solution (0 iterations).
+//! "iters" Newton iterations (a star: not converged); a range marked "at a
+//! bound" has parameters held at the box of the projected Newton. Where a
+//! pose does not move a muscle's bones (the neutral pose, and e.g. the
+//! interossei in thumb opposition) the start is the solution (0 iterations);
+//! the summary gives those poses apart.
 
 use std::time::Instant;
 
@@ -77,40 +80,76 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
             rows.push(Row {
                 muscle: organ.name.clone(),
+                moving: eq2.report.iterations > 0,
                 eq2: Summary::of(&eq2),
                 eq1: Summary::of(&eq1),
             });
         }
     }
     println!();
-    println!("fiber fields, handles and bases of all muscles: {:.0} ms (not counted below)", prep * 1e3);
+    println!(
+        "fiber fields, handles and bases of all muscles: {:.0} ms (not counted below)",
+        prep * 1e3
+    );
     println!();
-    println!("| muscle | Eq. 2 median ms | Eq. 2 max ms | Eq. 2 median iters | Eq. 1 median ms | Eq. 1 max ms | Eq. 1 median iters | Eq. 1 / Eq. 2 time |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!(
+        "Per muscle, over the poses in which its bones move (the others start at the solution), \
+         and over all fits; time ratio: total Eq. 1 time / total Eq. 2 time."
+    );
+    println!();
+    println!(
+        "| muscle | poses | Eq. 2 median ms | Eq. 2 max ms | Eq. 2 median iters | Eq. 2 max iters | \
+         Eq. 1 median ms | Eq. 1 max ms | Eq. 1 median iters | Eq. 1 max iters | Eq. 1 / Eq. 2 time |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let mut muscles: Vec<&str> = rows.iter().map(|r| r.muscle.as_str()).collect();
     muscles.dedup();
-    for m in muscles.iter().copied().chain(["all"]) {
-        let sel: Vec<&Row> = rows.iter().filter(|r| m == "all" || r.muscle == m).collect();
+    for m in muscles.iter().copied().chain(["all moving", "all"]) {
+        let sel: Vec<&Row> = rows
+            .iter()
+            .filter(|r| match m {
+                "all" => true,
+                "all moving" => r.moving,
+                _ => r.muscle == m && r.moving,
+            })
+            .collect();
+        if sel.is_empty() {
+            continue;
+        }
         let col = |f: &dyn Fn(&Row) -> f64| median_max(sel.iter().map(|r| f(r)).collect());
         let (t2, t2max) = col(&|r| r.eq2.ms);
         let (t1, t1max) = col(&|r| r.eq1.ms);
-        let (i2, _) = col(&|r| r.eq2.iterations as f64);
-        let (i1, _) = col(&|r| r.eq1.iterations as f64);
+        let (i2, i2max) = col(&|r| r.eq2.iterations as f64);
+        let (i1, i1max) = col(&|r| r.eq1.iterations as f64);
         let total2: f64 = sel.iter().map(|r| r.eq2.ms).sum();
         let total1: f64 = sel.iter().map(|r| r.eq1.ms).sum();
         println!(
-            "| {m} | {t2:.1} | {t2max:.1} | {i2} | {t1:.1} | {t1max:.1} | {i1} | {:.2} |",
+            "| {m} | {} | {t2:.1} | {t2max:.1} | {i2} | {i2max} | {t1:.1} | {t1max:.1} | {i1} | {i1max} | {:.2} |",
+            sel.len(),
             total1 / total2
         );
     }
     let count = |f: &dyn Fn(&Row) -> bool| rows.iter().filter(|r| f(r)).count();
+    let split =
+        |f: &dyn Fn(&handsim::fit::ContractionSeconds) -> f64| -> f64 { rows.iter().map(|r| f(&r.eq2.seconds)).sum() };
     println!();
     println!(
-        "{} fits per equation; not converged: Eq. 2 {}, Eq. 1 {}; with inverted tets: Eq. 2 {}, Eq. 1 {}; \
-         largest attachment residual: Eq. 2 {:.3} mm, Eq. 1 {:.3} mm",
+        "Eq. 2 time split over all fits: setup {:.0} ms, assembly {:.0} ms, direction {:.0} ms, line search {:.0} ms, total {:.0} ms",
+        1e3 * split(&|s| s.setup),
+        1e3 * split(&|s| s.assembly),
+        1e3 * split(&|s| s.direction),
+        1e3 * split(&|s| s.line_search),
+        1e3 * split(&|s| s.total),
+    );
+    println!();
+    println!(
+        "{} fits per equation; not converged: Eq. 2 {}, Eq. 1 {}; with parameters at a bound: Eq. 2 {}, Eq. 1 {}; \
+         with inverted tets: Eq. 2 {}, Eq. 1 {}; largest attachment residual: Eq. 2 {:.3} mm, Eq. 1 {:.3} mm",
         rows.len(),
         count(&|r| !r.eq2.converged),
         count(&|r| !r.eq1.converged),
+        count(&|r| r.eq2.at_bounds > 0),
+        count(&|r| r.eq1.at_bounds > 0),
         count(&|r| r.eq2.inverted > 0),
         count(&|r| r.eq1.inverted > 0),
         rows.iter().map(|r| r.eq2.residual_mm).fold(0.0, f64::max),
@@ -121,12 +160,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
 struct Row {
     muscle: String,
+    /// The bones moved the attachments (the start was not the solution).
+    moving: bool,
     eq2: Summary,
     eq1: Summary,
 }
 
 struct Summary {
     ms: f64,
+    seconds: handsim::fit::ContractionSeconds,
+    at_bounds: usize,
     iterations: usize,
     converged: bool,
     inverted: usize,
@@ -138,6 +181,8 @@ impl Summary {
         let r = &fit.report;
         Self {
             ms: 1e3 * r.seconds.total,
+            seconds: r.seconds,
+            at_bounds: r.params_at_bounds,
             iterations: r.iterations,
             converged: r.converged,
             inverted: r.inverted_tets,
@@ -166,14 +211,21 @@ fn cells(fit: &ContractionFit) -> String {
     } else {
         fit.params
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| (lo.min(a), hi.max(a)))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
+                (lo.min(a), hi.max(a))
+            })
     };
     format!(
-        "{}{} | {:.1} | {:.3} | {lo:.3}–{hi:.3} | {}",
+        "{}{} | {:.1} | {:.3} | {lo:.3}–{hi:.3}{} | {}",
         r.iterations,
         if r.converged { "" } else { "*" },
         1e3 * r.seconds.total,
         1e3 * r.attachment_residual_max,
+        if r.params_at_bounds > 0 {
+            format!(" ({} at a bound)", r.params_at_bounds)
+        } else {
+            String::new()
+        },
         r.inverted_tets
     )
 }
@@ -182,6 +234,10 @@ fn cells(fit: &ContractionFit) -> String {
 fn median_max(mut v: Vec<f64>) -> (f64, f64) {
     v.sort_by(f64::total_cmp);
     let n = v.len();
-    let median = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
+    let median = if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    };
     (median, v[n - 1])
 }

@@ -50,7 +50,7 @@ fn tet_contraction_derivatives_match_finite_differences() {
             let mut x = jitter(&mesh.vertices, &mut rng, 0.003);
             if trial % 5 == 4 {
                 // inverted
-                x[3] = x[3] - Vector3::new(0.0, 0.0, 0.015);
+                x[3] -= Vector3::new(0.0, 0.0, 0.015);
             }
             let rest = ContractionTetRest {
                 dm_inv: &mesh.dm_inv[0],
@@ -84,9 +84,17 @@ fn tet_contraction_derivatives_match_finite_differences() {
             let at = |a: f64| contraction_derivatives(&m, &rest, a, &x, &t);
             let (plus, minus) = (at(a + h), at(a - h));
             let fd_grad = (plus.energy - minus.energy) / (2.0 * h);
-            assert!((d.grad_a - fd_grad).abs() < 1e-6 * scale, "∂E/∂a {} vs {fd_grad}", d.grad_a);
+            assert!(
+                (d.grad_a - fd_grad).abs() < 1e-6 * scale,
+                "∂E/∂a {} vs {fd_grad}",
+                d.grad_a
+            );
             let fd_aa = (plus.grad_a - minus.grad_a) / (2.0 * h);
-            assert!((d.hess_aa - fd_aa).abs() < 1e-5 * scale, "∂²E/∂a² {} vs {fd_aa}", d.hess_aa);
+            assert!(
+                (d.hess_aa - fd_aa).abs() < 1e-5 * scale,
+                "∂²E/∂a² {} vs {fd_aa}",
+                d.hess_aa
+            );
             let fd_xa = (plus.grad_x - minus.grad_x) / (2.0 * h);
             let force = m.lame.mu * mesh.volumes[0].powf(2.0 / 3.0);
             assert!((d.hess_xa - fd_xa).amax() < 1e-5 * force, "∂/∂a ∂E/∂x");
@@ -100,7 +108,11 @@ fn tet_contraction_derivatives_match_finite_differences() {
                 let fd = (contraction_derivatives(&m, &rest, a, &xp, &t).grad_a
                     - contraction_derivatives(&m, &rest, a, &xm, &t).grad_a)
                     / (2.0 * hx);
-                assert!((d.hess_xa[k] - fd).abs() < 1e-5 * force, "∂/∂x_{k} ∂E/∂a {} vs {fd}", d.hess_xa[k]);
+                assert!(
+                    (d.hess_xa[k] - fd).abs() < 1e-5 * force,
+                    "∂/∂x_{k} ∂E/∂a {} vs {fd}",
+                    d.hess_xa[k]
+                );
             }
         }
     }
@@ -177,7 +189,11 @@ fn assembled_gradient_and_coupled_hessian_match_finite_differences() {
         let p: Vec<f64> = (0..np).map(|_| rng.random_range(0.75..1.2)).collect();
         let parts = obj.assemble(&p, &x, false).unwrap();
         let total = obj.energy(&p, &x).total();
-        assert!(rel_err(parts.total(), total, 1e-12) < 1e-10, "{} vs {total}", parts.total());
+        assert!(
+            rel_err(parts.total(), total, 1e-12) < 1e-10,
+            "{} vs {total}",
+            parts.total()
+        );
         assert!(parts.smoothness > 0.0 && parts.elastic > 0.0 && parts.attachment > 0.0);
         let grad: Vec<f64> = obj
             .gradient_x()
@@ -211,10 +227,17 @@ fn assembled_gradient_and_coupled_hessian_match_finite_differences() {
             let (ep, gp) = perturbed(&mut obj, k, h);
             let (em, gm) = perturbed(&mut obj, k, -h);
             let fd = (ep - em) / (2.0 * h);
-            assert!((grad[k] - fd).abs() < 1e-6 * g_scale, "gradient {k}: {} vs {fd}", grad[k]);
+            assert!(
+                (grad[k] - fd).abs() < 1e-6 * g_scale,
+                "gradient {k}: {} vs {fd}",
+                grad[k]
+            );
             let column = (gp - gm) / (2.0 * h);
             let err = (hessian.column(k) - &column).amax();
-            assert!(err < 1e-6 * h_scale, "Hessian column {k} off by {err:e} (scale {h_scale:e})");
+            assert!(
+                err < 1e-6 * h_scale,
+                "Hessian column {k} off by {err:e} (scale {h_scale:e})"
+            );
         }
         // symmetric
         assert!((&hessian - hessian.transpose()).amax() < 1e-12 * h_scale);
@@ -250,7 +273,13 @@ fn straight_muscle_contracts_by_the_length_ratio_and_stays_straight() {
     };
     let grid = spindle(scene.length, scene.r_max, scene.r_end, scene.across, scene.along).unwrap();
     let along = scene.along as u32;
-    let fiber = fiber_field(&grid.mesh, &grid.layer(0), &grid.layer(along), &FiberSettings::default()).unwrap();
+    let fiber = fiber_field(
+        &grid.mesh,
+        &grid.layer(0),
+        &grid.layer(along),
+        &FiberSettings::default(),
+    )
+    .unwrap();
     let handles = automatic_handles(&grid.mesh, &fiber, 4).unwrap();
     let basis = bounded_biharmonic_weights(&grid.mesh, &handles, &BbwSettings::default()).unwrap();
     let mut attachments = AttachmentSet::default();
@@ -276,7 +305,9 @@ fn straight_muscle_contracts_by_the_length_ratio_and_stays_straight() {
         .mesh
         .vertices
         .iter()
-        .map(|p| p + Vector3::x() * (scene.imperfection * scene.length * (std::f64::consts::PI * p.z / scene.length).sin()))
+        .map(|p| {
+            p + Vector3::x() * (scene.imperfection * scene.length * (std::f64::consts::PI * p.z / scene.length).sin())
+        })
         .collect();
     let settings = ContractionSettings::default();
     let ratio = 1.0 - scene.shortening;
@@ -364,9 +395,16 @@ fn a_shipped_muscle_in_the_fist_converges_without_inverting() {
     assert!(r.converged, "{r:?}");
     assert_eq!(r.inverted_tets, 0);
     assert!(r.attachment_residual_max < 1e-3, "{r:?}");
-    // Newton's quadratic convergence at the end: the last step gains far more than the tolerance asks
-    let h = &r.residual_history;
-    assert!(h[h.len() - 1] < 1e-3 * h[h.len() - 2], "{h:?}");
+    // Newton's fast convergence at the end (exact x–x block): to a tight
+    // tolerance, the last step gains over 10⁴ (measured 5e-7 → 1e-12)
+    let tight = ContractionSettings {
+        tolerance: 1e-11,
+        ..ContractionSettings::default()
+    };
+    let fit = fit_contraction(&problem, &basis, &posed.initial, &tight).unwrap();
+    let h = &fit.report.residual_history;
+    assert!(fit.report.converged, "{h:?}");
+    assert!(h[h.len() - 1] < 1e-4 * h[h.len() - 2], "{h:?}");
     println!(
         "lumbrical_2 in the fist: {} iterations, {:.1} ms, â = {:?}, attachment residual {:.3} mm",
         r.iterations,

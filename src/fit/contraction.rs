@@ -31,6 +31,12 @@
 //! the projected one when the exact system is not definite or its step needs
 //! backtracking (as [`crate::solver::NewtonSolver`] does).
 //!
+//! **Step limit.** A Newton step that would change a contraction parameter by
+//! more than [`ContractionSettings::max_relative_step`] of its value is scaled
+//! down as a whole (it stays a descent direction): far from the solution the
+//! quadratic model of the contraction is poor, and a long step into small
+//! contractions costs many iterations to undo.
+//!
 //! **Line search and $a > 0$.** The contraction stays linear in $p$
 //! ($a = U\hat a$, as in the seed), and $p$ is kept in the box
 //! [`ContractionSettings::contraction_bounds`] by bound-constrained projected
@@ -91,6 +97,11 @@ pub struct ContractionSettings {
     /// Bounds of the contraction parameters (the box of the projected
     /// Newton; dimensionless). Default (0.1, 10).
     pub contraction_bounds: (f64, f64),
+    /// Largest change of a contraction parameter in one step, relative to its
+    /// value: a longer Newton step is scaled down as a whole. Default 0.5
+    /// (without it, indefinite early steps on the hand sent a handle to the
+    /// lower bound and the fit took 60 iterations to recover).
+    pub max_relative_step: f64,
     /// Starting contraction of every parameter (dimensionless). Default 1 (rest).
     pub initial_contraction: f64,
     /// Below this residual, try the exact $x$–$x$ block (0 disables); after
@@ -113,6 +124,7 @@ impl Default for ContractionSettings {
             backtrack: 0.5,
             max_backtracks: 40,
             contraction_bounds: (0.1, 10.0),
+            max_relative_step: 0.5,
             initial_contraction: 1.0,
             exact_hessian_below: 0.1,
             ordering: FillOrdering::Amd,
@@ -166,6 +178,8 @@ pub struct ContractionReport {
     pub n_params: usize,
     /// Stored values of the Cholesky factor.
     pub factor_nnz: usize,
+    /// Newton steps scaled down by [`ContractionSettings::max_relative_step`].
+    pub limited_steps: usize,
     /// Accepted steps that the contraction bounds clamped.
     pub clamped_steps: usize,
     /// Parameters at a bound at the end.
@@ -220,7 +234,12 @@ pub fn fit_contraction(
     initial: &[Vector3<f64>],
     settings: &ContractionSettings,
 ) -> Result<ContractionFit, ContractionError> {
-    fit(problem, ContractionSpace::Subspace(basis.tet_weights.clone()), initial, settings)
+    fit(
+        problem,
+        ContractionSpace::Subspace(basis.tet_weights.clone()),
+        initial,
+        settings,
+    )
 }
 
 /// Eq. 1: one contraction per tet, from the positions `initial` (m).
@@ -348,14 +367,32 @@ fn fit(
         let gx = objective.gradient_x();
         let gp = objective.gradient_p();
         let slope = gx.iter().zip(&dx).map(|(g, d)| g.dot(d)).sum::<f64>() + dot(gp, &dp);
-        if !(slope < 0.0) {
+        if slope.is_nan() || slope >= 0.0 {
             // a scaled gradient step: springs of the largest stiffness, and the parameters' own scale
             report.non_descent_steps += 1;
-            let k = objective.problem().attachments.attachments.iter().map(|a| a.stiffness).fold(f_ref, f64::max);
+            let k = objective
+                .problem()
+                .attachments
+                .attachments
+                .iter()
+                .map(|a| a.stiffness)
+                .fold(f_ref, f64::max);
             dx.iter_mut().zip(gx).for_each(|(d, g)| *d = -g / k);
             for (j, d) in dp.iter_mut().enumerate() {
-                *d = if held[j] { 0.0 } else { -gp[j] / objective.param_scale[j] };
+                *d = if held[j] {
+                    0.0
+                } else {
+                    -gp[j] / objective.param_scale[j]
+                };
             }
+        }
+        // no parameter may change by more than `max_relative_step` of its value
+        let largest = dp.iter().zip(&p).fold(0.0f64, |m, (d, p)| m.max(d.abs() / p));
+        if largest > s.max_relative_step {
+            let scale = s.max_relative_step / largest;
+            dx.iter_mut().for_each(|d| *d *= scale);
+            dp.iter_mut().for_each(|d| *d *= scale);
+            report.limited_steps += 1;
         }
         // backtracking along the projection arc p(α) = clamp(p + α d_p), x(α) = x + α d_x
         let t = Instant::now();
@@ -364,10 +401,17 @@ fn fit(
         let mut alpha = 1.0;
         let mut accepted = None;
         for _ in 0..=s.max_backtracks {
-            let p_trial: Vec<f64> = p.iter().zip(&dp).map(|(p, d)| (p + alpha * d).clamp(a_min, a_max)).collect();
+            let p_trial: Vec<f64> = p
+                .iter()
+                .zip(&dp)
+                .map(|(p, d)| (p + alpha * d).clamp(a_min, a_max))
+                .collect();
             let x_trial: Vec<Vector3<f64>> = x.iter().zip(&dx).map(|(x, d)| x + d * alpha).collect();
             let change = alpha * gx.iter().zip(&dx).map(|(g, d)| g.dot(d)).sum::<f64>()
-                + gp.iter().zip(p_trial.iter().zip(&p)).map(|(g, (a, b))| g * (a - b)).sum::<f64>();
+                + gp.iter()
+                    .zip(p_trial.iter().zip(&p))
+                    .map(|(g, (a, b))| g * (a - b))
+                    .sum::<f64>();
             let full_at_noise = alpha == 1.0 && -change <= noise;
             let e = objective.energy(&p_trial, &x_trial).total();
             if full_at_noise || (e.is_finite() && e <= energy + s.armijo * change.min(0.0) + noise) {
@@ -414,8 +458,8 @@ fn finish_report(report: &mut ContractionReport, objective: &ContractionObjectiv
     } else {
         (distances.iter().map(|d| d * d).sum::<f64>() / distances.len() as f64).sqrt()
     };
-    report.contraction_range = a
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| (lo.min(a), hi.max(a)));
+    report.contraction_range = a.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
+        (lo.min(a), hi.max(a))
+    });
     report.inverted_tets = objective.problem().count_inverted(x);
 }

@@ -241,7 +241,12 @@ impl ContractionObjective {
     /// Assembles the gradient and the Hessian blocks at $(p, x)$, the $x$–$x$
     /// block projected when `project`; returns the terms. Every contraction
     /// must be positive.
-    pub fn assemble(&mut self, p: &[f64], x: &[Vector3<f64>], project: bool) -> Result<ObjectiveParts, ContractionError> {
+    pub fn assemble(
+        &mut self,
+        p: &[f64],
+        x: &[Vector3<f64>],
+        project: bool,
+    ) -> Result<ObjectiveParts, ContractionError> {
         let a = self.contraction(p);
         let strains: Vec<PlasticStrain> = self
             .fibers

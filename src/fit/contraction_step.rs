@@ -54,7 +54,7 @@ const MAX_RETRIES: usize = 12;
 /// The direction solver bound to one objective's pattern.
 pub(crate) enum StepSolver {
     Schur { cholesky: SparseCholesky },
-    Joint(Box<JointSystem>),
+    Joint(JointSystem),
 }
 
 impl std::fmt::Debug for StepSolver {
@@ -74,7 +74,7 @@ impl StepSolver {
                 cholesky: SparseCholesky::new(&objective.pattern, Par::Seq)
                     .map_err(|e| ContractionError::Symbolic(e.0))?,
             }),
-            ContractionSpace::PerTet => Ok(Self::Joint(Box::new(JointSystem::new(objective)?))),
+            ContractionSpace::PerTet => Ok(Self::Joint(JointSystem::new(objective)?)),
         }
     }
 
@@ -123,12 +123,12 @@ fn schur_direction(
             return Ok(None);
         }
     } else {
-        let f = cholesky.factorize(pattern, obj.buffers.values()).map_err(|e| {
-            ContractionError::Factorization {
+        let f = cholesky
+            .factorize(pattern, obj.buffers.values())
+            .map_err(|e| ContractionError::Factorization {
                 index: e.index,
                 retries: e.retries,
-            }
-        })?;
+            })?;
         info.regularizations = f.retries;
     }
     let n3 = pattern.n_dofs;
@@ -311,10 +311,17 @@ impl JointSystem {
     ) -> Result<Option<StepInfo>, ContractionError> {
         let mut info = StepInfo::default();
         // Levenberg–Marquardt-like: start a tenth below the last shift that worked
-        let mut delta = if exact || self.delta < 1e-5 { 0.0 } else { 0.1 * self.delta };
+        let mut delta = if exact || self.delta < 1e-5 {
+            0.0
+        } else {
+            0.1 * self.delta
+        };
         loop {
             self.fill(obj, held, delta);
-            match self.cholesky.factorize_upper(&self.col_ptr, &self.row_idx, &self.values) {
+            match self
+                .cholesky
+                .factorize_upper(&self.col_ptr, &self.row_idx, &self.values)
+            {
                 Ok(()) => break,
                 Err(_) if exact => return Ok(None),
                 Err(index) if info.regularizations == MAX_RETRIES => {

@@ -33,9 +33,9 @@
 
 use nalgebra::{Matrix3, SVector, Vector3};
 
+use crate::fem::Material;
 use crate::fem::element::{TetElement, Vec12};
 use crate::fem::mesh::{Tet4, shape_matrix};
-use crate::fem::Material;
 
 /// The contraction-dependent derivatives of one tet's elastic energy.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -65,7 +65,12 @@ pub struct ContractionTetRest<'a> {
 
 /// $F_e$ and $v = F f$ at contraction `a`.
 #[inline]
-fn elastic_gradient(rest: &ContractionTetRest<'_>, a: f64, x: &[Vector3<f64>], tet: &Tet4) -> (Matrix3<f64>, Vector3<f64>) {
+fn elastic_gradient(
+    rest: &ContractionTetRest<'_>,
+    a: f64,
+    x: &[Vector3<f64>],
+    tet: &Tet4,
+) -> (Matrix3<f64>, Vector3<f64>) {
     let f = shape_matrix(x, tet) * rest.dm_inv;
     let v = f * rest.fiber;
     (f + v * rest.fiber.transpose() * (1.0 / a - 1.0), v)
@@ -73,7 +78,13 @@ fn elastic_gradient(rest: &ContractionTetRest<'_>, a: f64, x: &[Vector3<f64>], t
 
 /// The tet's elastic energy $V a\, \psi(F_e)$, J (see the module docs).
 #[inline]
-pub fn contraction_energy(material: &Material, rest: &ContractionTetRest<'_>, a: f64, x: &[Vector3<f64>], tet: &Tet4) -> f64 {
+pub fn contraction_energy(
+    material: &Material,
+    rest: &ContractionTetRest<'_>,
+    a: f64,
+    x: &[Vector3<f64>],
+    tet: &Tet4,
+) -> f64 {
     let (fe, _) = elastic_gradient(rest, a, x, tet);
     rest.volume * a * material.energy_density(&fe)
 }

@@ -99,7 +99,10 @@ pub fn muscle_pose(
     let mut attachments = AttachmentSet::default();
     let mut attached = Vec::new();
     let mut n_origin = 0;
-    for (role, regions) in [(RegionRole::Origin, &organ.origin), (RegionRole::Insertion, &organ.insertion)] {
+    for (role, regions) in [
+        (RegionRole::Origin, &organ.origin),
+        (RegionRole::Insertion, &organ.insertion),
+    ] {
         let (vertices, _) = organ_region(mesh, regions, role, &settings.fiber)?;
         for v in vertices {
             let p = mesh.vertices[v];
