@@ -7,7 +7,7 @@
 //! Per muscle, the fiber field, the automatic handles and the bounded
 //! biharmonic basis are computed once (their time is printed, not counted);
 //! per pose, the attachments follow the bones
-//! ([`handsim::fit::muscle_pose`]) and both fits start from the same
+//! ([`handsim::fit::posed_muscle`]) and both fits start from the same
 //! skinned guess. Times are the fastest of REPEATS runs (default 1: the
 //! machine is shared) and include each fit's setup (objective, pattern,
 //! symbolic analysis). "res" is the attachment residual (largest distance of
@@ -22,7 +22,7 @@ use std::time::Instant;
 
 use handsim::fit::{
     BbwSettings, ContractionFit, ContractionProblem, ContractionSettings, MusclePoseSettings, automatic_handles,
-    bounded_biharmonic_weights, fit_contraction, fit_contraction_per_tet, muscle_pose, organ_fiber_field,
+    bounded_biharmonic_weights, fit_contraction, fit_contraction_per_tet, organ_fiber_field, posed_muscle,
 };
 use handsim::groundtruth::example_poses;
 use handsim::model::HandModel;
@@ -60,7 +60,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let basis = bounded_biharmonic_weights(&organ.mesh, &handles, &BbwSettings::default())?;
         prep += t.elapsed().as_secs_f64();
         for named in &poses {
-            let posed = muscle_pose(organ, &fiber, &model.skeleton, &named.pose, &pose_settings)?;
+            let posed = posed_muscle(organ, &fiber, &model.skeleton, &named.pose, &pose_settings)?;
             let problem = ContractionProblem {
                 mesh: &organ.mesh,
                 material: organ.material,

@@ -15,8 +15,8 @@ use handsim::fem::{Attachment, AttachmentSet, Material, PlasticStrain, Tet4Mesh}
 use handsim::fit::contraction_tet::{ContractionTetRest, contraction_derivatives, contraction_energy};
 use handsim::fit::{
     BbwSettings, ContractionBasis, ContractionProblem, ContractionSettings, ContractionSpace, FiberField,
-    FiberSettings, MusclePoseSettings, automatic_handles, bounded_biharmonic_weights, contraction_objective,
-    fiber_field, fit_contraction, fit_contraction_per_tet, muscle_pose, organ_fiber_field,
+    FiberSettings, MusclePoseSettings, automatic_handles, bounded_biharmonic_weights, fiber_field, fit_contraction,
+    fit_contraction_per_tet, organ_fiber_field, posed_muscle,
 };
 use handsim::model::HandModel;
 use handsim::procedural::{StructuredMesh, spindle};
@@ -184,7 +184,7 @@ fn assembled_gradient_and_coupled_hessian_match_finite_differences() {
         ContractionSpace::Subspace(muscle.basis.tet_weights.clone()),
         ContractionSpace::PerTet,
     ] {
-        let mut obj = contraction_objective(&muscle.problem(), space, &settings).unwrap();
+        let mut obj = muscle.problem().objective(space, &settings).unwrap();
         let np = obj.n_params();
         let p: Vec<f64> = (0..np).map(|_| rng.random_range(0.75..1.2)).collect();
         let parts = obj.assemble(&p, &x, false).unwrap();
@@ -383,7 +383,7 @@ fn a_shipped_muscle_in_the_fist_converges_without_inverting() {
     let fiber = organ_fiber_field(organ, &pose_settings.fiber).unwrap();
     let handles = automatic_handles(&organ.mesh, &fiber, 4).unwrap();
     let basis = bounded_biharmonic_weights(&organ.mesh, &handles, &BbwSettings::default()).unwrap();
-    let posed = muscle_pose(organ, &fiber, &model.skeleton, &Pose::fist(), &pose_settings).unwrap();
+    let posed = posed_muscle(organ, &fiber, &model.skeleton, &Pose::fist(), &pose_settings).unwrap();
     let problem = ContractionProblem {
         mesh: &organ.mesh,
         material: organ.material,

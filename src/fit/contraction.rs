@@ -12,11 +12,11 @@
 //! zero-rest-length springs from the muscle's origin and insertion vertices to
 //! where the bones carry them in the pose, and $U$ the bounded biharmonic
 //! basis of a few handle tets ([`super::bbw`]). Here $c_1 = 1$ (energies in
-//! J), $c_2$ is in the springs' stiffnesses (N/m, [`super::muscle_pose`]), and
+//! J), $c_2$ is in the springs' stiffnesses (N/m, [`super::muscle_pose`](mod@super::muscle_pose)), and
 //! the smoothness term is $w\|La\|^2$ with $L$ the face-adjacency graph
 //! Laplacian of the tets and $w = $ [`ContractionSettings::smoothness`]
 //! $\cdot\,\mu \bar V$ (J; $\bar V$ the mean tet volume) — see
-//! [`super::contraction_objective`] for the objective and its derivatives.
+//! [`super::contraction_objective`](mod@super::contraction_objective) for the objective and its derivatives.
 //!
 //! **Newton's method on the joint unknowns** $(p, x)$, $p = \hat a$ (Eq. 2) or
 //! $p = a$ (Eq. 1), from $p = 1$ (no contraction) and the given positions. Each
@@ -67,13 +67,11 @@
 //! - Bertsekas, D. (1982). Projected Newton methods for optimization problems with simple constraints. SIAM J. Control Optim. 20(2).
 //! - Nocedal, J., Wright, S. (2006). Numerical Optimization, 2nd ed., §3.1 (backtracking), §3.4 (modified Newton), §16.2 (Schur complement).
 
-use std::time::Instant;
-
 use nalgebra::Vector3;
 
 use super::bbw::ContractionBasis;
-use super::contraction_objective::{ContractionObjective, ContractionSpace, ObjectiveParts, dot};
-use super::contraction_step::StepSolver;
+use super::contraction_newton::newton;
+use super::contraction_objective::{ContractionObjective, ContractionSpace, ObjectiveParts};
 use super::error::ContractionError;
 use super::fiber::FiberField;
 use crate::fem::{AttachmentSet, Material, Tet4Mesh};
@@ -234,7 +232,7 @@ pub fn fit_contraction(
     initial: &[Vector3<f64>],
     settings: &ContractionSettings,
 ) -> Result<ContractionFit, ContractionError> {
-    fit(
+    newton(
         problem,
         ContractionSpace::Subspace(basis.tet_weights.clone()),
         initial,
@@ -248,218 +246,28 @@ pub fn fit_contraction_per_tet(
     initial: &[Vector3<f64>],
     settings: &ContractionSettings,
 ) -> Result<ContractionFit, ContractionError> {
-    fit(problem, ContractionSpace::PerTet, initial, settings)
+    newton(problem, ContractionSpace::PerTet, initial, settings)
 }
 
-/// The objective of `problem` in `space` with the settings' smoothness weight.
-pub fn contraction_objective(
-    problem: &ContractionProblem<'_>,
-    space: ContractionSpace,
-    settings: &ContractionSettings,
-) -> Result<ContractionObjective, ContractionError> {
-    let mesh = problem.mesh;
-    let mean_volume = mesh.total_volume() / mesh.n_tets().max(1) as f64;
-    let weight = settings.smoothness * problem.material.lame.mu * mean_volume;
-    ContractionObjective::new(
-        mesh,
-        problem.material,
-        &problem.fiber.fibers,
-        problem.attachments,
-        space,
-        weight,
-        settings.ordering,
-    )
-}
-
-fn fit(
-    problem: &ContractionProblem<'_>,
-    space: ContractionSpace,
-    initial: &[Vector3<f64>],
-    s: &ContractionSettings,
-) -> Result<ContractionFit, ContractionError> {
-    let start = Instant::now();
-    let n_vertices = problem.mesh.n_vertices();
-    if initial.len() != n_vertices {
-        return Err(ContractionError::Count {
-            what: "initial positions",
-            expected: n_vertices,
-            got: initial.len(),
-        });
+impl ContractionProblem<'_> {
+    /// The objective in `space` with the smoothness weight of `settings`
+    /// ($w = $ [`ContractionSettings::smoothness`] $\cdot\,\mu \bar V$).
+    pub fn objective(
+        &self,
+        space: ContractionSpace,
+        settings: &ContractionSettings,
+    ) -> Result<ContractionObjective, ContractionError> {
+        let mesh = self.mesh;
+        let mean_volume = mesh.total_volume() / mesh.n_tets().max(1) as f64;
+        let weight = settings.smoothness * self.material.lame.mu * mean_volume;
+        ContractionObjective::new(
+            mesh,
+            self.material,
+            &self.fiber.fibers,
+            self.attachments,
+            space,
+            weight,
+            settings.ordering,
+        )
     }
-    let (a_min, a_max) = s.contraction_bounds;
-    if !(a_min..=a_max).contains(&s.initial_contraction) {
-        return Err(ContractionError::StartOutOfBounds {
-            value: s.initial_contraction,
-            min: a_min,
-            max: a_max,
-        });
-    }
-    let mut objective = contraction_objective(problem, space, s)?;
-    let mut solver = StepSolver::new(&objective)?;
-    let n_params = objective.n_params();
-    let mut report = ContractionReport {
-        n_params,
-        factor_nnz: solver.factor_nnz(),
-        ..ContractionReport::default()
-    };
-    report.seconds.setup = start.elapsed().as_secs_f64();
-    let f_ref = objective.problem().force_scale();
-    let mut p = vec![s.initial_contraction; n_params];
-    let mut x = initial.to_vec();
-    let (mut dx, mut dp) = (vec![Vector3::zeros(); n_vertices], vec![0.0; n_params]);
-    // the exact x–x block is tried below `exact_below`; after a rejection, only
-    // once the residual has fallen tenfold below the rejected one
-    let mut exact_below = s.exact_hessian_below;
-    let mut project = true;
-    let timed = |t: Instant, acc: &mut f64| *acc += t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    report.objective = objective.assemble(&p, &x, project)?;
-    timed(t, &mut report.seconds.assembly);
-    loop {
-        // parameters at a bound whose gradient points out of the box are held
-        let held: Vec<bool> = p
-            .iter()
-            .zip(objective.gradient_p())
-            .map(|(&p, &g)| (p <= a_min && g > 0.0) || (p >= a_max && g < 0.0))
-            .collect();
-        report.gradient_x_inf = objective.gradient_x().iter().fold(0.0, |m, g| m.max(g.amax()));
-        report.residual_x = report.gradient_x_inf / f_ref;
-        let free_p = || {
-            objective
-                .gradient_p()
-                .iter()
-                .zip(&objective.param_scale)
-                .zip(&held)
-                .filter(|(_, h)| !**h)
-                .map(|(gd, _)| gd)
-        };
-        report.gradient_p_inf = free_p().fold(0.0, |m, (g, _)| m.max(g.abs()));
-        report.residual_p = free_p().fold(0.0, |m, (g, d)| m.max(g.abs() / d));
-        let residual = report.residual_x.max(report.residual_p);
-        report.residual_history.push(residual);
-        if residual <= s.tolerance {
-            report.converged = true;
-            break;
-        }
-        if report.iterations >= s.max_iterations {
-            break;
-        }
-        // Newton direction
-        let t = Instant::now();
-        let info = match solver.direction(&objective, !project, &held, &mut dx, &mut dp)? {
-            Some(info) => info,
-            None => {
-                report.exact_hessian_rejections += 1;
-                exact_below = exact_below.min(0.1 * residual);
-                project = true;
-                let ta = Instant::now();
-                report.objective = objective.assemble(&p, &x, project)?;
-                timed(ta, &mut report.seconds.assembly);
-                solver
-                    .direction(&objective, false, &held, &mut dx, &mut dp)?
-                    .expect("the projected system is made definite")
-            }
-        };
-        timed(t, &mut report.seconds.direction);
-        report.regularizations += info.regularizations;
-        report.schur_modifications += info.schur_modified as usize;
-        report.exact_hessian_steps += !project as usize;
-        let gx = objective.gradient_x();
-        let gp = objective.gradient_p();
-        let slope = gx.iter().zip(&dx).map(|(g, d)| g.dot(d)).sum::<f64>() + dot(gp, &dp);
-        if slope.is_nan() || slope >= 0.0 {
-            // a scaled gradient step: springs of the largest stiffness, and the parameters' own scale
-            report.non_descent_steps += 1;
-            let k = objective
-                .problem()
-                .attachments
-                .attachments
-                .iter()
-                .map(|a| a.stiffness)
-                .fold(f_ref, f64::max);
-            dx.iter_mut().zip(gx).for_each(|(d, g)| *d = -g / k);
-            for (j, d) in dp.iter_mut().enumerate() {
-                *d = if held[j] {
-                    0.0
-                } else {
-                    -gp[j] / objective.param_scale[j]
-                };
-            }
-        }
-        // no parameter may change by more than `max_relative_step` of its value
-        let largest = dp.iter().zip(&p).fold(0.0f64, |m, (d, p)| m.max(d.abs() / p));
-        if largest > s.max_relative_step {
-            let scale = s.max_relative_step / largest;
-            dx.iter_mut().for_each(|d| *d *= scale);
-            dp.iter_mut().for_each(|d| *d *= scale);
-            report.limited_steps += 1;
-        }
-        // backtracking along the projection arc p(α) = clamp(p + α d_p), x(α) = x + α d_x
-        let t = Instant::now();
-        let energy = objective.energy(&p, &x).total();
-        let noise = 1e3 * f64::EPSILON * (energy.abs() + f_ref * 1e-3);
-        let mut alpha = 1.0;
-        let mut accepted = None;
-        for _ in 0..=s.max_backtracks {
-            let p_trial: Vec<f64> = p
-                .iter()
-                .zip(&dp)
-                .map(|(p, d)| (p + alpha * d).clamp(a_min, a_max))
-                .collect();
-            let x_trial: Vec<Vector3<f64>> = x.iter().zip(&dx).map(|(x, d)| x + d * alpha).collect();
-            let change = alpha * gx.iter().zip(&dx).map(|(g, d)| g.dot(d)).sum::<f64>()
-                + gp.iter()
-                    .zip(p_trial.iter().zip(&p))
-                    .map(|(g, (a, b))| g * (a - b))
-                    .sum::<f64>();
-            let full_at_noise = alpha == 1.0 && -change <= noise;
-            let e = objective.energy(&p_trial, &x_trial).total();
-            if full_at_noise || (e.is_finite() && e <= energy + s.armijo * change.min(0.0) + noise) {
-                accepted = Some((alpha, p_trial, x_trial));
-                break;
-            }
-            alpha *= s.backtrack;
-        }
-        timed(t, &mut report.seconds.line_search);
-        report.iterations += 1;
-        let Some((alpha, p_new, x_new)) = accepted else {
-            report.line_search_stalls += 1;
-            break;
-        };
-        let clamped = p_new.iter().zip(&p).zip(&dp).any(|((&n, &o), &d)| n != o + alpha * d);
-        report.clamped_steps += clamped as usize;
-        p = p_new;
-        x = x_new;
-        let exact_backtracked = !project && alpha < 1.0;
-        project = exact_backtracked || residual >= exact_below;
-        let t = Instant::now();
-        report.objective = objective.assemble(&p, &x, project)?;
-        timed(t, &mut report.seconds.assembly);
-    }
-    report.params_at_bounds = p.iter().filter(|&&p| p <= a_min || p >= a_max).count();
-    let contraction = objective.contraction(&p);
-    finish_report(&mut report, &objective, &x, &contraction);
-    report.seconds.total = start.elapsed().as_secs_f64();
-    Ok(ContractionFit {
-        params: p,
-        contraction,
-        positions: x,
-        report,
-    })
-}
-
-/// Attachment residuals, contraction range and inverted tets at the end.
-fn finish_report(report: &mut ContractionReport, objective: &ContractionObjective, x: &[Vector3<f64>], a: &[f64]) {
-    let atts = &objective.problem().attachments.attachments;
-    let distances: Vec<f64> = atts.iter().map(|s| (s.point(x) - s.target).norm()).collect();
-    report.attachment_residual_max = distances.iter().fold(0.0, |m, &d| m.max(d));
-    report.attachment_residual_rms = if distances.is_empty() {
-        0.0
-    } else {
-        (distances.iter().map(|d| d * d).sum::<f64>() / distances.len() as f64).sqrt()
-    };
-    report.contraction_range = a.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
-        (lo.min(a), hi.max(a))
-    });
-    report.inverted_tets = objective.problem().count_inverted(x);
 }

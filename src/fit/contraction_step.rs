@@ -1,7 +1,7 @@
 //! The Newton direction of the contraction fit: the linear system
 //! $$\begin{pmatrix} H_{xx} & H_{xp} \\ H_{px} & H_{pp} \end{pmatrix}
 //! \begin{pmatrix} d_x \\ d_p \end{pmatrix} = -\begin{pmatrix} g_x \\ g_p \end{pmatrix}$$
-//! of [`super::contraction_objective`], solved so that the matrix used is
+//! of [`super::contraction_objective`](mod@super::contraction_objective), solved so that the matrix used is
 //! positive definite (the step is then a descent direction).
 //!
 //! **Eq. 2 (few handles): Schur complement.** $H_{xx}$ (PSD-projected per tet,

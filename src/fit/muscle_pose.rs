@@ -83,7 +83,7 @@ fn region_bone(regions: &[BoneRegion], p: &Vector3<f64>) -> Option<BoneId> {
 
 /// The attachments and the starting guess of muscle `organ` (with its fiber
 /// field `fiber`) in `pose` (see the module docs).
-pub fn muscle_pose(
+pub fn posed_muscle(
     organ: &Organ,
     fiber: &FiberField,
     skeleton: &HandSkeleton,
