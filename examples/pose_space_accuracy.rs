@@ -101,10 +101,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let kinds: Vec<(String, OrganKind)> = model.organs.iter().map(|o| (o.name.clone(), o.kind)).collect();
     // the skin: the envelope's surface away from the bones
     let skin_margin = 1e-3;
-    let poses: Vec<_> = if args.examples { example_poses() } else { validation_poses() }
-        .into_iter()
-        .filter(|p| args.poses.is_empty() || args.poses.contains(&p.name))
-        .collect();
+    let poses: Vec<_> = if args.examples {
+        example_poses()
+    } else {
+        validation_poses()
+    }
+    .into_iter()
+    .filter(|p| args.poses.is_empty() || args.poses.contains(&p.name))
+    .collect();
     if poses.is_empty() {
         return Err(format!("no pose named {:?}", args.poses).into());
     }
@@ -201,7 +205,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
     }
-    println!("over {} poses (mean of the skin means, max of the skin maxima; same for the muscles):", poses.len());
+    println!(
+        "over {} poses (mean of the skin means, max of the skin maxima; same for the muscles):",
+        poses.len()
+    );
     for (name, t) in sources.iter().zip(&totals) {
         let n = poses.len() as f64;
         println!(

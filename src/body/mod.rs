@@ -83,6 +83,13 @@ pub struct BodySettings {
     /// ([`carry`]) before the solve, so that it starts near the new
     /// equilibrium. Default true.
     pub carry: bool,
+    /// After [`HandBody::solve`] converges, the contact planes are re-placed
+    /// where the tissue ended, and if that leaves the solve unconverged (tissue
+    /// that came into a bone after the planes were placed) it continues, at
+    /// most this many times. Default 2: without it, the equilibrium depends on
+    /// where the tissue was after the first step (the level-0 pinch ended up
+    /// to 1.6 mm from the equilibrium of its final contacts).
+    pub contact_rounds: usize,
 }
 
 impl Default for BodySettings {
@@ -99,6 +106,7 @@ impl Default for BodySettings {
             contact_depth: 0.5e-3,
             refresh_steps: 1,
             carry: true,
+            contact_rounds: 2,
         }
     }
 }
@@ -436,9 +444,13 @@ impl HandBody {
 
     /// Solves the equilibrium at the bones of the last
     /// [`HandBody::move_bones`], warm-started from `x`: every tendon vertex's
-    /// sheath and every contact plane follow the tissue after each Newton step
+    /// sheath and every contact plane follow the tissue after the first
+    /// [`BodySettings::refresh_steps`] Newton steps
     /// ([`NewtonSolver::solve_with`]), so the tendons end on their curved
-    /// sheath paths and the tissue on the curved bone surfaces.
+    /// sheath paths and the tissue on the curved bone surfaces; once
+    /// converged, the contact planes are re-placed where the tissue ended and
+    /// the solve continues if they changed the equilibrium
+    /// ([`BodySettings::contact_rounds`]).
     pub fn solve(&mut self, solver: &mut NewtonSolver, x: &mut [Vector3<f64>]) -> Result<NewtonReport, SolverError> {
         let Self {
             problem,
@@ -451,14 +463,34 @@ impl HandBody {
             ..
         } = self;
         let mut left = settings.refresh_steps;
-        solver.solve_with(problem, x, |problem, x| {
+        let mut report = solver.solve_with(problem, x, |problem, x| {
             if left > 0 {
                 left -= 1;
                 let atts = &mut problem.attachments.attachments;
                 reseat(sheaths, posed, atts, x);
                 contact::place(skeleton, transforms, contacts, settings, atts, x);
             }
-        })
+        })?;
+        for _ in 0..settings.contact_rounds {
+            if !report.converged || contacts.is_empty() {
+                break;
+            }
+            contact::place(
+                skeleton,
+                transforms,
+                contacts,
+                settings,
+                &mut problem.attachments.attachments,
+                x,
+            );
+            let next = solver.solve(problem, x)?;
+            let done = next.iterations == 0;
+            report.continue_with(next);
+            if done {
+                break;
+            }
+        }
+        Ok(report)
     }
 
     /// The sheath paths of the tendon groups with the bones at `transforms`

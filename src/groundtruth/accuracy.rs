@@ -15,8 +15,8 @@ use super::distance::{SurfaceError, surface_error};
 use super::scans::ScannedOrgan;
 use crate::mesher::sdf::Sdf;
 use crate::model::{HandModel, TriSurface};
-use crate::procedural::organs::{OrganKind, bone_sdf};
 use crate::posespace::StrainSource;
+use crate::procedural::organs::{OrganKind, bone_sdf};
 use crate::runtime::{Runtime, RuntimeError, RuntimeSettings};
 use crate::skeleton::{NamedPose, Pose};
 

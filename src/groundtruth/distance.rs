@@ -152,8 +152,7 @@ impl SurfaceDistance {
         let extent = bounds.hi - bounds.lo;
         let axis = extent.imax();
         let mut tris = std::mem::take(&mut self.triangles);
-        tris[first..first + count]
-            .sort_by(|a, b| self.centroid(a)[axis].total_cmp(&self.centroid(b)[axis]));
+        tris[first..first + count].sort_by(|a, b| self.centroid(a)[axis].total_cmp(&self.centroid(b)[axis]));
         self.triangles = tris;
         self.nodes.push(Node::Leaf {
             bounds,
@@ -218,7 +217,12 @@ pub fn surface_error(a: &TriSurface, b: &TriSurface) -> SurfaceError {
     let (da, db) = (SurfaceDistance::new(a), SurfaceDistance::new(b));
     let mut sum = 0.0;
     let mut max = 0.0f64;
-    for d in a.vertices.iter().map(|p| db.distance(p)).chain(b.vertices.iter().map(|p| da.distance(p))) {
+    for d in a
+        .vertices
+        .iter()
+        .map(|p| db.distance(p))
+        .chain(b.vertices.iter().map(|p| da.distance(p)))
+    {
         sum += d;
         max = max.max(d);
     }
@@ -266,7 +270,11 @@ mod tests {
                     (closest_point_on_triangle(&p, &a, &b, &c) - p).norm()
                 })
                 .fold(f64::INFINITY, f64::min);
-            assert!((d.distance(&p) - brute).abs() < 1e-12, "{p:?}: {} vs {brute}", d.distance(&p));
+            assert!(
+                (d.distance(&p) - brute).abs() < 1e-12,
+                "{p:?}: {} vs {brute}",
+                d.distance(&p)
+            );
         }
     }
 

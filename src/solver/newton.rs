@@ -135,6 +135,32 @@ pub struct NewtonReport {
     pub exact_hessian_rejections: usize,
 }
 
+impl NewtonReport {
+    /// Appends `next`, a solve that continued from where this one ended:
+    /// counts and times add up, the end state is `next`'s.
+    pub fn continue_with(&mut self, next: NewtonReport) {
+        self.iterations += next.iterations;
+        self.converged = next.converged;
+        self.residual = next.residual;
+        self.residual_inf = next.residual_inf;
+        // next's first entry is this one's last (the same positions, refreshed)
+        self.residual_history.extend(next.residual_history.into_iter().skip(1));
+        self.energy = next.energy;
+        let (a, b) = (&mut self.seconds, next.seconds);
+        a.assembly += b.assembly;
+        a.factorization += b.factorization;
+        a.solve += b.solve;
+        a.line_search += b.line_search;
+        a.total += b.total;
+        self.line_search_stalls += next.line_search_stalls;
+        self.regularizations += next.regularizations;
+        self.non_descent_steps += next.non_descent_steps;
+        self.inverted_tets = next.inverted_tets;
+        self.exact_hessian_steps += next.exact_hessian_steps;
+        self.exact_hessian_rejections += next.exact_hessian_rejections;
+    }
+}
+
 impl std::fmt::Display for NewtonReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let s = &self.seconds;

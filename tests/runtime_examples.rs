@@ -1,0 +1,101 @@
+//! The runtime, driven through every example pose of the shipped hand,
+//! reproduces the example-pose equilibrium shapes (issue 5): at each example
+//! pose, the strains it interpolates are the example's stored strains, and
+//! the shape it solved for is the equilibrium of those strains.
+//!
+//! For each example (in order, from the neutral pose, a few frames per
+//! move), the reference is built independently of the runtime's strain path:
+//! a [`HandBody`] with the stored example strains, the bones at the example
+//! pose and the runtime's attachments (ties, sheath seats and contact planes
+//! as the runtime placed them), solved to a tight tolerance from the
+//! runtime's shape. The runtime's shape must already be that equilibrium
+//! within the runtime's tolerance, so the tight solve moves it by at most a
+//! few tens of micrometres.
+
+use handsim::body::HandBody;
+use handsim::fem::PlasticStrain;
+use handsim::model::HandModel;
+use handsim::runtime::{Runtime, RuntimeSettings};
+use handsim::skeleton::{Pose, Skeleton};
+use handsim::solver::{NewtonSettings, NewtonSolver};
+
+const FRAMES_PER_MOVE: usize = 3;
+/// How far the tight solve may move a vertex from the runtime's shape, m.
+const SHAPE_TOLERANCE: f64 = 0.05e-3;
+
+#[test]
+fn a_sequence_through_the_example_poses_reproduces_their_equilibrium_shapes() {
+    let model = HandModel::load("assets/hand".as_ref()).expect("the shipped hand loads");
+    let assets = model.pose_space.clone().expect("the shipped hand has per-pose strains");
+    let settings = RuntimeSettings::default();
+    let mut runtime = Runtime::new(model.clone(), settings.clone()).expect("runtime");
+    let mut reference = HandBody::new(&model, &settings.body).expect("body");
+    let mut solver = NewtonSolver::new(
+        &reference.problem,
+        NewtonSettings {
+            tolerance: 1e-8,
+            max_iterations: 100,
+            ..Default::default()
+        },
+    )
+    .expect("solver");
+    let mut skeleton = Skeleton::new(model.skeleton.clone());
+    let mut previous = Pose::default();
+    let mut failures = Vec::new();
+    for (e, example) in assets.examples.iter().enumerate() {
+        for f in 1..=FRAMES_PER_MOVE {
+            runtime.set_pose(Pose::lerp(&previous, &example.pose, f as f64 / FRAMES_PER_MOVE as f64));
+            runtime.step().expect("step");
+        }
+        previous = example.pose;
+        let stats = runtime.frame().expect("a frame").stats().clone();
+        // the stored strains of this example, body order
+        let strains: Vec<PlasticStrain> = model
+            .organs
+            .iter()
+            .zip(&assets.strains)
+            .flat_map(|(o, s)| match s {
+                Some(fields) => fields[e].clone(),
+                None => vec![PlasticStrain::IDENTITY; o.mesh.n_tets()],
+            })
+            .collect();
+        reference.problem.set_strains(&strains).expect("valid strains");
+        // the bones are at the example pose
+        skeleton.set_pose(&example.pose);
+        let bones = runtime.frame().expect("a frame").bones();
+        let bone_error = bones
+            .iter()
+            .zip(skeleton.transforms())
+            .map(|(a, b)| (a.translation.vector - b.translation.vector).norm() + a.rotation.angle_to(&b.rotation))
+            .fold(0.0, f64::max);
+        assert!(
+            bone_error < 1e-9,
+            "{}: bones off the example pose by {bone_error:e}",
+            example.name
+        );
+        // the same attachments (bone ties, sheath seats, contact planes) as the runtime
+        reference
+            .problem
+            .attachments
+            .clone_from(&runtime.body().problem.attachments);
+        let mut x = runtime.positions().to_vec();
+        let start = x.clone();
+        let report = solver.solve(&reference.problem, &mut x).expect("reference solve");
+        let moved = x.iter().zip(&start).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+        println!(
+            "{:16} runtime: {} iterations, converged {}, residual {:.1e}, clamped strains {}; reference: {} iterations, initial residual {:.1e}; moved {:.2} µm",
+            example.name,
+            stats.newton_iterations,
+            stats.converged,
+            stats.residual,
+            stats.clamped_strains,
+            report.iterations,
+            report.residual_history[0],
+            moved * 1e6
+        );
+        if !stats.converged || !report.converged || moved > SHAPE_TOLERANCE || stats.clamped_strains > 0 {
+            failures.push(example.name.clone());
+        }
+    }
+    assert!(failures.is_empty(), "examples not reproduced: {failures:?}");
+}
