@@ -159,3 +159,52 @@ pub enum BbwError {
     #[error("biharmonic solve: {0}")]
     Solve(#[from] LinearSolveError),
 }
+
+/// Why a plastic-strain fit could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum StrainFitError {
+    /// A per-tet array has the wrong length.
+    #[error("expected {expected} {what}, got {got}")]
+    Count {
+        /// What was given.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Length given.
+        got: usize,
+    },
+    /// The target surface has no triangle, or the organ no boundary face.
+    #[error("the {0} surface is empty")]
+    EmptySurface(&'static str),
+    /// The organ has no vertex to tie to a bone, so its equilibrium is not unique.
+    #[error("organ '{organ}' has no vertex in an attachment region: its equilibrium is undetermined")]
+    NoAttachment {
+        /// The organ.
+        organ: String,
+    },
+    /// An attachment region could not be found on the mesh.
+    #[error("attachment regions of organ '{organ}': {source}")]
+    Region {
+        /// The organ.
+        organ: String,
+        /// Why.
+        #[source]
+        source: FiberError,
+    },
+    /// The equilibrium under the starting strains did not converge.
+    #[error(
+        "the equilibrium under the starting strains did not converge (residual {residual:.3e} after {iterations} Newton iterations)"
+    )]
+    StartNotConverged {
+        /// Relative residual reached.
+        residual: f64,
+        /// Newton iterations.
+        iterations: usize,
+    },
+    /// The problem could not be set up (mesh, strain, attachment).
+    #[error(transparent)]
+    Problem(#[from] crate::solver::ProblemError),
+    /// The Newton solver or the Hessian factorization failed.
+    #[error(transparent)]
+    Solver(#[from] crate::solver::SolverError),
+}

@@ -157,7 +157,7 @@ pub fn region_vertices(mesh: &Tet4Mesh, regions: &[BoneRegion]) -> Vec<usize> {
 
 /// The vertices of one role's regions, with the fallback of `settings`; the
 /// gap when the fallback was used.
-fn organ_region(
+pub(crate) fn organ_region(
     mesh: &Tet4Mesh,
     regions: &[BoneRegion],
     role: RegionRole,

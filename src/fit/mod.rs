@@ -17,21 +17,53 @@
 //! biharmonic) and the Dirichlet-constrained sparse solves ([`dirichlet`],
 //! faer Cholesky with one symbolic analysis) are shared.
 //!
+//! The **full plastic-strain fit** (SPEC §4.4, after Wang, Matcuk, Barbič
+//! 2021) starts from any SPD strain field (identity, or the Eq. 2
+//! contraction guess) and fits all six strain parameters of every tet so
+//! that the organ's static equilibrium matches a scanned surface:
+//! $$\min_\theta\ \tfrac12 \sum_i w_i \|x^*_i(\theta) - c_i\|^2_{M_i}
+//!  + \tfrac{\lambda_s}{2}\|L\theta\|^2_V + \tfrac{\gamma}{2}\|\theta - \theta^0\|_V^2
+//! \quad\text{s.t.}\quad \nabla_x E(x^*, \exp\theta) = 0,$$
+//! with $\theta_e = \log F_{p,e}$ (SPD by construction, [`log_strain`]),
+//! closest points $c_i$ re-computed in an outer loop ([`correspondence`],
+//! [`objective`]), the tet umbrella Laplacian $L$ ([`smoothness`]), the
+//! equilibrium enforced exactly by the adjoint method ([`adjoint`]), and
+//! Gauss–Newton/Levenberg–Marquardt steps by matrix-free conjugate gradients
+//! with a line search that re-solves the equilibrium ([`strain_fit`]). The
+//! scene is one organ tied to the posed bones ([`attached_organ`]).
+//!
 //! # References
 //! - Zheng, M., Wang, B., Huang, J., Barbič, J. (2022). Simulation of hand anatomy using medical imaging. ACM TOG 41(6), supplementary material §1.
 //! - Saito, S., Zhou, Z., Kavan, L. (2015). Computational bodybuilding: anatomically-based modeling of human bodies. ACM TOG 34(4).
 //! - Jacobson, A., Baran, I., Popović, J., Sorkine, O. (2011). Bounded biharmonic weights for real-time deformation. ACM TOG 30(4).
+//! - Wang, B., Matcuk, G., Barbič, J. (2021). Modeling of personalized anatomy using plastic strains. ACM TOG 40(2).
 
 pub mod active_set;
+pub mod adjoint;
+pub mod attached_organ;
 pub mod bbw;
+pub mod correspondence;
 pub mod dirichlet;
 pub mod error;
 pub mod fiber;
 pub mod handles;
+pub mod log_strain;
+pub mod objective;
 pub mod operators;
+pub mod smoothness;
+pub mod strain_fit;
 
 pub use active_set::{ActiveSetReport, ActiveSetSettings};
+pub use adjoint::EquilibriumSensitivity;
+pub use attached_organ::{AttachedOrgan, AttachedOrganSettings};
 pub use bbw::{BbwReport, BbwSettings, Biharmonic, ContractionBasis, bounded_biharmonic_weights};
-pub use error::{BbwError, FiberError, HandleError, LinearSolveError, RegionRole};
+pub use correspondence::{ClosestPoint, SurfaceError, TargetSurface, symmetric_error};
+pub use error::{BbwError, FiberError, HandleError, LinearSolveError, RegionRole, StrainFitError};
 pub use fiber::{EmptyRegion, FiberField, FiberReport, FiberSettings, fiber_field, organ_fiber_field, region_vertices};
 pub use handles::{DEFAULT_HANDLES, automatic_handles, check_handles};
+pub use log_strain::{LogStrain, log_parameters, strains_from_log};
+pub use objective::SurfaceObjective;
+pub use smoothness::Smoothness;
+pub use strain_fit::{
+    OuterIteration, StrainFit, StrainFitReport, StrainFitSeconds, StrainFitSettings, fit_strains, fit_strains_with,
+};

@@ -1,0 +1,522 @@
+//! The full plastic-strain fit of one organ in one example pose (SPEC §4.4,
+//! after Wang, Matcuk, Barbič 2021): per-tet 6-DOF plastic strains whose
+//! static equilibrium matches a target (scanned) surface.
+//!
+//! $$\min_\theta\; J(\theta) = \frac12 \sum_i w_i\,(x^*_i - c_i)^T M_i (x^*_i - c_i)
+//!   + \frac{\lambda_s}{2} \|L\theta\|^2_{V} + \frac{\gamma}{2}\|\theta - \theta^0\|^2_{V},
+//! \qquad g(x^*, F_p(\theta)) = 0,$$
+//! with $F_{p,e} = \exp\theta_e$ ([`super::log_strain`]), $c_i$ the closest
+//! points of the target to the surface vertices and $M_i$ the
+//! point-to-plane metric ([`super::objective`]), $L$ the tet umbrella
+//! Laplacian ([`super::smoothness`]) and $\theta^0$ the starting field
+//! (identity, or the seed's Eq. 2 contraction guess: any SPD field).
+//!
+//! **Choices** (and why):
+//! - *SPD by construction*: the parameters are $\log F_p$, so every trial
+//!   strain is SPD and interpolation in pose space (log-Euclidean) works on
+//!   the same quantity; extreme strains are prevented by clamping the
+//!   eigenvalues of $\log F_p$ into $\ln$ [`StrainFitSettings::stretch_range`]
+//!   after each step, and counted.
+//! - *Equilibrium exactly, by the adjoint method* ([`super::adjoint`]), not
+//!   as a penalty: a penalty $\|g\|^2$ lets the shape leave equilibrium where
+//!   that matches the scan (the "bumps" of the seed's §2.1), and needs a
+//!   weight tuned against the data term; the adjoint costs one factorization
+//!   of the equilibrium Hessian per linearization and makes every accepted
+//!   iterate a true equilibrium.
+//! - *Gauss–Newton / Levenberg–Marquardt with matrix-free conjugate
+//!   gradients* rather than L-BFGS: the shape is a smooth but badly
+//!   conditioned function of the strains (an inverse problem), where
+//!   L-BFGS needs hundreds of iterations, each an equilibrium solve. The
+//!   Gauss–Newton matrix $A = (H^{-1}G)^T W M (H^{-1}G) + \nabla^2 R + \mu V\Omega$
+//!   is never formed: each CG product is two triangular solves with the
+//!   factor already there ($\delta x = -H^{-1}G\,v$, then $-G^T H^{-1}(W M \delta x)$),
+//!   so a step costs one factorization, some cheap solves and a line search.
+//!   $\mu$ is adapted from the ratio of actual to predicted decrease
+//!   (Levenberg–Marquardt; Nocedal & Wright §10.3), starting at
+//!   [`StrainFitSettings::damping`] times a Rayleigh quotient of $A$.
+//! - *Line search on the true objective*: each trial $\theta + \alpha\delta$
+//!   re-solves the equilibrium with Newton, warm-started from the current
+//!   one; Armijo backtracking halves $\alpha$.
+//! - *Correspondences re-computed in an outer loop* (ICP): with the closest
+//!   points fixed, $J$ is smooth; after
+//!   [`StrainFitSettings::inner_iterations`] steps they are re-computed on the
+//!   new shape. The fit stops when the mean surface error falls to
+//!   [`StrainFitSettings::tolerance`] or an outer iteration improves it by
+//!   less than [`StrainFitSettings::relative_decrease`].
+//!
+//! # References
+//! - Wang, B., Matcuk, G., Barbič, J. (2021). Modeling of personalized anatomy using plastic strains. ACM TOG 40(2).
+//! - Zheng, M., Wang, B., Huang, J., Barbič, J. (2022). Simulation of hand anatomy using medical imaging. ACM TOG 41(6).
+//! - Nocedal, J., Wright, S. (2006). Numerical Optimization, 2nd ed., §7.1 (Newton–CG), §10.3 (Levenberg–Marquardt).
+//! - Besl, P., McKay, N. (1992). A method for registration of 3-D shapes. IEEE PAMI 14(2).
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+
+use super::adjoint::EquilibriumSensitivity;
+use super::correspondence::{SurfaceError, TargetSurface};
+use super::error::StrainFitError;
+use super::log_strain::{log_parameters, log_strain, strains_from_log};
+use super::objective::SurfaceObjective;
+use super::smoothness::Smoothness;
+use crate::fem::PlasticStrain;
+use crate::solver::{NewtonSettings, NewtonSolver, QuasistaticProblem};
+
+/// Settings of the strain fit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StrainFitSettings {
+    /// $\lambda_s$, the weight of $\frac12\|L\theta\|^2_V$, m² (the data term is
+    /// half a mean squared distance). Default 1e-6 m²: a unit of squared
+    /// umbrella Laplacian costs as much as a 1 mm mean squared distance.
+    pub smoothness: f64,
+    /// $\gamma$, the weight of $\frac12\|\theta - \theta^0\|^2_V$, m². Default 0.
+    pub anchor: f64,
+    /// $\tau$, the point-to-point share of the distance metric (0: point to
+    /// plane, 1: point to point). Default 0.01 (on the spindle test, 0.01
+    /// reached a 0.019 mm mean error in 10 correspondence updates, 0.1 and 1
+    /// needed more than 20 for 0.022 mm; 0 lets the surface drift).
+    pub tangential_weight: f64,
+    /// $\rho$, the share of the reverse (target to organ) correspondences in
+    /// the data term ([`super::objective`]); 0 fits one way only. Default 0.5.
+    pub reverse_share: f64,
+    /// Correspondence updates at most. Default 30.
+    pub outer_iterations: usize,
+    /// Gauss–Newton steps per correspondence set at most. Default 3.
+    pub inner_iterations: usize,
+    /// Conjugate-gradient iterations per step at most. Default 100.
+    pub cg_iterations: usize,
+    /// CG stops at this relative residual. Default 1e-3.
+    pub cg_tolerance: f64,
+    /// Initial Levenberg–Marquardt damping relative to the Gauss–Newton
+    /// matrix's Rayleigh quotient along the gradient. Default 1e-3.
+    pub damping: f64,
+    /// Backtracks of the line search before a step is given up. Default 8.
+    pub max_backtracks: usize,
+    /// Smallest and largest eigenvalue allowed for $F_p$. Default (1/3, 3).
+    pub stretch_range: (f64, f64),
+    /// Stop when the mean surface error (the mean of both directions) is at
+    /// most this, m. Default 1e-6.
+    pub tolerance: f64,
+    /// Stop when an outer iteration lowers that error by less than this
+    /// fraction (and ends a correspondence set's steps when a step lowers
+    /// the objective by less than this fraction). Default 5e-3.
+    pub relative_decrease: f64,
+    /// Newton settings of the equilibrium solves. Default: tolerance 1e-8,
+    /// 100 iterations at most, otherwise [`NewtonSettings::default`].
+    pub newton: NewtonSettings,
+}
+
+impl Default for StrainFitSettings {
+    fn default() -> Self {
+        Self {
+            smoothness: 1e-6,
+            anchor: 0.0,
+            tangential_weight: 0.01,
+            reverse_share: 0.5,
+            outer_iterations: 30,
+            inner_iterations: 3,
+            cg_iterations: 100,
+            cg_tolerance: 1e-3,
+            damping: 1e-3,
+            max_backtracks: 8,
+            stretch_range: (1.0 / 3.0, 3.0),
+            tolerance: 1e-6,
+            relative_decrease: 5e-3,
+            newton: NewtonSettings {
+                tolerance: 1e-8,
+                max_iterations: 100,
+                ..NewtonSettings::default()
+            },
+        }
+    }
+}
+
+/// What one outer (correspondence) iteration did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OuterIteration {
+    /// Surface error, organ to target, when this iteration's correspondences were found (before its steps).
+    pub error: SurfaceError,
+    /// Surface error, target to organ, likewise.
+    pub reverse_error: SurfaceError,
+    /// Objective after its steps.
+    pub objective: f64,
+    /// Accepted Gauss–Newton steps.
+    pub steps: usize,
+    /// CG iterations.
+    pub cg_iterations: usize,
+    /// Wall time since the fit started, s.
+    pub elapsed: f64,
+}
+
+/// Wall-clock seconds of each part of a fit.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StrainFitSeconds {
+    /// Equilibrium solves (the start and every line-search trial).
+    pub equilibrium: f64,
+    /// Hessian factorizations and strain blocks.
+    pub linearization: f64,
+    /// Conjugate gradients.
+    pub cg: f64,
+    /// Closest points.
+    pub correspondences: f64,
+    /// Whole fit.
+    pub total: f64,
+}
+
+/// What a fit did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StrainFitReport {
+    /// Outer (correspondence) iterations.
+    pub outer_iterations: usize,
+    /// Accepted Gauss–Newton steps.
+    pub steps: usize,
+    /// Line-search trials rejected (backtracks and failed equilibria).
+    pub rejected_trials: usize,
+    /// Steps given up after all backtracks.
+    pub stalls: usize,
+    /// CG iterations over all steps.
+    pub cg_iterations: usize,
+    /// Equilibrium solves and their Newton iterations.
+    pub equilibrium_solves: usize,
+    /// Newton iterations over all equilibrium solves.
+    pub newton_iterations: usize,
+    /// Linearizations whose exact Hessian was indefinite (projected instead).
+    pub projected_hessians: usize,
+    /// Surface error of the starting strains' equilibrium: distances of the
+    /// organ's surface vertices to the target.
+    pub error_before: SurfaceError,
+    /// The same for the fitted equilibrium.
+    pub error_after: SurfaceError,
+    /// Distances of the target's vertices to the organ's surface at the start.
+    pub reverse_error_before: SurfaceError,
+    /// The same for the fitted equilibrium.
+    pub reverse_error_after: SurfaceError,
+    /// Objective at the start and at the end (last correspondences).
+    pub objective: (f64, f64),
+    /// Tets whose strain was clamped by the stretch range at least once.
+    pub clamped_tets: usize,
+    /// Tets at a stretch bound at the end.
+    pub tets_at_bound: usize,
+    /// Smallest and largest eigenvalue of the fitted strains.
+    pub stretch_extremes: (f64, f64),
+    /// Inverted tets at the fitted equilibrium.
+    pub inverted_tets: usize,
+    /// Whether the tolerance or the relative-decrease criterion stopped the fit.
+    pub converged: bool,
+    /// Per outer iteration.
+    pub history: Vec<OuterIteration>,
+    /// Time split.
+    pub seconds: StrainFitSeconds,
+}
+
+/// The fitted strains, their equilibrium and the report.
+#[derive(Clone, Debug)]
+pub struct StrainFit {
+    /// (n_tets) fitted plastic strains, SPD.
+    pub strains: Vec<PlasticStrain>,
+    /// (n_vertices) the equilibrium under them, m.
+    pub positions: Vec<Vector3<f64>>,
+    /// What the fit did.
+    pub report: StrainFitReport,
+}
+
+/// Fits the strains of `problem` (its mesh, material and attachments, the
+/// targets already at the pose) so that the equilibrium's boundary `faces`
+/// match `target`, starting from the strains `initial` (any SPD field) and
+/// the positions `start` (near the equilibrium under `initial` at the pose:
+/// load-step there first, e.g. with [`super::AttachedOrgan::solve_to_pose`]).
+/// The problem is left with the fitted strains.
+pub fn fit_strains(
+    problem: &mut QuasistaticProblem,
+    faces: &[[u32; 3]],
+    target: &TargetSurface,
+    initial: &[PlasticStrain],
+    start: &[Vector3<f64>],
+    settings: &StrainFitSettings,
+) -> Result<StrainFit, StrainFitError> {
+    fit_strains_with(problem, faces, target, initial, start, settings, |_| {})
+}
+
+/// [`fit_strains`], calling `progress` after every outer iteration.
+pub fn fit_strains_with(
+    problem: &mut QuasistaticProblem,
+    faces: &[[u32; 3]],
+    target: &TargetSurface,
+    initial: &[PlasticStrain],
+    start: &[Vector3<f64>],
+    settings: &StrainFitSettings,
+    mut progress: impl FnMut(&OuterIteration),
+) -> Result<StrainFit, StrainFitError> {
+    let clock = Instant::now();
+    let n_tets = problem.mesh.n_tets();
+    check_count("initial strains (one per tet)", n_tets, initial.len())?;
+    check_count(
+        "start positions (one per vertex)",
+        problem.mesh.n_vertices(),
+        start.len(),
+    )?;
+    if faces.is_empty() {
+        return Err(StrainFitError::EmptySurface("organ"));
+    }
+    if target.surface.triangles.is_empty() {
+        return Err(StrainFitError::EmptySurface("target"));
+    }
+    let mut report = StrainFitReport::default();
+    let mut solver = NewtonSolver::new(problem, settings.newton)?;
+    let mut sensitivity = EquilibriumSensitivity::new(problem, solver.pattern())?;
+    let smoothness = Smoothness::new(&problem.mesh, settings.smoothness, settings.anchor);
+    let mut data = SurfaceObjective::new(
+        &problem.mesh.vertices,
+        faces,
+        settings.tangential_weight,
+        settings.reverse_share,
+    );
+    let (lo, hi) = (settings.stretch_range.0.ln(), settings.stretch_range.1.max(1.0).ln());
+    let theta0 = log_parameters(initial);
+    let mut theta = theta0.clone();
+    let mut clamped = vec![false; n_tets];
+    clamp_all(&mut theta, lo, hi, &mut clamped);
+    let mut x = start.to_vec();
+    problem.set_strains(&strains_from_log(&theta))?;
+    let t = Instant::now();
+    let first = solver.solve(problem, &mut x)?;
+    report.seconds.equilibrium += t.elapsed().as_secs_f64();
+    report.equilibrium_solves += 1;
+    report.newton_iterations += first.iterations;
+    if !first.converged {
+        return Err(StrainFitError::StartNotConverged {
+            residual: first.residual,
+            iterations: first.iterations,
+        });
+    }
+    let objective =
+        |data: &SurfaceObjective, x: &[Vector3<f64>], theta: &[f64]| data.value(x) + smoothness.value(theta, &theta0);
+    let mut mu: Option<f64> = None;
+    let mut previous_error: Option<f64> = None;
+    for outer in 0..settings.outer_iterations {
+        let t = Instant::now();
+        let (error, reverse_error) = data.update(&x, target);
+        report.seconds.correspondences += t.elapsed().as_secs_f64();
+        if outer == 0 {
+            report.error_before = error;
+            report.reverse_error_before = reverse_error;
+            report.objective.0 = objective(&data, &x, &theta);
+        }
+        let mean = 0.5 * (error.mean + reverse_error.mean);
+        let stop =
+            mean <= settings.tolerance || previous_error.is_some_and(|p| p - mean < settings.relative_decrease * p);
+        if stop {
+            report.converged = true;
+            break;
+        }
+        previous_error = Some(mean);
+        report.outer_iterations += 1;
+        let mut it = OuterIteration {
+            error,
+            reverse_error,
+            ..Default::default()
+        };
+        let mut j = objective(&data, &x, &theta);
+        for _ in 0..settings.inner_iterations {
+            // linearize at the current equilibrium
+            let t = Instant::now();
+            sensitivity.linearize(problem, &x, &theta)?;
+            report.projected_hessians += sensitivity.projected as usize;
+            let mut grad = sensitivity.adjoint_gradient(&data.gradient(&x));
+            for (g, r) in grad.iter_mut().zip(smoothness.gradient(&theta, &theta0)) {
+                *g += r;
+            }
+            report.seconds.linearization += t.elapsed().as_secs_f64();
+            // Gauss–Newton step by CG
+            let t = Instant::now();
+            let mut gauss_newton = |v: &[f64]| -> Vec<f64> {
+                let dx = sensitivity.shape_change(v);
+                let mut out = sensitivity.shape_change_transpose(&data.apply_hessian(&dx));
+                for (o, r) in out.iter_mut().zip(smoothness.apply_hessian(v)) {
+                    *o += r;
+                }
+                out
+            };
+            let damping = *mu.get_or_insert_with(|| {
+                let a = dot(&grad, &gauss_newton(&grad));
+                let m = dot(&grad, &smoothness.apply_metric(&grad));
+                settings.damping * (a / m.max(f64::MIN_POSITIVE)).max(f64::MIN_POSITIVE)
+            });
+            let rhs: Vec<f64> = grad.iter().map(|g| -g).collect();
+            let (step, cg_iterations, model_curvature) = conjugate_gradients(
+                |v| {
+                    let mut out = gauss_newton(v);
+                    for (o, m) in out.iter_mut().zip(smoothness.apply_metric(v)) {
+                        *o += damping * m;
+                    }
+                    out
+                },
+                &rhs,
+                settings.cg_iterations,
+                settings.cg_tolerance,
+            );
+            report.seconds.cg += t.elapsed().as_secs_f64();
+            report.cg_iterations += cg_iterations;
+            it.cg_iterations += cg_iterations;
+            let slope = dot(&grad, &step);
+            if slope >= 0.0 {
+                if std::env::var_os("HANDSIM_FIT_DEBUG").is_some() {
+                    eprintln!("non-descent step: slope {slope:e}");
+                }
+                break;
+            }
+            // undamped model: slope + ½ δᵀ(A + ∇²R)δ
+            let predicted = -(slope + 0.5 * (model_curvature - damping * dot(&step, &smoothness.apply_metric(&step))));
+            // line search on the true objective, equilibria warm-started
+            let mut alpha = 1.0;
+            let mut accepted = None;
+            for _ in 0..=settings.max_backtracks {
+                let mut trial: Vec<f64> = theta.iter().zip(&step).map(|(a, d)| a + alpha * d).collect();
+                let mut trial_clamped = clamped.clone();
+                clamp_all(&mut trial, lo, hi, &mut trial_clamped);
+                problem.set_strains(&strains_from_log(&trial))?;
+                let mut xt = x.clone();
+                let t = Instant::now();
+                let solved = solver.solve(problem, &mut xt);
+                report.seconds.equilibrium += t.elapsed().as_secs_f64();
+                report.equilibrium_solves += 1;
+                if let Ok(r) = &solved {
+                    report.newton_iterations += r.iterations;
+                }
+                let jt = match solved {
+                    Ok(r) if r.converged => objective(&data, &xt, &trial),
+                    _ => f64::INFINITY,
+                };
+                if jt <= j + 1e-4 * alpha * slope {
+                    accepted = Some((trial, xt, jt, trial_clamped));
+                    break;
+                }
+                report.rejected_trials += 1;
+                alpha *= 0.5;
+            }
+            let Some((trial, xt, jt, trial_clamped)) = accepted else {
+                report.stalls += 1;
+                problem.set_strains(&strains_from_log(&theta))?;
+                mu = Some(damping * 10.0);
+                break;
+            };
+            // Levenberg–Marquardt update of the damping
+            let ratio = (j - jt) / predicted.max(f64::MIN_POSITIVE);
+            mu = Some(if alpha < 1.0 {
+                damping * 4.0
+            } else if ratio > 0.75 {
+                damping / 3.0
+            } else if ratio < 0.25 {
+                damping * 2.0
+            } else {
+                damping
+            });
+            let decrease = j - jt;
+            if std::env::var_os("HANDSIM_FIT_DEBUG").is_some() {
+                eprintln!(
+                    "step: J {j:.4e} -> {jt:.4e} predicted {predicted:.3e} ratio {ratio:.3} alpha {alpha} mu {damping:.3e} cg {cg_iterations} slope {slope:.3e}"
+                );
+            }
+            theta = trial;
+            x = xt;
+            clamped = trial_clamped;
+            report.steps += 1;
+            it.steps += 1;
+            let small = decrease < settings.relative_decrease * j;
+            j = jt;
+            if small {
+                break;
+            }
+        }
+        it.objective = j;
+        it.elapsed = clock.elapsed().as_secs_f64();
+        report.history.push(it);
+        progress(&it);
+    }
+    // final state
+    let strains = strains_from_log(&theta);
+    problem.set_strains(&strains)?;
+    (report.error_after, report.reverse_error_after) = data.update(&x, target);
+    report.objective.1 = objective(&data, &x, &theta);
+    report.clamped_tets = clamped.iter().filter(|&&c| c).count();
+    report.tets_at_bound = strains
+        .iter()
+        .filter(|s| {
+            let e = s.eigenvalues();
+            e[0] <= settings.stretch_range.0 * (1.0 + 1e-9) || e[2] >= settings.stretch_range.1 * (1.0 - 1e-9)
+        })
+        .count();
+    report.stretch_extremes = strains.iter().fold((f64::INFINITY, 0.0f64), |(a, b), s| {
+        let e = s.eigenvalues();
+        (a.min(e[0]), b.max(e[2]))
+    });
+    report.inverted_tets = problem.count_inverted(&x);
+    report.seconds.total = clock.elapsed().as_secs_f64();
+    Ok(StrainFit {
+        strains,
+        positions: x,
+        report,
+    })
+}
+
+fn check_count(what: &'static str, expected: usize, got: usize) -> Result<(), StrainFitError> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(StrainFitError::Count { what, expected, got })
+    }
+}
+
+/// Clamps every tet's log-strain eigenvalues into `[lo, hi]`, marking the clamped ones.
+fn clamp_all(theta: &mut [f64], lo: f64, hi: f64, clamped: &mut [bool]) {
+    for (six, c) in theta.chunks_exact_mut(6).zip(clamped.iter_mut()) {
+        let mut l = log_strain(six);
+        if l.clamp(lo, hi) {
+            six.copy_from_slice(&l.0);
+            *c = true;
+        }
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Conjugate gradients for the SPD operator `apply` from zero: returns the
+/// solution, the iterations and $x^T A x$.
+fn conjugate_gradients(
+    mut apply: impl FnMut(&[f64]) -> Vec<f64>,
+    b: &[f64],
+    max_iterations: usize,
+    tolerance: f64,
+) -> (Vec<f64>, usize, f64) {
+    let mut x = vec![0.0; b.len()];
+    let mut r = b.to_vec();
+    let mut p = r.clone();
+    let mut rr = dot(&r, &r);
+    let stop = tolerance * tolerance * rr;
+    let mut iterations = 0;
+    while iterations < max_iterations && rr > stop {
+        let ap = apply(&p);
+        let pap = dot(&p, &ap);
+        if pap <= 0.0 || !pap.is_finite() {
+            break;
+        }
+        let alpha = rr / pap;
+        for i in 0..x.len() {
+            x[i] += alpha * p[i];
+            r[i] -= alpha * ap[i];
+        }
+        let rr_new = dot(&r, &r);
+        let beta = rr_new / rr;
+        rr = rr_new;
+        for i in 0..p.len() {
+            p[i] = r[i] + beta * p[i];
+        }
+        iterations += 1;
+    }
+    // A x = b - r, so xᵀ A x = xᵀ b - xᵀ r
+    let curvature = dot(&x, b) - dot(&x, &r);
+    (x, iterations, curvature)
+}
