@@ -304,3 +304,79 @@ fn fit_recovers_the_surface_of_a_known_strain_on_a_spindle() {
     let check = solver.solve(&problem, &mut x).unwrap();
     assert!(check.converged && check.iterations <= 1, "{check}");
 }
+
+#[test]
+fn a_shipped_muscle_tied_to_its_posed_bones_fits_its_ground_truth_equilibrium() {
+    use handsim::fit::{AttachedOrgan, AttachedOrganSettings, EmptyRegion};
+    use handsim::groundtruth::{GroundTruthField, GroundTruthSettings, example_poses};
+    use handsim::model::HandModel;
+    let model = HandModel::generate(0).unwrap();
+    let field = GroundTruthField::new(&model, &GroundTruthSettings::default()).unwrap();
+    let index = model.organs.iter().position(|o| o.name == "lumbrical_2").unwrap();
+    let organ = &model.organs[index];
+    // the body's rule ties only the origin ball (the insertion ball misses the coarse mesh);
+    // the default ties the cap nearest to the insertion as well
+    let body_rule = AttachedOrganSettings {
+        empty_region: EmptyRegion::Fail,
+        ..AttachedOrganSettings::default()
+    };
+    let free_end = AttachedOrgan::new(organ, &model.skeleton, &body_rule).unwrap();
+    assert!(free_end.tied[0] > 0 && free_end.tied[1] == 0, "{:?}", free_end.tied);
+    let mut scene = AttachedOrgan::new(organ, &model.skeleton, &AttachedOrganSettings::default()).unwrap();
+    assert!(scene.tied[0] > 0 && scene.tied[1] > 0, "{:?}", scene.tied);
+    let pose = example_poses().into_iter().find(|p| p.name == "point").unwrap();
+    let settings = StrainFitSettings::default();
+    let mut solver = NewtonSolver::new(&scene.problem, settings.newton).unwrap();
+    // the "scan": the muscle's equilibrium under the ground truth, same mesh and ties
+    let mut truth = scene.problem.mesh.vertices.clone();
+    let (_, converged) = scene
+        .solve_to_pose(
+            &mut solver,
+            &model.skeleton,
+            &pose.pose,
+            4,
+            |_, q| field.organ_strains(index, q),
+            &mut truth,
+        )
+        .unwrap();
+    assert!(converged);
+    let target = TargetSurface::from_faces(&truth, &scene.surface);
+    let identity = vec![PlasticStrain::IDENTITY; organ.mesh.n_tets()];
+    let mut start = scene.problem.mesh.vertices.clone();
+    scene
+        .solve_to_pose(
+            &mut solver,
+            &model.skeleton,
+            &pose.pose,
+            4,
+            |_, _| identity.clone(),
+            &mut start,
+        )
+        .unwrap();
+    let fit = fit_strains(
+        &mut scene.problem,
+        &scene.surface,
+        &target,
+        &identity,
+        &start,
+        &settings,
+    )
+    .unwrap();
+    let r = &fit.report;
+    println!(
+        "lumbrical_2 at 'point': {} -> {} ({} outer, {} steps, {:.2} s)",
+        r.error_before, r.error_after, r.outer_iterations, r.steps, r.seconds.total
+    );
+    assert!(r.error_before.mean > 0.05e-3, "{}", r.error_before);
+    assert!(
+        r.error_after.mean < 0.01e-3 && r.reverse_error_after.mean < 0.01e-3,
+        "{}",
+        r.error_after
+    );
+    assert!(
+        r.error_after.max < 0.05e-3 && r.reverse_error_after.max < 0.05e-3,
+        "{}",
+        r.error_after
+    );
+    assert_eq!(r.tets_at_bound, 0);
+}

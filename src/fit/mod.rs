@@ -52,6 +52,7 @@ pub mod objective;
 pub mod operators;
 pub mod smoothness;
 pub mod strain_fit;
+pub mod strain_fit_report;
 
 pub use active_set::{ActiveSetReport, ActiveSetSettings};
 pub use adjoint::EquilibriumSensitivity;

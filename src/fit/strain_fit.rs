@@ -40,186 +40,39 @@
 //! - *Correspondences re-computed in an outer loop* (ICP): with the closest
 //!   points fixed, $J$ is smooth; after
 //!   [`StrainFitSettings::inner_iterations`] steps they are re-computed on the
-//!   new shape. The fit stops when the mean surface error falls to
-//!   [`StrainFitSettings::tolerance`] or an outer iteration improves it by
-//!   less than [`StrainFitSettings::relative_decrease`].
+//!   new shape. The correspondences go both ways (organ to target and target
+//!   to organ), so that the surfaces match everywhere, not only where the
+//!   organ's vertices are.
+//! - *A stiffness schedule* (non-rigid ICP, Amberg et al. 2007): $\lambda_s$
+//!   starts at [`StrainFitSettings::initial_smoothness`] and is lowered
+//!   whenever an outer iteration improves the surface error by less than
+//!   [`StrainFitSettings::relative_decrease`]; at the final
+//!   [`StrainFitSettings::smoothness`] that stops the fit (as does a mean
+//!   surface error of [`StrainFitSettings::tolerance`]). Started soft, the
+//!   fit followed the first, partly wrong correspondences into rough strains
+//!   (on the level-0 thenar at the fist: stretches down to the 1/3 bound and
+//!   a 1.7 mm largest error left; started stiff: 0.87–1.07 and 0.19 mm).
 //!
 //! # References
 //! - Wang, B., Matcuk, G., Barbič, J. (2021). Modeling of personalized anatomy using plastic strains. ACM TOG 40(2).
 //! - Zheng, M., Wang, B., Huang, J., Barbič, J. (2022). Simulation of hand anatomy using medical imaging. ACM TOG 41(6).
 //! - Nocedal, J., Wright, S. (2006). Numerical Optimization, 2nd ed., §7.1 (Newton–CG), §10.3 (Levenberg–Marquardt).
 //! - Besl, P., McKay, N. (1992). A method for registration of 3-D shapes. IEEE PAMI 14(2).
+//! - Amberg, B., Romdhani, S., Vetter, T. (2007). Optimal step nonrigid ICP algorithms for surface registration. CVPR.
 
 use std::time::Instant;
 
 use nalgebra::Vector3;
 
 use super::adjoint::EquilibriumSensitivity;
-use super::correspondence::{SurfaceError, TargetSurface};
+use super::correspondence::TargetSurface;
 use super::error::StrainFitError;
 use super::log_strain::{log_parameters, log_strain, strains_from_log};
 use super::objective::SurfaceObjective;
 use super::smoothness::Smoothness;
+pub use super::strain_fit_report::{OuterIteration, StrainFit, StrainFitReport, StrainFitSeconds, StrainFitSettings};
 use crate::fem::PlasticStrain;
-use crate::solver::{NewtonSettings, NewtonSolver, QuasistaticProblem};
-
-/// Settings of the strain fit.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StrainFitSettings {
-    /// $\lambda_s$, the weight of $\frac12\|L\theta\|^2_V$, m² (the data term is
-    /// half a mean squared distance). Default 1e-6 m²: a unit of squared
-    /// umbrella Laplacian costs as much as a 1 mm mean squared distance.
-    pub smoothness: f64,
-    /// $\gamma$, the weight of $\frac12\|\theta - \theta^0\|^2_V$, m². Default 0.
-    pub anchor: f64,
-    /// $\tau$, the point-to-point share of the distance metric (0: point to
-    /// plane, 1: point to point). Default 0.01 (on the spindle test, 0.01
-    /// reached a 0.019 mm mean error in 10 correspondence updates, 0.1 and 1
-    /// needed more than 20 for 0.022 mm; 0 lets the surface drift).
-    pub tangential_weight: f64,
-    /// $\rho$, the share of the reverse (target to organ) correspondences in
-    /// the data term ([`super::objective`]); 0 fits one way only. Default 0.5.
-    pub reverse_share: f64,
-    /// Correspondence updates at most. Default 30.
-    pub outer_iterations: usize,
-    /// Gauss–Newton steps per correspondence set at most. Default 3.
-    pub inner_iterations: usize,
-    /// Conjugate-gradient iterations per step at most. Default 100.
-    pub cg_iterations: usize,
-    /// CG stops at this relative residual. Default 1e-3.
-    pub cg_tolerance: f64,
-    /// Initial Levenberg–Marquardt damping relative to the Gauss–Newton
-    /// matrix's Rayleigh quotient along the gradient. Default 1e-3.
-    pub damping: f64,
-    /// Backtracks of the line search before a step is given up. Default 8.
-    pub max_backtracks: usize,
-    /// Smallest and largest eigenvalue allowed for $F_p$. Default (1/3, 3).
-    pub stretch_range: (f64, f64),
-    /// Stop when the mean surface error (the mean of both directions) is at
-    /// most this, m. Default 1e-6.
-    pub tolerance: f64,
-    /// Stop when an outer iteration lowers that error by less than this
-    /// fraction (and ends a correspondence set's steps when a step lowers
-    /// the objective by less than this fraction). Default 5e-3.
-    pub relative_decrease: f64,
-    /// Newton settings of the equilibrium solves. Default: tolerance 1e-8,
-    /// 100 iterations at most, otherwise [`NewtonSettings::default`].
-    pub newton: NewtonSettings,
-}
-
-impl Default for StrainFitSettings {
-    fn default() -> Self {
-        Self {
-            smoothness: 1e-6,
-            anchor: 0.0,
-            tangential_weight: 0.01,
-            reverse_share: 0.5,
-            outer_iterations: 30,
-            inner_iterations: 3,
-            cg_iterations: 100,
-            cg_tolerance: 1e-3,
-            damping: 1e-3,
-            max_backtracks: 8,
-            stretch_range: (1.0 / 3.0, 3.0),
-            tolerance: 1e-6,
-            relative_decrease: 5e-3,
-            newton: NewtonSettings {
-                tolerance: 1e-8,
-                max_iterations: 100,
-                ..NewtonSettings::default()
-            },
-        }
-    }
-}
-
-/// What one outer (correspondence) iteration did.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct OuterIteration {
-    /// Surface error, organ to target, when this iteration's correspondences were found (before its steps).
-    pub error: SurfaceError,
-    /// Surface error, target to organ, likewise.
-    pub reverse_error: SurfaceError,
-    /// Objective after its steps.
-    pub objective: f64,
-    /// Accepted Gauss–Newton steps.
-    pub steps: usize,
-    /// CG iterations.
-    pub cg_iterations: usize,
-    /// Wall time since the fit started, s.
-    pub elapsed: f64,
-}
-
-/// Wall-clock seconds of each part of a fit.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StrainFitSeconds {
-    /// Equilibrium solves (the start and every line-search trial).
-    pub equilibrium: f64,
-    /// Hessian factorizations and strain blocks.
-    pub linearization: f64,
-    /// Conjugate gradients.
-    pub cg: f64,
-    /// Closest points.
-    pub correspondences: f64,
-    /// Whole fit.
-    pub total: f64,
-}
-
-/// What a fit did.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct StrainFitReport {
-    /// Outer (correspondence) iterations.
-    pub outer_iterations: usize,
-    /// Accepted Gauss–Newton steps.
-    pub steps: usize,
-    /// Line-search trials rejected (backtracks and failed equilibria).
-    pub rejected_trials: usize,
-    /// Steps given up after all backtracks.
-    pub stalls: usize,
-    /// CG iterations over all steps.
-    pub cg_iterations: usize,
-    /// Equilibrium solves and their Newton iterations.
-    pub equilibrium_solves: usize,
-    /// Newton iterations over all equilibrium solves.
-    pub newton_iterations: usize,
-    /// Linearizations whose exact Hessian was indefinite (projected instead).
-    pub projected_hessians: usize,
-    /// Surface error of the starting strains' equilibrium: distances of the
-    /// organ's surface vertices to the target.
-    pub error_before: SurfaceError,
-    /// The same for the fitted equilibrium.
-    pub error_after: SurfaceError,
-    /// Distances of the target's vertices to the organ's surface at the start.
-    pub reverse_error_before: SurfaceError,
-    /// The same for the fitted equilibrium.
-    pub reverse_error_after: SurfaceError,
-    /// Objective at the start and at the end (last correspondences).
-    pub objective: (f64, f64),
-    /// Tets whose strain was clamped by the stretch range at least once.
-    pub clamped_tets: usize,
-    /// Tets at a stretch bound at the end.
-    pub tets_at_bound: usize,
-    /// Smallest and largest eigenvalue of the fitted strains.
-    pub stretch_extremes: (f64, f64),
-    /// Inverted tets at the fitted equilibrium.
-    pub inverted_tets: usize,
-    /// Whether the tolerance or the relative-decrease criterion stopped the fit.
-    pub converged: bool,
-    /// Per outer iteration.
-    pub history: Vec<OuterIteration>,
-    /// Time split.
-    pub seconds: StrainFitSeconds,
-}
-
-/// The fitted strains, their equilibrium and the report.
-#[derive(Clone, Debug)]
-pub struct StrainFit {
-    /// (n_tets) fitted plastic strains, SPD.
-    pub strains: Vec<PlasticStrain>,
-    /// (n_vertices) the equilibrium under them, m.
-    pub positions: Vec<Vector3<f64>>,
-    /// What the fit did.
-    pub report: StrainFitReport,
-}
+use crate::solver::{NewtonSolver, QuasistaticProblem};
 
 /// Fits the strains of `problem` (its mesh, material and attachments, the
 /// targets already at the pose) so that the equilibrium's boundary `faces`
@@ -265,7 +118,11 @@ pub fn fit_strains_with(
     let mut report = StrainFitReport::default();
     let mut solver = NewtonSolver::new(problem, settings.newton)?;
     let mut sensitivity = EquilibriumSensitivity::new(problem, solver.pattern())?;
-    let smoothness = Smoothness::new(&problem.mesh, settings.smoothness, settings.anchor);
+    let mut smoothness = Smoothness::new(
+        &problem.mesh,
+        settings.initial_smoothness.max(settings.smoothness),
+        settings.anchor,
+    );
     let mut data = SurfaceObjective::new(
         &problem.mesh.vertices,
         faces,
@@ -290,8 +147,9 @@ pub fn fit_strains_with(
             iterations: first.iterations,
         });
     }
-    let objective =
-        |data: &SurfaceObjective, x: &[Vector3<f64>], theta: &[f64]| data.value(x) + smoothness.value(theta, &theta0);
+    let objective = |data: &SurfaceObjective, smoothness: &Smoothness, x: &[Vector3<f64>], theta: &[f64]| {
+        data.value(x) + smoothness.value(theta, &theta0)
+    };
     let mut mu: Option<f64> = None;
     let mut previous_error: Option<f64> = None;
     for outer in 0..settings.outer_iterations {
@@ -301,23 +159,31 @@ pub fn fit_strains_with(
         if outer == 0 {
             report.error_before = error;
             report.reverse_error_before = reverse_error;
-            report.objective.0 = objective(&data, &x, &theta);
+            report.objective.0 = objective(&data, &smoothness, &x, &theta);
         }
         let mean = 0.5 * (error.mean + reverse_error.mean);
-        let stop =
-            mean <= settings.tolerance || previous_error.is_some_and(|p| p - mean < settings.relative_decrease * p);
-        if stop {
+        if mean <= settings.tolerance {
             report.converged = true;
             break;
+        }
+        if previous_error.is_some_and(|p| p - mean < settings.relative_decrease * p) {
+            // stalled at this stiffness: lower it, or stop at the last one
+            if smoothness.smoothness > settings.smoothness {
+                smoothness.smoothness = (smoothness.smoothness * settings.smoothness_step).max(settings.smoothness);
+            } else {
+                report.converged = true;
+                break;
+            }
         }
         previous_error = Some(mean);
         report.outer_iterations += 1;
         let mut it = OuterIteration {
             error,
             reverse_error,
+            smoothness: smoothness.smoothness,
             ..Default::default()
         };
-        let mut j = objective(&data, &x, &theta);
+        let mut j = objective(&data, &smoothness, &x, &theta);
         for _ in 0..settings.inner_iterations {
             // linearize at the current equilibrium
             let t = Instant::now();
@@ -361,9 +227,6 @@ pub fn fit_strains_with(
             it.cg_iterations += cg_iterations;
             let slope = dot(&grad, &step);
             if slope >= 0.0 {
-                if std::env::var_os("HANDSIM_FIT_DEBUG").is_some() {
-                    eprintln!("non-descent step: slope {slope:e}");
-                }
                 break;
             }
             // undamped model: slope + ½ δᵀ(A + ∇²R)δ
@@ -385,7 +248,7 @@ pub fn fit_strains_with(
                     report.newton_iterations += r.iterations;
                 }
                 let jt = match solved {
-                    Ok(r) if r.converged => objective(&data, &xt, &trial),
+                    Ok(r) if r.converged => objective(&data, &smoothness, &xt, &trial),
                     _ => f64::INFINITY,
                 };
                 if jt <= j + 1e-4 * alpha * slope {
@@ -413,11 +276,6 @@ pub fn fit_strains_with(
                 damping
             });
             let decrease = j - jt;
-            if std::env::var_os("HANDSIM_FIT_DEBUG").is_some() {
-                eprintln!(
-                    "step: J {j:.4e} -> {jt:.4e} predicted {predicted:.3e} ratio {ratio:.3} alpha {alpha} mu {damping:.3e} cg {cg_iterations} slope {slope:.3e}"
-                );
-            }
             theta = trial;
             x = xt;
             clamped = trial_clamped;
@@ -438,7 +296,7 @@ pub fn fit_strains_with(
     let strains = strains_from_log(&theta);
     problem.set_strains(&strains)?;
     (report.error_after, report.reverse_error_after) = data.update(&x, target);
-    report.objective.1 = objective(&data, &x, &theta);
+    report.objective.1 = objective(&data, &smoothness, &x, &theta);
     report.clamped_tets = clamped.iter().filter(|&&c| c).count();
     report.tets_at_bound = strains
         .iter()
