@@ -4,8 +4,8 @@
 //! The organ's energy is its elastic energy plus zero-rest-length springs
 //! from the vertices of its attachment regions to points fixed in the frames
 //! of the regions' bones,
-//! $$E(x) = \sum_e V_e \det F_{p,e}\, \psi(F_e F_{p,e}^{-1})
-//!   + \sum_{v \in \mathcal A} \frac{k}{2}\,\|x_v - T_{b(v)}(q)\, T_{b(v)}(0)^{-1} \bar x_v\|^2,$$
+//! $$E(x) = \sum_e V_e \det F_{p,e}\, \psi(F_e F_{p,e}^{-1}) +
+//! \sum_{v \in \mathcal A} \frac{k}{2}\,\|x_v - T_{b(v)}(q)\, T_{b(v)}(0)^{-1} \bar x_v\|^2,$$
 //! with $\bar x_v$ the rest position, $T_b(q)$ bone $b$'s transform at pose
 //! $q$ and $k = c\,\mu\,\bar h$ (the rule and default $c = 50$ of the hand
 //! body's bone ties, [`crate::body::BodySettings::bone_tie`]). The regions
@@ -193,10 +193,4 @@ fn nearest_region<'a>(regions: &'a [BoneRegion], p: &Vector3<f64>) -> &'a BoneRe
         .iter()
         .min_by(|a, b| ((p - a.centre).norm() - a.radius).total_cmp(&((p - b.centre).norm() - b.radius)))
         .expect("regions are not empty")
-}
-
-impl From<crate::fem::attachment::AttachmentError> for StrainFitError {
-    fn from(e: crate::fem::attachment::AttachmentError) -> Self {
-        Self::Problem(e.into())
-    }
 }

@@ -88,15 +88,6 @@ impl SurfaceError {
             rms: (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
         }
     }
-
-    /// The worse of two errors, entry by entry (mean of the means).
-    pub fn symmetric(a: &Self, b: &Self) -> Self {
-        Self {
-            mean: 0.5 * (a.mean + b.mean),
-            max: a.max.max(b.max),
-            rms: (0.5 * (a.rms * a.rms + b.rms * b.rms)).sqrt(),
-        }
-    }
 }
 
 impl std::fmt::Display for SurfaceError {

@@ -208,3 +208,9 @@ pub enum StrainFitError {
     #[error(transparent)]
     Solver(#[from] crate::solver::SolverError),
 }
+
+impl From<crate::fem::attachment::AttachmentError> for StrainFitError {
+    fn from(e: crate::fem::attachment::AttachmentError) -> Self {
+        Self::Problem(e.into())
+    }
+}

@@ -9,12 +9,12 @@
 //! which is SPD for every $\theta$: no step of the optimizer can leave the
 //! SPD cone, and $\theta = 0$ is the identity. Its derivative along a
 //! symmetric direction $E$ is the Daleckii–Krein formula
-//! $$d\exp(S)[E] = Q\,\big(\Phi \circ (Q^T E Q)\big)\,Q^T,\qquad
+//! $$\mathrm{D}\exp(S)(E) = Q\,\big(\Phi \circ (Q^T E Q)\big)\,Q^T,\qquad
 //! \Phi_{ij} = \frac{e^{\lambda_i} - e^{\lambda_j}}{\lambda_i - \lambda_j}
 //! = e^{(\lambda_i + \lambda_j)/2}\,\frac{\sinh \delta}{\delta},\ \delta = \tfrac{\lambda_i - \lambda_j}{2}$$
 //! ($\Phi_{ii} = e^{\lambda_i}$), evaluated in the stable $\sinh$ form. The
 //! 6×6 [`LogStrain::jacobian`] has column $j$ equal to the storage
-//! coordinates of $d\exp(S)[E_j]$ with $E_j$ = [`PlasticStrain::basis`]`(j)`,
+//! coordinates of $\mathrm{D}\exp(S)(E_j)$ with $E_j$ = [`PlasticStrain::basis`]`(j)`,
 //! so a change $d\theta$ moves the stored strain by $J\,d\theta$.
 //!
 //! The Frobenius norm of $S$ in these coordinates is
@@ -62,6 +62,11 @@ impl LogStrain {
 
     /// The 6×6 derivative of the stored $F_p$ with respect to $\theta$ (module docs).
     pub fn jacobian(&self) -> SMatrix<f64, 6, 6> {
+        self.strain_and_jacobian().1
+    }
+
+    /// $\exp$ and its Jacobian together (one eigendecomposition).
+    pub fn strain_and_jacobian(&self) -> (PlasticStrain, SMatrix<f64, 6, 6>) {
         let eig = SymmetricEigen::new(self.matrix());
         let q = eig.eigenvectors;
         let l = eig.eigenvalues;
@@ -75,12 +80,8 @@ impl LogStrain {
                 out[(k, j)] = p[k];
             }
         }
-        out
-    }
-
-    /// $\exp$ and its Jacobian together (one eigendecomposition).
-    pub fn strain_and_jacobian(&self) -> (PlasticStrain, SMatrix<f64, 6, 6>) {
-        (self.to_strain(), self.jacobian())
+        let strain = PlasticStrain::from_matrix(&(q * Matrix3::from_diagonal(&l.map(f64::exp)) * q.transpose()));
+        (strain, out)
     }
 
     /// Clamps the eigenvalues of $S$ into `[lo, hi]` (natural logarithms of

@@ -21,8 +21,8 @@
 //! 2021) starts from any SPD strain field (identity, or the Eq. 2
 //! contraction guess) and fits all six strain parameters of every tet so
 //! that the organ's static equilibrium matches a scanned surface:
-//! $$\min_\theta\ \tfrac12 \sum_i w_i \|x^*_i(\theta) - c_i\|^2_{M_i}
-//!  + \tfrac{\lambda_s}{2}\|L\theta\|^2_V + \tfrac{\gamma}{2}\|\theta - \theta^0\|_V^2
+//! $$\min_\theta\ \tfrac12 \sum_i w_i \|x^*_i(\theta) - c_i\|^2_{M_i} +
+//! \tfrac{\lambda_s}{2}\|L\theta\|^2_V + \tfrac{\gamma}{2}\|\theta - \theta^0\|_V^2
 //! \quad\text{s.t.}\quad \nabla_x E(x^*, \exp\theta) = 0,$$
 //! with $\theta_e = \log F_{p,e}$ (SPD by construction, [`log_strain`]),
 //! closest points $c_i$ re-computed in an outer loop ([`correspondence`],

@@ -4,8 +4,8 @@
 //! $p_i(x) = \sum_k \beta_{ik} x_{v_{ik}}$ of the organ's surface (a
 //! vertex, or a point of a triangle) with a target point $c_i$ and the target
 //! surface's normal $n_i$ there ([`super::correspondence`]):
-//! $$J(\theta) = \underbrace{\frac12 \sum_i w_i\, (p_i - c_i)^T M_i\, (p_i - c_i)}_{J_{data}(x^*(\theta))}
-//!  + R(\theta),\qquad M_i = \tau I + (1 - \tau)\, n_i n_i^T,$$
+//! $$J(\theta) = \underbrace{\frac12 \sum_i w_i\, (p_i - c_i)^T M_i\, (p_i - c_i)}_{J_{data}(x^*(\theta))} +
+//! R(\theta),\qquad M_i = \tau I + (1 - \tau)\, n_i n_i^T,$$
 //! with $x = x^*(\theta)$ the equilibrium and $R$ the smoothness regularizer
 //! ([`super::smoothness`]). The terms go both ways:
 //! - **forward**: every surface vertex of the organ to its closest point on

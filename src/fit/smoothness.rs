@@ -9,8 +9,8 @@
 //! linear ones to first order, so a uniform or slowly varying strain is not
 //! penalized, only its curvature and tet-to-tet noise. The regularizer of the
 //! fit (Wang et al. 2021, §5) is the volume-weighted
-//! $$R(\theta) = \frac{\lambda_s}{2} \sum_e v_e \sum_k \omega_k\, (L\theta_{\cdot k})_e^2
-//!  + \frac{\gamma}{2} \sum_e v_e \sum_k \omega_k\, (\theta_{ek} - \theta^0_{ek})^2,$$
+//! $$R(\theta) = \frac{\lambda_s}{2} \sum_e v_e \sum_k \omega_k\, (L\theta_{\cdot k})_e^2 +
+//! \frac{\gamma}{2} \sum_e v_e \sum_k \omega_k\, (\theta_{ek} - \theta^0_{ek})^2,$$
 //! $v_e = V_e / \sum V$ the volume fractions and $\omega$ the Frobenius weights of
 //! [`super::log_strain::FROBENIUS_WEIGHTS`], so both terms are integrals of
 //! squared Frobenius norms of $\log F_p$ over the organ (mesh independent).

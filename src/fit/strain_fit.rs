@@ -2,8 +2,8 @@
 //! after Wang, Matcuk, Barbič 2021): per-tet 6-DOF plastic strains whose
 //! static equilibrium matches a target (scanned) surface.
 //!
-//! $$\min_\theta\; J(\theta) = \frac12 \sum_i w_i\,(x^*_i - c_i)^T M_i (x^*_i - c_i)
-//!   + \frac{\lambda_s}{2} \|L\theta\|^2_{V} + \frac{\gamma}{2}\|\theta - \theta^0\|^2_{V},
+//! $$\min_\theta\; J(\theta) = \frac12 \sum_i w_i\,(x^*_i - c_i)^T M_i (x^*_i - c_i) +
+//! \frac{\lambda_s}{2} \|L\theta\|^2_{V} + \frac{\gamma}{2}\|\theta - \theta^0\|^2_{V},
 //! \qquad g(x^*, F_p(\theta)) = 0,$$
 //! with $F_{p,e} = \exp\theta_e$ ([`super::log_strain`]), $c_i$ the closest
 //! points of the target to the surface vertices and $M_i$ the
