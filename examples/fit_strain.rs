@@ -18,7 +18,9 @@
 //!   and the fitted strains absorb what the envelope did. Also printed: the
 //!   error of the muscle alone under the ground-truth strains ("truth"),
 //!   the model error that the fit removes (in that row, "log dist" is the
-//!   identity start's distance to the truth).
+//!   identity start's distance to the truth). With `--nearest-ties` the
+//!   muscle is tied at the cap nearest a region its balls miss, as for the
+//!   `organ` target.
 //!
 //! Tendons and the fat/skin envelope are left at identity (the ground truth
 //! is identity there; their shape is the elastic solve's). The default
@@ -29,7 +31,7 @@
 //! bones cut it), which no strain of the coarse mesh can make up.
 //!
 //! `cargo run --release --no-default-features --example fit_strain -- [--level L]
-//! [--scan-level L] [--target organ|scan|both] [--organs a,b,..] [--poses p,q,..]`
+//! [--scan-level L] [--target organ|scan|both] [--organs a,b,..] [--poses p,q,..] [--nearest-ties]`
 
 use std::time::Instant;
 
@@ -49,6 +51,8 @@ struct Args {
     targets: Vec<String>,
     organs: Vec<String>,
     poses: Vec<String>,
+    /// Tie the cap nearest to a region that misses the mesh (also for the scan target).
+    nearest_ties: bool,
 }
 
 fn parse() -> Result<Args, String> {
@@ -60,6 +64,7 @@ fn parse() -> Result<Args, String> {
             .map(String::from)
             .to_vec(),
         poses: ["fist", "spread"].map(String::from).to_vec(),
+        nearest_ties: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -77,6 +82,7 @@ fn parse() -> Result<Args, String> {
             }
             "--organs" => a.organs = list(value()?),
             "--poses" => a.poses = list(value()?),
+            "--nearest-ties" => a.nearest_ties = true,
             f => return Err(format!("unknown argument '{f}'")),
         }
     }
@@ -160,7 +166,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let organ = &model.organs[index];
         for target_kind in &args.targets {
             let ties = AttachedOrganSettings {
-                empty_region: if target_kind == "scan" {
+                empty_region: if target_kind == "scan" && !args.nearest_ties {
                     EmptyRegion::Fail
                 } else {
                     AttachedOrganSettings::default().empty_region

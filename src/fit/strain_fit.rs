@@ -36,7 +36,11 @@
 //!   [`StrainFitSettings::damping`] times a Rayleigh quotient of $A$.
 //! - *Line search on the true objective*: each trial $\theta + \alpha\delta$
 //!   re-solves the equilibrium with Newton, warm-started from the current
-//!   one; Armijo backtracking halves $\alpha$.
+//!   one; Armijo backtracking halves $\alpha$. It starts from the largest
+//!   $\alpha \le 1$ that moves no tet's $\log F_p$ by more than
+//!   [`StrainFitSettings::max_step`] (a trust region in strain space: on the
+//!   level-0 hypothenar fitted to the hand's scan of the fist it halved the
+//!   rejected trials and the time, at the same error).
 //! - *Correspondences re-computed in an outer loop* (ICP): with the closest
 //!   points fixed, $J$ is smooth; after
 //!   [`StrainFitSettings::inner_iterations`] steps they are re-computed on the
@@ -229,10 +233,16 @@ pub fn fit_strains_with(
             if slope >= 0.0 {
                 break;
             }
-            // undamped model: slope + ½ δᵀ(A + ∇²R)δ
-            let predicted = -(slope + 0.5 * (model_curvature - damping * dot(&step, &smoothness.apply_metric(&step))));
-            // line search on the true objective, equilibria warm-started
-            let mut alpha = 1.0;
+            // δᵀ(A + ∇²R)δ of the undamped model
+            let curvature = model_curvature - damping * dot(&step, &smoothness.apply_metric(&step));
+            // trust region: no tet's log-strain moves by more than max_step (Frobenius);
+            // then a line search on the true objective, equilibria warm-started
+            let largest = step
+                .chunks_exact(6)
+                .map(|d| log_strain(d).frobenius_squared().sqrt())
+                .fold(0.0, f64::max);
+            let mut alpha = (settings.max_step / largest.max(f64::MIN_POSITIVE)).min(1.0);
+            let full = alpha;
             let mut accepted = None;
             for _ in 0..=settings.max_backtracks {
                 let mut trial: Vec<f64> = theta.iter().zip(&step).map(|(a, d)| a + alpha * d).collect();
@@ -265,10 +275,11 @@ pub fn fit_strains_with(
                 break;
             };
             // Levenberg–Marquardt update of the damping
+            let predicted = -(alpha * slope + 0.5 * alpha * alpha * curvature);
             let ratio = (j - jt) / predicted.max(f64::MIN_POSITIVE);
-            mu = Some(if alpha < 1.0 {
+            mu = Some(if alpha < full {
                 damping * 4.0
-            } else if ratio > 0.75 {
+            } else if ratio > 0.75 && full == 1.0 {
                 damping / 3.0
             } else if ratio < 0.25 {
                 damping * 2.0

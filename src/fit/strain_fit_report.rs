@@ -47,6 +47,10 @@ pub struct StrainFitSettings {
     pub damping: f64,
     /// Backtracks of the line search before a step is given up. Default 8.
     pub max_backtracks: usize,
+    /// Largest change of one tet's $\log F_p$ in one step (Frobenius norm):
+    /// longer steps are shortened to it (a trust region in strain space).
+    /// Default 0.1.
+    pub max_step: f64,
     /// Smallest and largest eigenvalue allowed for $F_p$. Default (1/3, 3).
     pub stretch_range: (f64, f64),
     /// Stop when the mean surface error (the mean of both directions) is at
@@ -76,6 +80,7 @@ impl Default for StrainFitSettings {
             cg_tolerance: 1e-3,
             damping: 1e-3,
             max_backtracks: 8,
+            max_step: 0.1,
             stretch_range: (1.0 / 3.0, 3.0),
             tolerance: 1e-6,
             relative_decrease: 5e-3,
