@@ -30,6 +30,22 @@
 //! shorter than the level-1 one (51 vs 61 mm: a piece is lost where the
 //! bones cut it), which no strain of the coarse mesh can make up.
 //!
+//! Measured at level 0 (2-core machine shared with other jobs, so times
+//! vary 2–5×), from identity, default settings, fist and spread:
+//! - `organ` target, all 6 muscles tried (lumbrical_2, dorsal and palmar
+//!   interosseous, thenar, hypothenar, adductor pollicis): 0.017–0.77 mm
+//!   mean before, 0.001–0.014 mm mean (max ≤ 0.14 mm) after, both ways, no
+//!   clamped strain, 0.4–6 s per fit.
+//! - `scan` target (level-1 hand scans, 20–60 s each): the three default
+//!   muscles 0.010–0.56 mm mean before, 0.001–0.037 mm after (max ≤ 0.28 mm),
+//!   where the organ alone under the true strains is off by 0.04–0.30 mm;
+//!   lumbrical_2 at the fist needs stretches of 0.39–1.78 to do it. The
+//!   muscles whose coarse mesh differs from the level-1 one end at
+//!   0.13–0.16 mm (adductor pollicis, hypothenar) and 0.19/0.40 mm (thenar,
+//!   fist/spread; its level-0 mesh is two face-connected pieces joined at
+//!   edges, and shorter than the level-1 one), with strains at the stretch
+//!   bounds.
+//!
 //! `cargo run --release --no-default-features --example fit_strain -- [--level L]
 //! [--scan-level L] [--target organ|scan|both] [--organs a,b,..] [--poses p,q,..] [--nearest-ties]`
 
