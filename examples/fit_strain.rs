@@ -42,8 +42,9 @@
 //!   lumbrical_2 at the fist needs stretches of 0.39–1.78 to do it. The
 //!   muscles whose coarse mesh differs from the level-1 one end at
 //!   0.13–0.16 mm (adductor pollicis, hypothenar) and 0.19/0.40 mm (thenar,
-//!   fist/spread; its level-0 mesh is two face-connected pieces joined at
-//!   edges, and shorter than the level-1 one), with strains at the stretch
+//!   fist/spread; its level-0 mesh is two pieces (328 and 76 tets) that share
+//!   no face, only edges or vertices, and it is shorter than the level-1
+//!   one), with strains at the stretch
 //!   bounds.
 //!
 //! `cargo run --release --no-default-features --example fit_strain -- [--level L]
