@@ -44,8 +44,7 @@
 //!   0.13–0.16 mm (adductor pollicis, hypothenar) and 0.19/0.40 mm (thenar,
 //!   fist/spread; its level-0 mesh is two pieces (328 and 76 tets) that share
 //!   no face, only edges or vertices, and it is shorter than the level-1
-//!   one), with strains at the stretch
-//!   bounds.
+//!   one), with strains at the stretch bounds.
 //!
 //! `cargo run --release --no-default-features --example fit_strain -- [--level L]
 //! [--scan-level L] [--target organ|scan|both] [--organs a,b,..] [--poses p,q,..] [--nearest-ties]`
