@@ -9,7 +9,7 @@
 //! [`GroundTruthField`]), then drives the runtime model (`assets/hand`, or
 //! `--lod L` generated) from the neutral pose to that pose along the same
 //! path with each strain source, and prints per pose and source the
-//! symmetric surface error ([`handsim::groundtruth::distance`]) of the skin
+//! symmetric surface error ([`handsim::groundtruth::surface_error`]) of the skin
 //! (the envelope's surface more than 1 mm from the bones at rest),
 //! of the muscles and of the tendons (mean and max, mm), the Newton
 //! iterations and the median step time, then the means over the poses. The

@@ -8,11 +8,15 @@
 //! (log-Euclidean or linear), or the ground truth itself evaluated on the
 //! runtime's mesh (which isolates the level of detail's share of the error).
 //! [`organ_errors`] compares two sets of organ surfaces by name with the
-//! symmetric [`surface_error`]; [`skin_only`] keeps of the fat/skin
-//! envelope only its outer surface, the skin.
+//! symmetric [`surface_error`]: the distances of every vertex of each
+//! surface to the other surface (closest points of
+//! [`crate::fit::TargetSurface`]), their mean and maximum (a discrete
+//! Hausdorff distance); the surfaces need not share vertices (a runtime mesh
+//! against a finer scan). [`skin_only`] keeps of the fat/skin envelope only
+//! its outer surface, the skin.
 
-use super::distance::{SurfaceError, surface_error};
 use super::scans::ScannedOrgan;
+use crate::fit::{SurfaceError, TargetSurface};
 use crate::mesher::sdf::Sdf;
 use crate::model::{HandModel, TriSurface};
 use crate::posespace::StrainSource;
@@ -83,6 +87,22 @@ pub fn runtime_surfaces(
     Ok((organs, run))
 }
 
+/// The symmetric error between surfaces `a` and `b` (module docs): mean and
+/// rms over the vertices of both, max of both. Infinite if either is empty.
+pub fn surface_error(a: &TriSurface, b: &TriSurface) -> SurfaceError {
+    if a.triangles.is_empty() || b.triangles.is_empty() {
+        return SurfaceError {
+            mean: f64::INFINITY,
+            max: f64::INFINITY,
+            rms: f64::INFINITY,
+        };
+    }
+    let (ta, tb) = (TargetSurface::new(a.clone()), TargetSurface::new(b.clone()));
+    let mut d: Vec<f64> = tb.closest_all(&a.vertices).iter().map(|c| c.distance).collect();
+    d.extend(ta.closest_all(&b.vertices).iter().map(|c| c.distance));
+    SurfaceError::of(&d)
+}
+
 /// The error of every organ of `simulated` that `scan` also has (matched by
 /// name, in `simulated`'s order).
 pub fn organ_errors(simulated: &[ScannedOrgan], scan: &[ScannedOrgan]) -> Vec<OrganError> {
@@ -135,5 +155,47 @@ pub fn skin_only(organs: &mut [ScannedOrgan], model: &HandModel, margin: f64) {
             }));
         }
         out.surface = TriSurface { vertices, triangles };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    fn grid(n: usize, z: f64) -> TriSurface {
+        let vertices = (0..=n)
+            .flat_map(|j| (0..=n).map(move |i| Vector3::new(i as f64 / n as f64, j as f64 / n as f64, z)))
+            .collect();
+        let id = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+        let triangles = (0..n)
+            .flat_map(|j| {
+                (0..n).flat_map(move |i| {
+                    [
+                        [id(i, j), id(i + 1, j), id(i + 1, j + 1)],
+                        [id(i, j), id(i + 1, j + 1), id(i, j + 1)],
+                    ]
+                })
+            })
+            .collect();
+        TriSurface { vertices, triangles }
+    }
+
+    #[test]
+    fn parallel_planes_are_their_gap_apart_both_ways() {
+        let e = surface_error(&grid(5, 0.0), &grid(7, 0.25));
+        assert!((e.mean - 0.25).abs() < 1e-12 && (e.max - 0.25).abs() < 1e-12, "{e:?}");
+        let same = surface_error(&grid(5, 0.0), &grid(5, 0.0));
+        assert!(same.mean < 1e-15 && same.max < 1e-15, "{same:?}");
+        // a small patch against a big one: the big one's far vertices count
+        let mut small = grid(2, 0.0);
+        small.vertices.iter_mut().for_each(|v| *v *= 0.5);
+        let e = surface_error(&small, &grid(4, 0.0));
+        assert!((e.max - (0.5f64.powi(2) * 2.0).sqrt()).abs() < 1e-12, "{e:?}");
+        let empty = TriSurface {
+            vertices: Vec::new(),
+            triangles: Vec::new(),
+        };
+        assert!(surface_error(&empty, &grid(2, 0.0)).mean.is_infinite());
     }
 }

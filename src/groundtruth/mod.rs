@@ -42,7 +42,7 @@
 //! validation poses from a simulation of this field on a finer level of
 //! detail (`handsim scans`).
 //!
-//! **Accuracy** ([`accuracy`], [`distance`]): the symmetric distance between
+//! **Accuracy** ([`accuracy`]): the symmetric distance between
 //! the runtime's organ surfaces and the scans at the held-out poses.
 //!
 //! # References
@@ -50,14 +50,12 @@
 //! - Zheng, M., Wang, B., Huang, J., Barbič, J. (2022). Simulation of hand anatomy using medical imaging. ACM TOG 41(6).
 
 pub mod accuracy;
-pub mod distance;
 pub mod field;
 pub mod poses;
 pub mod scans;
 pub mod transfer;
 
-pub use accuracy::{OrganError, RuntimeRun, organ_errors, runtime_surfaces, skin_only};
-pub use distance::{SurfaceDistance, SurfaceError, surface_error};
+pub use accuracy::{OrganError, RuntimeRun, organ_errors, runtime_surfaces, skin_only, surface_error};
 pub use field::{GroundTruthError, GroundTruthField, GroundTruthSettings, MuscleLaw};
 pub use poses::{example_poses, validation_poses};
 pub use scans::{
