@@ -11,7 +11,10 @@
 //! - `--model DIR` (default `assets/hand`; if it is missing, the level-0
 //!   model is generated) or `--lod L` (generate level L);
 //! - `--tolerance T`: Newton tolerance (default [`RuntimeSettings::TOLERANCE`]);
-//! - `--per-frame`: print every frame's statistics.
+//! - `--contact-rounds N`: contact re-placements after each converged solve
+//!   (default `BodySettings::contact_rounds`);
+//! - `--per-frame`: print every frame's statistics (with `HANDSIM_HISTORY=1`,
+//!   every Newton residual).
 //!
 //! Open the recording with `rerun recordings/hand_animation.rrd`.
 
@@ -50,6 +53,9 @@ struct Args {
     /// Newton tolerance (relative residual).
     #[arg(long, default_value_t = RuntimeSettings::TOLERANCE)]
     tolerance: f64,
+    /// Contact rounds after each converged solve (default: `BodySettings::contact_rounds`).
+    #[arg(long)]
+    contact_rounds: Option<usize>,
     /// Print every frame's statistics.
     #[arg(long)]
     per_frame: bool,
@@ -76,6 +82,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..Default::default()
     };
     settings.newton.tolerance = args.tolerance;
+    if let Some(r) = args.contact_rounds {
+        settings.body.contact_rounds = r;
+    }
     if !args.no_record {
         std::fs::create_dir_all(&args.out)?;
         settings.record = Some(RecordingSettings::files(&args.out, "hand_animation"));

@@ -90,6 +90,11 @@ pub struct BodySettings {
     /// where the tissue was after the first step (the level-0 pinch ended up
     /// to 1.6 mm from the equilibrium of its final contacts).
     pub contact_rounds: usize,
+    /// A contact round continues the solve only if the re-placed planes
+    /// raise the relative residual above this (new contacts deep enough to
+    /// matter), else the solve ends there. Default 1e-2: continuing on every
+    /// small change cost 1.6× the Newton iterations of the demo motion.
+    pub contact_round_residual: f64,
 }
 
 impl Default for BodySettings {
@@ -107,6 +112,7 @@ impl Default for BodySettings {
             refresh_steps: 1,
             carry: true,
             contact_rounds: 2,
+            contact_round_residual: 1e-2,
         }
     }
 }
