@@ -8,14 +8,31 @@
 //!   along the fiber (the spindle axis), its rest length shortens with the
 //!   insertions and it stays straight.
 //!
-//! A real muscle is never perfectly straight: both runs start from the same
+//! - The seed's method ([`StraightMuscle::fit_eq2`]): the contraction is not
+//!   prescribed but found by the Eq. 2 initial guess
+//!   ([`crate::fit::fit_contraction`]: fiber field, 4 handle tets, bounded
+//!   biharmonic basis) with the insertions at their final place; it finds
+//!   $a \approx 1 - s$ and the muscle stays straight.
+//!
+//! A real muscle is never perfectly straight: every run starts from the same
 //! small lateral imperfection $\delta(z) = \epsilon L \sin(\pi z / L)$ that seeds the
 //! buckling mode. The insertion moves in load steps, each a warm-started
-//! quasistatic solve.
+//! quasistatic solve (the Eq. 2 fit takes the final place in one solve).
+//!
+//! Shape measures: the centre line is the polyline through the centroids of
+//! the cross-section layers; its largest distance from the line through the
+//! end centroids is the lateral deflection, its length over the rest length
+//! $L$ the length ratio (about 1 for a muscle that bends instead of
+//! shortening, $1 - s$ for one that contracts).
 
 use nalgebra::Vector3;
 
-use crate::fem::{Attachment, Material, PlasticStrain};
+use super::SceneError;
+use crate::fem::{Attachment, AttachmentSet, Material, PlasticStrain};
+use crate::fit::{
+    BbwSettings, ContractionProblem, ContractionReport, ContractionSettings, FiberSettings, automatic_handles,
+    bounded_biharmonic_weights, fiber_field, fit_contraction,
+};
 use crate::procedural::{StructuredMesh, spindle};
 use crate::solver::{NewtonReport, NewtonSettings, NewtonSolver, QuasistaticProblem, SolverError};
 
@@ -82,6 +99,8 @@ pub struct StraightMuscleOutcome {
     pub max_lateral_deflection: f64,
     /// Distance between the end-cap centroids at the end, m.
     pub final_length: f64,
+    /// Length of the centre line (through the layer centroids) at the end, m.
+    pub centerline_length: f64,
     /// Number of tets.
     pub n_tets: usize,
     /// Newton report of every load step.
@@ -115,14 +134,7 @@ impl StraightMuscle {
         }
         let n_origin = origin.len();
         let solver = NewtonSolver::new(&problem, self.newton)?;
-        let x: Vec<Vector3<f64>> = problem
-            .mesh
-            .vertices
-            .iter()
-            .map(|p| {
-                p + Vector3::x() * (self.imperfection * self.length * (std::f64::consts::PI * p.z / self.length).sin())
-            })
-            .collect();
+        let x = self.imperfect(&grid);
         Ok(StraightMuscleRun {
             scene: *self,
             contraction,
@@ -134,6 +146,90 @@ impl StraightMuscle {
             x,
             reports: Vec::with_capacity(self.steps),
         })
+    }
+}
+
+/// What the seed's Eq. 2 fit of the straight muscle produced
+/// ([`StraightMuscle::fit_eq2`]).
+#[derive(Clone, Debug)]
+pub struct StraightMuscleFit {
+    /// Largest distance of a cross-section centroid from the line through the end centroids, m.
+    pub max_lateral_deflection: f64,
+    /// Distance between the end-cap centroids, m.
+    pub final_length: f64,
+    /// Length of the centre line (through the layer centroids), m.
+    pub centerline_length: f64,
+    /// (n_tets) the fitted contraction $a_t$ of every tet.
+    pub contraction: Vec<f64>,
+    /// The contraction of each handle, $\hat a$.
+    pub handle_contraction: Vec<f64>,
+    /// Number of tets.
+    pub n_tets: usize,
+    /// The fit's report (iterations, convergence, inverted tets, time).
+    pub report: ContractionReport,
+    /// The equilibrium positions, m.
+    pub positions: Vec<Vector3<f64>>,
+}
+
+impl StraightMuscle {
+    /// The seed's method: the Eq. 2 contraction fit ([`crate::fit::fit_contraction`],
+    /// default settings) with `handles` handle tets, the insertion at its
+    /// final place (shortened by [`Self::shortening`]), from the imperfect
+    /// rest shape, in one solve.
+    pub fn fit_eq2(&self, handles: usize) -> Result<StraightMuscleFit, SceneError> {
+        let grid = spindle(self.length, self.r_max, self.r_end, self.across, self.along)
+            .map_err(|e| SceneError::Setup(format!("spindle mesh: {e}")))?;
+        let along = self.along as u32;
+        let fiber = fiber_field(
+            &grid.mesh,
+            &grid.layer(0),
+            &grid.layer(along),
+            &FiberSettings::default(),
+        )?;
+        let handle_tets = automatic_handles(&grid.mesh, &fiber, handles)?;
+        let basis = bounded_biharmonic_weights(&grid.mesh, &handle_tets, &BbwSettings::default())?;
+        let mut attachments = AttachmentSet::default();
+        for k in [0, along] {
+            let shift = if k == 0 { 0.0 } else { self.shortening * self.length };
+            for v in grid.layer(k) {
+                let target = grid.mesh.vertices[v] - Vector3::z() * shift;
+                let att = Attachment::vertex(&grid.mesh, v, self.stiffness, target)
+                    .map_err(|e| SceneError::Setup(format!("attachment: {e}")))?;
+                attachments.attachments.push(att);
+            }
+        }
+        let material = Material::stable_neo_hookean(self.young, self.poisson)
+            .map_err(|e| SceneError::Setup(format!("material: {e}")))?;
+        let problem = ContractionProblem {
+            mesh: &grid.mesh,
+            material,
+            fiber: &fiber,
+            attachments: &attachments,
+        };
+        let initial = self.imperfect(&grid);
+        let fit = fit_contraction(&problem, &basis, &initial, &ContractionSettings::default())?;
+        let (max_lateral_deflection, final_length, centerline_length) = centerline_deflection(&grid, &fit.positions);
+        Ok(StraightMuscleFit {
+            max_lateral_deflection,
+            final_length,
+            centerline_length,
+            contraction: fit.contraction,
+            handle_contraction: fit.params,
+            n_tets: grid.mesh.n_tets(),
+            report: fit.report,
+            positions: fit.positions,
+        })
+    }
+
+    /// The rest positions with the lateral imperfection (module docs), m.
+    fn imperfect(&self, grid: &StructuredMesh) -> Vec<Vector3<f64>> {
+        grid.mesh
+            .vertices
+            .iter()
+            .map(|p| {
+                p + Vector3::x() * (self.imperfection * self.length * (std::f64::consts::PI * p.z / self.length).sin())
+            })
+            .collect()
     }
 }
 
@@ -203,11 +299,12 @@ impl StraightMuscleRun {
 
     /// What the run produced so far.
     pub fn outcome(&self) -> StraightMuscleOutcome {
-        let (max_lateral_deflection, final_length) = centerline_deflection(&self.grid, &self.x);
+        let (max_lateral_deflection, final_length, centerline_length) = centerline_deflection(&self.grid, &self.x);
         StraightMuscleOutcome {
             contraction: self.contraction,
             max_lateral_deflection,
             final_length,
+            centerline_length,
             n_tets: self.problem.mesh.n_tets(),
             reports: self.reports.clone(),
             positions: self.x.clone(),
@@ -216,8 +313,9 @@ impl StraightMuscleRun {
 }
 
 /// Largest distance of a layer centroid from the line through the two end
-/// centroids, and the distance between the end centroids.
-fn centerline_deflection(grid: &StructuredMesh, x: &[Vector3<f64>]) -> (f64, f64) {
+/// centroids, the distance between the end centroids, and the length of the
+/// polyline through the layer centroids, m.
+fn centerline_deflection(grid: &StructuredMesh, x: &[Vector3<f64>]) -> (f64, f64, f64) {
     let nz = grid.cells[2] as u32;
     let centroid = |k: u32| {
         let layer = grid.layer(k);
@@ -231,5 +329,6 @@ fn centerline_deflection(grid: &StructuredMesh, x: &[Vector3<f64>]) -> (f64, f64
             (d - axis * d.dot(&axis)).norm()
         })
         .fold(0.0, f64::max);
-    (max, (b - a).norm())
+    let length = (1..=nz).map(|k| (centroid(k) - centroid(k - 1)).norm()).sum();
+    (max, (b - a).norm(), length)
 }

@@ -49,6 +49,11 @@ pub struct NewtonSettings {
     pub backtrack: f64,
     /// Backtracks before the line search counts as stalled. Default 30.
     pub max_backtracks: usize,
+    /// Whether to backtrack at all. Default true. `false` takes every Newton
+    /// step whole (undamped Newton, accepted whenever the energy stays
+    /// finite): the method that fails on large pose jumps, kept for the
+    /// comparison of `tests/stability_jumps.rs`.
+    pub line_search: bool,
     /// Fill-reducing ordering. Default: [`FillOrdering::Auto`] (the one of AMD
     /// and reverse Cuthill–McKee with less fill: RCM wins on slender meshes,
     /// AMD on the whole hand).
@@ -81,6 +86,7 @@ impl Default for NewtonSettings {
             armijo: 1e-4,
             backtrack: 0.5,
             max_backtracks: 30,
+            line_search: true,
             ordering: FillOrdering::default(),
             factorization_threads: 1,
             exact_hessian_below: 1e-2,
@@ -439,7 +445,7 @@ impl NewtonSolver {
                 return Some(alpha);
             }
             let e = problem.energy(&self.trial);
-            if e.is_finite() && e <= energy + s.armijo * alpha * slope + noise {
+            if e.is_finite() && (!s.line_search || e <= energy + s.armijo * alpha * slope + noise) {
                 return Some(alpha);
             }
             alpha *= s.backtrack;
