@@ -13,6 +13,14 @@
 //!   $\det = \exp(\sum_k W_k \log\det F_k)$, so convex weights keep every
 //!   determinant within its examples' range (Arsigny et al. 2006).
 //!
+//! The per-tet clamp of the interpolator
+//! ([`crate::posespace::ClampRange::PerTet`]) bounds each eigenvalue by the
+//! range its tet has over the examples, not the determinant: under
+//! extrapolating weights it brings either blend back into that range, but
+//! not back to the examples' volume (on `assets/hand`, 10× past the fist:
+//! $\det F_p$ up to 1.13 where every example has 1). With the pose weights,
+//! which never extrapolate, it does not act.
+//!
 //! [`StrainAudit`] measures a body's strain field against the model's
 //! examples ([`FieldStats`]: non-SPD tets, clamped tets, the largest
 //! eigenvalue ratio, the determinant range and the tets whose determinant
@@ -52,6 +60,8 @@ pub struct FieldStats {
     /// Largest eigenvalue ratio before clamping ([`StrainReport::max_eigenvalue_ratio`];
     /// infinite where a linear blend left the SPD cone).
     pub max_eigenvalue_ratio: f64,
+    /// Largest eigenvalue ratio of the strains as given (after clamping).
+    pub output_max_ratio: f64,
     /// Smallest and largest $\det F_p$ of the field.
     pub det_range: (f64, f64),
     /// Tets whose $\det F_p$ lies outside the range of their own examples
@@ -66,6 +76,7 @@ impl FieldStats {
             non_spd: self.non_spd + other.non_spd,
             clamped: self.clamped + other.clamped,
             max_eigenvalue_ratio: self.max_eigenvalue_ratio.max(other.max_eigenvalue_ratio),
+            output_max_ratio: self.output_max_ratio.max(other.output_max_ratio),
             det_range: (
                 self.det_range.0.min(other.det_range.0),
                 self.det_range.1.max(other.det_range.1),
@@ -79,6 +90,7 @@ impl FieldStats {
         non_spd: 0,
         clamped: 0,
         max_eigenvalue_ratio: 0.0,
+        output_max_ratio: 0.0,
         det_range: (f64::INFINITY, f64::NEG_INFINITY),
         det_outside: 0,
     };
@@ -145,6 +157,8 @@ impl StrainAudit {
                 stats.non_spd += 1;
                 continue;
             }
+            let e = s.eigenvalues();
+            stats.output_max_ratio = stats.output_max_ratio.max(e[2] / e[0]);
             let d = s.determinant();
             stats.det_range = (stats.det_range.0.min(d), stats.det_range.1.max(d));
             if d < lo * (1.0 - DET_TOLERANCE) || d > hi * (1.0 + DET_TOLERANCE) {
