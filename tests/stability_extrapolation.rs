@@ -18,11 +18,13 @@ use std::path::Path;
 
 use handsim::fem::PlasticStrain;
 use handsim::model::HandModel;
-use handsim::posespace::{Blend, ClampRange, HandPoseSpace, HandPoseSpaceSettings, InterpolationSettings, StrainSource};
+use handsim::posespace::{
+    Blend, ClampRange, HandPoseSpace, HandPoseSpaceSettings, InterpolationSettings, StrainSource,
+};
 use handsim::runtime::{Runtime, RuntimeSettings};
 use handsim::scenes::extrapolation::{
-    FieldStats, StrainAudit, adducted_beyond_limits, blend_with_weights, extrapolating_weights, far_poses,
-    limit_poses, solve_muscle,
+    FieldStats, StrainAudit, adducted_beyond_limits, blend_with_weights, extrapolating_weights, far_poses, limit_poses,
+    solve_muscle,
 };
 use handsim::skeleton::Pose;
 use handsim::solver::NewtonSettings;
@@ -58,7 +60,12 @@ fn at_and_beyond_the_joint_limits_both_blends_stay_bounded_and_log_euclidean_kee
     let model = shipped();
     let audit = StrainAudit::new(&model).unwrap();
     let mut poses: Vec<(String, Pose)> = limit_poses().into_iter().map(|p| (p.name, p.pose)).collect();
-    poses.extend(far_poses(7, 20).into_iter().enumerate().map(|(i, p)| (format!("far_{i}"), p)));
+    poses.extend(
+        far_poses(7, 20)
+            .into_iter()
+            .enumerate()
+            .map(|(i, p)| (format!("far_{i}"), p)),
+    );
     let mut out = vec![PlasticStrain::IDENTITY; model.n_tets()];
     let mut total = Vec::new();
     for blend in [Blend::LogEuclidean, Blend::Linear] {
@@ -75,7 +82,10 @@ fn at_and_beyond_the_joint_limits_both_blends_stay_bounded_and_log_euclidean_kee
         assert_eq!(all.non_spd, 0, "{blend:?}");
         assert_eq!(all.clamped, 0, "{blend:?}");
         assert!(all.max_eigenvalue_ratio.is_finite());
-        assert!(all.max_eigenvalue_ratio <= audit.example_max_ratio() * (1.0 + 1e-9), "{blend:?}: {all:?}");
+        assert!(
+            all.max_eigenvalue_ratio <= audit.example_max_ratio() * (1.0 + 1e-9),
+            "{blend:?}: {all:?}"
+        );
         total.push(all);
     }
     let (log, linear) = (total[0], total[1]);
@@ -83,8 +93,8 @@ fn at_and_beyond_the_joint_limits_both_blends_stay_bounded_and_log_euclidean_kee
     // (up to their f32 storage)
     assert_eq!(log.det_outside, 0);
     assert!(log.det_range.0 > 1.0 - 1e-6 && log.det_range.1 < 1.0 + 1e-6, "{log:?}");
-    // linear: blending volume-preserving strains swells them (measured: up to
-    // +0.39 % at the lower limits, in every muscle tet)
+    // linear: blending volume-preserving strains swells them (measured: by up
+    // to 1.4 % over these poses, in nearly every muscle tet of every pose)
     assert!(linear.det_outside > 1000, "{linear:?}");
     assert!(linear.det_range.1 > 1.0 + 1e-3, "{linear:?}");
     assert!(linear.det_range.0 > 1.0 - 1e-6, "never below: {linear:?}");
@@ -95,7 +105,10 @@ fn extrapolating_weights_take_linear_blending_out_of_the_spd_cone_not_log_euclid
     let model = shipped();
     let audit = StrainAudit::new(&model).unwrap();
     let examples = &model.pose_space.as_ref().unwrap().examples;
-    assert_eq!((examples[0].name.as_str(), examples[1].name.as_str()), ("neutral", "fist"));
+    assert_eq!(
+        (examples[0].name.as_str(), examples[1].name.as_str()),
+        ("neutral", "fist")
+    );
     // 10× past the fist along neutral -> fist
     let weights = extrapolating_weights(examples.len(), 0, 1, 10.0);
     let mut fields = Vec::new();
@@ -103,7 +116,11 @@ fn extrapolating_weights_take_linear_blending_out_of_the_spd_cone_not_log_euclid
         (Blend::Linear, GUARD, "linear, SPD guard only"),
         (Blend::LogEuclidean, GUARD, "log-Euclidean, SPD guard only"),
         (Blend::Linear, ClampRange::PerTet, "linear, per-tet clamp"),
-        (Blend::LogEuclidean, ClampRange::PerTet, "log-Euclidean, per-tet clamp (ours)"),
+        (
+            Blend::LogEuclidean,
+            ClampRange::PerTet,
+            "log-Euclidean, per-tet clamp (ours)",
+        ),
     ] {
         let space = space(&model, blend, clamp);
         let mut out = vec![PlasticStrain::IDENTITY; model.n_tets()];
@@ -137,7 +154,10 @@ fn extrapolating_weights_take_linear_blending_out_of_the_spd_cone_not_log_euclid
             for (t, strain) in out[space.organ_tets(organ)].iter().enumerate() {
                 let (lo, hi) = interp.eigenvalue_range(t).unwrap();
                 let e = strain.eigenvalues();
-                assert!(e[0] >= lo * (1.0 - 1e-9) && e[2] <= hi * (1.0 + 1e-9), "{name}: tet {t} of organ {organ}");
+                assert!(
+                    e[0] >= lo * (1.0 - 1e-9) && e[2] <= hi * (1.0 + 1e-9),
+                    "{name}: tet {t} of organ {organ}"
+                );
             }
         }
     }
@@ -162,7 +182,12 @@ fn extrapolating_weights_take_linear_blending_out_of_the_spd_cone_not_log_euclid
     // the linear field's near-zero fiber stretches cost an order of magnitude
     // more energy than the log field's (measured 0.41 J vs 0.040 J, and 2
     // inverted tets)
-    assert!(reports[0].energy > 3.0 * reports[1].energy, "{} vs {}", reports[0], reports[1]);
+    assert!(
+        reports[0].energy > 3.0 * reports[1].energy,
+        "{} vs {}",
+        reports[0],
+        reports[1]
+    );
 }
 
 #[test]

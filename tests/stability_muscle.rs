@@ -66,6 +66,9 @@ fn without_the_contraction_dof_the_muscle_bends_with_eq2_it_contracts() {
         "centre line {} m",
         fit.centerline_length
     );
-    assert!((lo - ratio).abs() < 0.03 && (hi - ratio).abs() < 0.03, "a in [{lo}, {hi}]");
+    assert!(
+        (lo - ratio).abs() < 0.03 && (hi - ratio).abs() < 0.03,
+        "a in [{lo}, {hi}]"
+    );
     assert!(bent.max_lateral_deflection > 100.0 * fit.max_lateral_deflection);
 }

@@ -37,7 +37,10 @@
 //! - Arsigny, V., Fillard, P., Pennec, X., Ayache, N. (2006). Log-Euclidean metrics for fast and simple calculus on diffusion tensors. MRM 56(2).
 //! - Lewis, J. P., Cordner, M., Fong, N. (2000). Pose space deformation. SIGGRAPH.
 
+use rayon::prelude::*;
+
 use crate::fem::PlasticStrain;
+use crate::fem::svd3::symmetric_eigen3;
 use crate::fit::{MusclePoseSettings, organ_fiber_field, posed_muscle};
 use crate::model::HandModel;
 use crate::posespace::{HandPoseSpace, StrainReport};
@@ -147,27 +150,42 @@ impl StrainAudit {
 
     /// Measures `strains` (n_tets, the body's tets), as produced with `report`.
     pub fn audit(&self, strains: &[PlasticStrain], report: &StrainReport) -> FieldStats {
-        let mut stats = FieldStats {
+        let base = FieldStats {
             clamped: report.clamped_tets,
             max_eigenvalue_ratio: report.max_eigenvalue_ratio,
             ..FieldStats::EMPTY
         };
-        for (s, &(lo, hi)) in strains.iter().zip(&self.det_range) {
-            if !s.is_spd() {
-                stats.non_spd += 1;
-                continue;
-            }
-            let e = s.eigenvalues();
-            stats.output_max_ratio = stats.output_max_ratio.max(e[2] / e[0]);
-            let d = s.determinant();
-            stats.det_range = (stats.det_range.0.min(d), stats.det_range.1.max(d));
-            if d < lo * (1.0 - DET_TOLERANCE) || d > hi * (1.0 + DET_TOLERANCE) {
-                stats.det_outside += 1;
-            }
-        }
-        stats
+        strains
+            .par_chunks(CHUNK)
+            .zip(self.det_range.par_chunks(CHUNK))
+            .map(|(strains, ranges)| {
+                let mut stats = FieldStats::EMPTY;
+                for (s, &(lo, hi)) in strains.iter().zip(ranges) {
+                    let (min, max, d) = if *s == PlasticStrain::IDENTITY {
+                        (1.0, 1.0, 1.0)
+                    } else {
+                        let (e, _) = symmetric_eigen3(&s.to_matrix());
+                        (e.min(), e.max(), s.determinant())
+                    };
+                    if !(min > 0.0 && max.is_finite()) {
+                        stats.non_spd += 1;
+                        continue;
+                    }
+                    stats.output_max_ratio = stats.output_max_ratio.max(max / min);
+                    stats.det_range = (stats.det_range.0.min(d), stats.det_range.1.max(d));
+                    if d < lo * (1.0 - DET_TOLERANCE) || d > hi * (1.0 + DET_TOLERANCE) {
+                        stats.det_outside += 1;
+                    }
+                }
+                stats
+            })
+            .reduce(|| FieldStats::EMPTY, FieldStats::merge)
+            .merge(base)
     }
 }
+
+/// Tets per rayon task of [`StrainAudit::audit`].
+const CHUNK: usize = 2048;
 
 /// Poses at and past the joint limits: every joint at its lower limit, at its
 /// upper limit, half a range of motion below and above them, and the

@@ -100,7 +100,11 @@ impl JumpMethod {
     pub fn name(&self) -> String {
         format!(
             "{} + {}",
-            if self.line_search { "line search" } else { "undamped Newton" },
+            if self.line_search {
+                "line search"
+            } else {
+                "undamped Newton"
+            },
             if self.carry { "carry" } else { "previous frame" }
         )
     }
@@ -137,8 +141,8 @@ impl HingeJoint {
     /// Flexes the joint by [`Self::angle`] in `frames` equal steps with `method`.
     pub fn run(&self, frames: usize, method: JumpMethod) -> Result<HingeOutcome, SolverError> {
         let (w, l, h) = (self.width, self.length, self.free);
-        let grid: StructuredMesh = box_grid(Vector3::new(w, w, l), self.cells)
-            .map_err(|e| SolverError::Setup(format!("bar mesh: {e}")))?;
+        let grid: StructuredMesh =
+            box_grid(Vector3::new(w, w, l), self.cells).map_err(|e| SolverError::Setup(format!("bar mesh: {e}")))?;
         let material = Material::stable_neo_hookean(self.young, self.poisson)
             .map_err(|e| SolverError::Setup(format!("material: {e}")))?;
         let mut problem = QuasistaticProblem::new(grid.mesh.clone(), material);

@@ -133,7 +133,8 @@ impl InversionScene {
             let p = mesh.vertices[v];
             // the top face (compressed block) is pulled to `squash` of its height
             let target = Vector3::new(p.x, p.y, p.z * squash);
-            let att = Attachment::vertex(mesh, v, k, target).map_err(|e| SolverError::Setup(format!("attachment: {e}")))?;
+            let att =
+                Attachment::vertex(mesh, v, k, target).map_err(|e| SolverError::Setup(format!("attachment: {e}")))?;
             problem.attachments.attachments.push(att);
         }
         let mut solver = NewtonSolver::new(&problem, self.newton)?;
@@ -173,7 +174,12 @@ fn setup(start: InvertedStart) -> Result<Setup, SolverError> {
             let grid = block()?;
             Setup {
                 held: grid.layer(0),
-                start: grid.mesh.vertices.iter().map(|p| Vector3::new(p.x, p.y, -p.z)).collect(),
+                start: grid
+                    .mesh
+                    .vertices
+                    .iter()
+                    .map(|p| Vector3::new(p.x, p.y, -p.z))
+                    .collect(),
                 squash: 1.0,
                 grid,
             }
@@ -181,7 +187,11 @@ fn setup(start: InvertedStart) -> Result<Setup, SolverError> {
         InvertedStart::CompressedBlock => {
             let grid = block()?;
             Setup {
-                held: grid.layer(0).into_iter().chain(grid.layer(grid.cells[2] as u32)).collect(),
+                held: grid
+                    .layer(0)
+                    .into_iter()
+                    .chain(grid.layer(grid.cells[2] as u32))
+                    .collect(),
                 start: grid.mesh.vertices.clone(),
                 squash: 0.5,
                 grid,
@@ -200,7 +210,13 @@ fn setup(start: InvertedStart) -> Result<Setup, SolverError> {
                     .vertices
                     .iter()
                     .zip(&grid.grid)
-                    .map(|(p, g)| if flipped(g[2]) { Vector3::new(-p.x, p.y, p.z) } else { *p })
+                    .map(|(p, g)| {
+                        if flipped(g[2]) {
+                            Vector3::new(-p.x, p.y, p.z)
+                        } else {
+                            *p
+                        }
+                    })
                     .collect(),
                 squash: 1.0,
                 grid,
