@@ -153,6 +153,28 @@ impl SparseCholesky {
         })
     }
 
+    /// Numeric factorization of $H + \delta\,\mathrm{diag}(|H|)$ (a shift
+    /// scaled to each diagonal entry, so soft and stiff tissue are damped
+    /// alike); `Err(pivot)` when it is not positive definite.
+    pub fn factorize_scaled_shift(
+        &mut self,
+        pattern: &HessianPattern,
+        values: &[f64],
+        delta: f64,
+    ) -> Result<(), usize> {
+        let n = pattern.n_dofs;
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
+        self.shifted.clear();
+        self.shifted.extend_from_slice(values);
+        for &d in &pattern.diagonal {
+            self.shifted[d as usize] += delta * values[d as usize].abs();
+        }
+        let shifted = std::mem::take(&mut self.shifted);
+        let result = self.try_factorize(SparseColMatRef::new(sym, &shifted));
+        self.shifted = shifted;
+        result
+    }
+
     /// Numeric factorization without any shift; `Err(pivot)` when the matrix
     /// is not numerically positive definite.
     pub fn factorize_unshifted(&mut self, pattern: &HessianPattern, values: &[f64]) -> Result<(), usize> {

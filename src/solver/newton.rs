@@ -76,6 +76,17 @@ pub struct NewtonSettings {
     /// close to the minimum, and the projected one converges only linearly
     /// there (tens of steps per frame of the level-0 fist).
     pub exact_hessian_retry: f64,
+    /// When projected Newton stalls (the residual fell less than half in the
+    /// last 5 steps), switch to the exact Hessian damped by
+    /// $\delta\,\mathrm{diag}(|H|)$, starting at this $\delta$ (0: never).
+    /// $\delta$ grows tenfold until the factorization succeeds and after a
+    /// step that backtracked, and shrinks threefold after a full step
+    /// (Levenberg–Marquardt; Nocedal & Wright 2006, §3.4). Per-element
+    /// projection throws away the negative curvature of compressed tets; near
+    /// folding tissue (the level-0 fist) that left projected Newton creeping
+    /// at a rate of 0.9 per step, or drifting with a growing residual.
+    /// Default 1e-3.
+    pub stall_damping: f64,
 }
 
 impl Default for NewtonSettings {
@@ -91,6 +102,7 @@ impl Default for NewtonSettings {
             factorization_threads: 1,
             exact_hessian_below: 1e-2,
             exact_hessian_retry: 0.1,
+            stall_damping: 1e-3,
         }
     }
 }
@@ -139,6 +151,8 @@ pub struct NewtonReport {
     pub exact_hessian_steps: usize,
     /// Exact Hessians found indefinite (then projected).
     pub exact_hessian_rejections: usize,
+    /// Steps with the damped exact Hessian (after projected Newton stalled).
+    pub damped_steps: usize,
 }
 
 impl NewtonReport {
@@ -164,6 +178,7 @@ impl NewtonReport {
         self.inverted_tets = next.inverted_tets;
         self.exact_hessian_steps += next.exact_hessian_steps;
         self.exact_hessian_rejections += next.exact_hessian_rejections;
+        self.damped_steps += next.damped_steps;
     }
 }
 
@@ -341,6 +356,8 @@ impl NewtonSolver {
         // lowers it tenfold (closer to a stable minimum it is definite)
         let mut exact_below = s.exact_hessian_below;
         let mut project = !(exact_allowed && self.last_exact);
+        // Some(δ): damped exact Hessian, after projected Newton stalled
+        let mut damping: Option<f64> = None;
         let mut energy = self.assemble(access.problem(), x, project, &mut report)?;
         loop {
             let g_inf = self.gradient_inf();
@@ -355,9 +372,40 @@ impl NewtonSolver {
             if report.iterations >= s.max_iterations {
                 break;
             }
+            let h = &report.residual_history;
+            if damping.is_none()
+                && project
+                && s.stall_damping > 0.0
+                && h.len() > 5
+                && h[h.len() - 1] > 0.5 * h[h.len() - 6]
+            {
+                damping = Some(s.stall_damping);
+                project = false;
+                energy = self.assemble(access.problem(), x, project, &mut report)?;
+            }
             // Newton direction
             let t = Instant::now();
-            if !project
+            if let Some(delta) = damping.as_mut() {
+                while self
+                    .cholesky
+                    .factorize_scaled_shift(&self.pattern, self.buffers.values(), *delta)
+                    .is_err()
+                {
+                    *delta *= 10.0;
+                    report.regularizations += 1;
+                    if *delta > 1.0 {
+                        break;
+                    }
+                }
+                if *delta > 1.0 {
+                    // not even heavy damping makes it definite: back to projection
+                    damping = None;
+                    project = true;
+                    energy = self.assemble(access.problem(), x, project, &mut report)?;
+                } else {
+                    report.damped_steps += 1;
+                }
+            } else if !project
                 && self
                     .cholesky
                     .factorize_unshifted(&self.pattern, self.buffers.values())
@@ -370,7 +418,9 @@ impl NewtonSolver {
                 project = true;
                 energy = self.assemble(access.problem(), x, project, &mut report)?;
             }
-            let t = if project {
+            let t = if damping.is_some() {
+                t
+            } else if project {
                 let t = Instant::now();
                 let info = self.cholesky.factorize(&self.pattern, self.buffers.values())?;
                 report.regularizations += info.retries;
@@ -412,6 +462,14 @@ impl NewtonSolver {
                     // trustworthy here, so project on the next step (and retry exact later)
                     let exact_backtracked = !project && alpha < 1.0;
                     project = !(exact_allowed && !exact_backtracked && report.residual < exact_below);
+                    if let Some(delta) = damping.as_mut() {
+                        *delta = if alpha < 1.0 {
+                            *delta * 10.0
+                        } else {
+                            (*delta / 3.0).max(1e-8)
+                        };
+                        project = false;
+                    }
                     energy = self.assemble(access.problem(), x, project, &mut report)?;
                 }
                 None => {
