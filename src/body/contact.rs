@@ -1,9 +1,13 @@
 //! Contact of the soft tissue with the bones: no tissue passes through bone
 //! (SPEC §2).
 //!
-//! Every envelope and muscle vertex that is not tied to a bone carries a
-//! unilateral contact spring ([`crate::fem::Attachment::contact`]); tendons
-//! are held clear of the bones by their sheaths. A vertex within
+//! Every envelope, muscle and tendon vertex that is not tied to a bone
+//! carries a unilateral contact spring ([`crate::fem::Attachment::contact`]).
+//! Tendons need it too: under tension in a flexed finger a tendon takes the
+//! chord across the joint, and its soft sheath springs alone let the palmar
+//! tendons of the level-0 fist cut 2.4 mm into the middle phalanges (0.5 mm
+//! with contact), and the opposed thumb metacarpal sweep 4 mm into the index
+//! flexor tendon (0.9 mm with contact). A vertex within
 //! [`super::BodySettings::contact_margin`] of a posed bone (its bone SDF $d$,
 //! the bones including the articular balls of [`bone_sdf`]) gets the bone's
 //! tangent plane [`super::BodySettings::contact_depth`] $\delta$ below the
@@ -11,10 +15,11 @@
 //! the stiffness $k = c\,\mu\,\bar h$ of its organ; the spring pushes it out
 //! of the half-space behind that plane and leaves it free in front. Other
 //! vertices' contact springs are switched off (stiffness 0). The planes are
-//! placed in [`super::HandBody::move_bones`] and again after each of the first
+//! placed in [`super::HandBody::move_bones`], again after each of the first
 //! [`super::BodySettings::refresh_steps`] Newton steps of
 //! [`super::HandBody::solve`], which linearizes the curved bone surface where
-//! the tissue is, not where it was a frame ago.
+//! the tissue is, not where it was a frame ago, and once more where the
+//! tissue ended ([`super::BodySettings::contact_rounds`]).
 //!
 //! Measured on the level-0 fist in 15 frames (`cargo run --release --example
 //! pose_hand -- 15 0 fist`, 2026-12-14): without contact the deepest skin

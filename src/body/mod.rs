@@ -357,14 +357,11 @@ impl HandBody {
             .map(|t| problem.attachments.attachments[t.attachment].vertices[0] as usize)
             .collect();
         let mut contacts = Vec::new();
-        // tendons are held clear of the bones by their sheaths
+        // tendons too: under tension in a flexed finger a tendon takes the
+        // chord across the joint, and its soft sheath springs alone let it cut
+        // 2.4 mm into the middle phalanx on the level-0 fist
         let with_contact = settings.contact > 0.0;
-        for (organ, slice) in model
-            .organs
-            .iter()
-            .zip(&organs)
-            .filter(|(o, _)| with_contact && o.kind != OrganKind::Tendon)
-        {
+        for (organ, slice) in model.organs.iter().zip(&organs).filter(|_| with_contact) {
             let k = settings.contact * organ.material.lame.mu * mean_edge(&organ.mesh);
             for v in slice.vertices.clone().filter(|v| !tied.contains(v)) {
                 let att = Attachment::vertex(&problem.mesh, v, 0.0, problem.mesh.vertices[v])?.contact(Vector3::z());
