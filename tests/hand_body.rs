@@ -119,20 +119,21 @@ fn pose_and_check(target: &Pose, frames: usize) {
 // The three acceptance checks of the posed hand. The extension passes; the
 // fist and the opposition do not yet (issue 3 stays open): run them with
 // `cargo test --release --test hand_body -- --ignored`. Measured at level 0
-// (2026-12-14, warm start carried with the bones, contact re-placed after
-// convergence; `cargo run --release --example pose_hand -- 30 0 fist`): the
-// fist converges through frame 27 (4-12 iterations per frame up to frame 12,
-// then 15-142), frames 28-30 stop at the 100-iteration cap (residual 1e-5 to
-// 2e-2), 6 skin tets end inverted at the palmar folds of the PIP joints and
-// the skin sits up to 1.74 mm inside the phalanges (58 vertices deeper than
-// 0.5 mm). The opposition (`-- 10 0 opposition`) converges every frame in
-// 12-83 iterations but ends with 16 inverted skin tets and 1 in the first
-// dorsal interosseous, and the thumb metacarpal sweeps 4.0 mm into the index
-// flexor tendon (the sheath holds the tendon to the index bones; nothing
-// keeps it clear of the thumb's).
+// (2026-12-14; warm start carried with the bones, damped exact Newton after
+// a stall, contact for every tissue re-placed after convergence; `cargo run
+// --release --example pose_hand -- 30 0 fist`): every frame of the fist
+// converges (4-18 iterations up to frame 19, 15-71 after), but 3 skin tets
+// end inverted on the palmar side of the index and middle phalanges (fat
+// crushed between the flexor tendon and the bone) and the skin sits up to
+// 1.01 mm inside the phalanges (74 vertices deeper than 0.5 mm); tendons
+// are at most 0.52 mm inside a bone and 0.48 mm off their sheaths. The
+// opposition (`-- 10 0 opposition`) converges every frame in 12-65
+// iterations but ends with 16 inverted skin tets and 1 in the first dorsal
+// interosseous; the thumb metacarpal pushes the index flexor tendon 3 mm off
+// its sheath (it is 0.9 mm inside the bone, 4 mm without tendon contact).
 
 #[test]
-#[ignore = "known failure: frames 28-30 of the fist hit the iteration cap, 6 inverted skin tets, skin 1.7 mm in bone (issue 3)"]
+#[ignore = "known failure: 3 inverted skin tets at the end of the fist, skin 1.01 mm in bone (issue 3)"]
 fn full_fist_reaches_equilibrium_without_inverted_tets_or_tissue_in_bone() {
     pose_and_check(&Pose::fist(), 30);
 }
@@ -145,7 +146,7 @@ fn full_extension_reaches_equilibrium_without_inverted_tets_or_tissue_in_bone() 
 }
 
 #[test]
-#[ignore = "known failure: 17 inverted tets and the thumb metacarpal 4 mm into the index flexor tendon (issue 3)"]
+#[ignore = "known failure: 17 inverted tets, the index flexor tendon pushed 3 mm off its sheath by the thumb (issue 3)"]
 fn thumb_opposition_reaches_equilibrium_without_inverted_tets_or_tissue_in_bone() {
     pose_and_check(&Pose::thumb_opposition(), 10);
 }

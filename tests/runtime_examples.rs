@@ -10,7 +10,8 @@
 //! as the runtime placed them), solved to a tight tolerance from the
 //! runtime's shape. The runtime's shape must already be that equilibrium
 //! within the runtime's tolerance, so the tight solve moves it by at most a
-//! few tens of micrometres.
+//! few tens of micrometres (measured 2026-12-14: at most 13 µm, at the
+//! `point` pose; 28–78 runtime iterations per example, the fist the most).
 
 use handsim::body::HandBody;
 use handsim::fem::PlasticStrain;
@@ -20,10 +21,6 @@ use handsim::skeleton::{Pose, Skeleton};
 use handsim::solver::{NewtonSettings, NewtonSolver};
 
 const FRAMES_PER_MOVE: usize = 3;
-/// Examples the runtime does not reach yet: the fist, three frames from the
-/// neutral pose, stops at the 100-iteration cap (residual about 7e-3; the
-/// folding palm skin, issue 3). Printed, not checked.
-const KNOWN_FAILURES: [&str; 1] = ["fist"];
 /// How far the tight solve may move a vertex from the runtime's shape, m.
 const SHAPE_TOLERANCE: f64 = 0.05e-3;
 
@@ -98,7 +95,7 @@ fn a_sequence_through_the_example_poses_reproduces_their_equilibrium_shapes() {
             moved * 1e6
         );
         let reproduced = stats.converged && report.converged && moved <= SHAPE_TOLERANCE && stats.clamped_strains == 0;
-        if !reproduced && !KNOWN_FAILURES.contains(&example.name.as_str()) {
+        if !reproduced {
             failures.push(example.name.clone());
         }
     }
