@@ -5,6 +5,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod fit_command;
+
 #[derive(Parser)]
 #[command(name = "handsim", version, about = "Quasistatic simulation of hand anatomy")]
 struct Cli {
@@ -56,6 +58,12 @@ enum Command {
         #[arg(long)]
         obj: bool,
     },
+    /// Fit the per-pose plastic strains of every muscle at every example pose
+    /// of a hand asset folder to the (synthetic) scans and write them into the
+    /// folder's pose space (`source = "fitted"`) with `fit_report.json`;
+    /// `--shard i/n --partial-out DIR` runs one slice of the jobs, `--merge
+    /// DIR...` merges the slices.
+    Fit(fit_command::FitArgs),
     /// Play a motion file (CSV or JSON joint-angle keyframes, degrees; see
     /// the README or `handsim::runtime::motion`) on a hand model and record it
     /// to OUT/<motion file stem>.rrd and .mcap.
@@ -99,6 +107,14 @@ fn main() -> ExitCode {
             obj,
         } => match scans(lod, &out, frames, only.as_deref(), obj) {
             Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::FAILURE
+            }
+        },
+        Command::Fit(args) => match fit_command::fit(args) {
+            Ok(true) => ExitCode::SUCCESS,
+            Ok(false) => ExitCode::FAILURE,
             Err(e) => {
                 eprintln!("error: {e}");
                 ExitCode::FAILURE
@@ -245,8 +261,8 @@ fn scans(
     obj: bool,
 ) -> Result<(), Box<dyn std::error::Error>> {
     use handsim::groundtruth::{
-        GroundTruthField, GroundTruthSettings, ScanSettings, example_poses, rest_surfaces, save_scan_npy,
-        save_scan_obj, simulate_scan, validation_poses,
+        GroundTruthField, GroundTruthSettings, ScanFolder, ScanSettings, example_poses, rest_surfaces, simulate_scan,
+        validation_poses,
     };
     let t = std::time::Instant::now();
     let model = handsim::model::HandModel::generate(lod)?;
@@ -270,32 +286,10 @@ fn scans(
         frames,
         ..Default::default()
     };
-    let rest = rest_surfaces(&model);
-    let mut organs_index = Vec::new();
-    let mut offset = 0;
-    for o in &rest {
-        organs_index.push(serde_json::json!({
-            "name": o.name,
-            "topology": format!("topology/{}.obj", o.name),
-            "offset": offset,
-            "vertices": o.surface.vertices.len(),
-        }));
-        offset += o.surface.vertices.len();
-    }
-    if !obj {
-        save_scan_obj(&out.join("topology"), &rest)?;
-    }
-    let mut entries = Vec::new();
+    let mut folder = ScanFolder::create(out, lod, frames, &rest_surfaces(&model), obj)?;
     for (i, (set, pose)) in poses.iter().enumerate() {
         let (organs, report) = simulate_scan(&model, &field, pose, &settings)?;
-        let file = if obj {
-            save_scan_obj(&out.join(&pose.name), &organs)?;
-            pose.name.clone()
-        } else {
-            std::fs::create_dir_all(out)?;
-            save_scan_npy(&out.join(format!("{}.npy", pose.name)), &organs)?;
-            format!("{}.npy", pose.name)
-        };
+        folder.add(set, pose, &organs, &report)?;
         eprintln!(
             "[{}/{}] {set} pose {}: {} Newton iterations, residual {:.1e} N{}, {} inverted tets, {:.1} s",
             i + 1,
@@ -307,33 +301,7 @@ fn scans(
             report.inverted_tets,
             report.seconds
         );
-        entries.push(serde_json::json!({
-            "name": pose.name,
-            "set": set,
-            "angles": handsim::skeleton::Dof::ALL.iter().map(|d| (d.name(), pose.pose.get(*d))).collect::<std::collections::BTreeMap<_, _>>(),
-            "file": file,
-            "newton_iterations": report.newton_iterations,
-            "converged": report.converged,
-            "residual_inf": report.residual_inf,
-            "inverted_tets": report.inverted_tets,
-            "seconds": report.seconds,
-        }));
     }
-    let index = serde_json::json!({
-        "format": "handsim-scans",
-        "version": 1,
-        "level_of_detail": lod,
-        "frames": frames,
-        "strains": "ground truth (handsim::groundtruth), evaluated at every frame",
-        "surfaces": if obj {
-            "<file>/<organ>.obj: posed surfaces, metres, hand frame"
-        } else {
-            "<file>: (n, 3) float32 posed surface vertices, metres, hand frame, organs concatenated at their offsets in the vertex order of topology/<organ>.obj"
-        },
-        "organs": organs_index,
-        "poses": entries,
-    });
-    handsim::model::write_json(&out.join("scans.json"), &index)?;
     eprintln!(
         "{} scans in {:.1} s, written to {}",
         poses.len(),

@@ -39,6 +39,13 @@
 //! with a line search that re-solves the equilibrium ([`strain_fit`]). The
 //! scene is one organ tied to the posed bones ([`attached_organ`]).
 //!
+//! **`handsim fit`** (SPEC §4.5) fits every (muscle, example pose) of a
+//! model: [`jobs`] (the job list, selections and shards), [`job_run`] (one
+//! job: Eq. 2, then the full strain fit against the scan), [`job_runner`]
+//! (the scan targets and the jobs in parallel), [`fit_output`] (a shard's
+//! outputs), [`merge`] (merging shards, writing the fitted strains into the
+//! pose space) and [`fit_report`] (`fit_report.json`).
+//!
 //! # References
 //! - Zheng, M., Wang, B., Huang, J., Barbič, J. (2022). Simulation of hand anatomy using medical imaging. ACM TOG 41(6), supplementary material §1.
 //! - Saito, S., Zhou, Z., Kavan, L. (2015). Computational bodybuilding: anatomically-based modeling of human bodies. ACM TOG 34(4).
@@ -58,8 +65,15 @@ pub mod correspondence;
 pub mod dirichlet;
 pub mod error;
 pub mod fiber;
+pub mod fit_output;
+pub mod fit_report;
 pub mod handles;
+pub mod job_error;
+pub mod job_run;
+pub mod job_runner;
+pub mod jobs;
 pub mod log_strain;
+pub mod merge;
 pub mod muscle_pose;
 pub mod objective;
 pub mod operators;
@@ -79,8 +93,17 @@ pub use contraction_objective::{ContractionObjective, ContractionSpace, Objectiv
 pub use correspondence::{ClosestPoint, SurfaceError, TargetSurface, symmetric_error};
 pub use error::{BbwError, ContractionError, FiberError, HandleError, LinearSolveError, RegionRole, StrainFitError};
 pub use fiber::{EmptyRegion, FiberField, FiberReport, FiberSettings, fiber_field, organ_fiber_field, region_vertices};
+pub use fit_output::{FitOutcome, JobName, JobRecord, ShardRecord, model_fingerprint, write_shard};
+pub use fit_report::{FailedJob, FitReport, FitSummary, UnfittedOrgan};
 pub use handles::{DEFAULT_HANDLES, automatic_handles, check_handles};
+pub use job_error::{FitJobError, JobFailure, MergeError, SetupFailure};
+pub use job_run::{
+    Eq2Summary, FitSettings, FitStart, JobReport, JobResult, JobSeconds, OrganSetup, SurfaceErrorMm, run_job,
+};
+pub use job_runner::{FitEvent, ScanSource, ScanTargets, run_jobs};
+pub use jobs::{FitJob, FitPlan, Shard, model_example_poses};
 pub use log_strain::{LogStrain, log_parameters, strains_from_log};
+pub use merge::{MergedShards, apply_fits, read_shards};
 pub use muscle_pose::{MusclePose, MusclePoseSettings, posed_muscle};
 pub use objective::SurfaceObjective;
 pub use smoothness::Smoothness;

@@ -40,7 +40,7 @@
 //!
 //! **Synthetic scans** ([`scans`]): the organs' surfaces at the example and
 //! validation poses from a simulation of this field on a finer level of
-//! detail (`handsim scans`).
+//! detail (`handsim scans`), and their folders on disk ([`scan_files`]).
 //!
 //! **Accuracy** ([`accuracy`]): the symmetric distance between
 //! the runtime's organ surfaces and the scans at the held-out poses.
@@ -52,12 +52,14 @@
 pub mod accuracy;
 pub mod field;
 pub mod poses;
+pub mod scan_files;
 pub mod scans;
 pub mod transfer;
 
 pub use accuracy::{OrganError, RuntimeRun, organ_errors, runtime_surfaces, skin_only, surface_error};
 pub use field::{GroundTruthError, GroundTruthField, GroundTruthSettings, MuscleLaw};
 pub use poses::{example_poses, validation_poses};
+pub use scan_files::{ScanFolder, ScanIndex, ScanOrganEntry, ScanPoseEntry};
 pub use scans::{
     ScanError, ScanReport, ScanSettings, ScannedOrgan, rest_surfaces, save_scan_npy, save_scan_obj, simulate_scan,
 };

@@ -28,9 +28,10 @@ pub fn ground_truth_transfer(
                     .collect()
             })
         })
-        .collect();
+        .collect::<Vec<_>>();
     PoseSpaceAssets {
         origin: StrainOrigin::GroundTruthTransfer,
+        field_origins: PoseSpaceAssets::uniform_origins(&strains, StrainOrigin::GroundTruthTransfer),
         storage,
         examples: examples.to_vec(),
         strains,

@@ -18,7 +18,9 @@
 //! per example pose; organs it does not list have the identity strain in
 //! every pose (`unlisted_organs = "identity"`). `source` says where the
 //! strains come from: `"ground-truth transfer"` (the synthetic ground truth
-//! evaluated on this mesh, [`crate::groundtruth`]) or `"fitted"`. Version 1
+//! evaluated on this mesh, [`crate::groundtruth`]) or `"fitted"` (`handsim
+//! fit`, [`crate::fit::jobs`]); a strain file whose strains come from
+//! elsewhere than the section's `source` says so in its own `source`. Version 1
 //! folders (no pose space) still load.
 //! Units are SI (metres, kilograms, seconds, pascals); angles are radians.
 //! The frame is the hand frame of [`crate::skeleton::anatomy`]: x radial,
@@ -99,6 +101,11 @@ pub struct StrainFileEntry {
     pub pose: String,
     /// File, relative to the folder.
     pub file: String,
+    /// Where this file's strains come from, when not from the section's
+    /// `source` (e.g. `fitted` files beside `ground-truth transfer` ones after
+    /// `handsim fit --organ ...` fitted some of them); absent: the section's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
 }
 
 /// Who generated the assets and how.

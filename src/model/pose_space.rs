@@ -31,12 +31,20 @@ pub enum StrainOrigin {
 }
 
 impl StrainOrigin {
+    /// Every origin.
+    pub const ALL: [Self; 2] = [Self::GroundTruthTransfer, Self::Fitted];
+
     /// The manifest's name.
     pub fn name(self) -> &'static str {
         match self {
             Self::GroundTruthTransfer => "ground-truth transfer",
             Self::Fitted => "fitted",
         }
+    }
+
+    /// The origin of the manifest's name `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|o| o.name() == name)
     }
 }
 
@@ -73,8 +81,14 @@ impl StrainStorage {
 /// The pose space of a model: static data.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PoseSpaceAssets {
-    /// Where the strains come from.
+    /// Where the strains come from: the manifest's `source`, the origin of
+    /// every field unless [`Self::field_origins`] says otherwise.
     pub origin: StrainOrigin,
+    /// (n_organs, model order) per organ with strains: the origin of each
+    /// example's field (a file whose origin differs from [`Self::origin`]
+    /// carries its own `source` in the manifest); `None` where `strains` is
+    /// `None`. Same shape as `strains`.
+    pub field_origins: Vec<Option<Vec<StrainOrigin>>>,
     /// How the strain files store them.
     pub storage: StrainStorage,
     /// The example poses (unique names).
@@ -97,6 +111,29 @@ impl PoseSpaceAssets {
     pub fn example_poses(&self) -> Vec<Pose> {
         self.examples.iter().map(|e| e.pose).collect()
     }
+
+    /// `origin` for every field of `strains` (the `field_origins` of assets
+    /// whose strains all come from one place).
+    pub fn uniform_origins(
+        strains: &[Option<Vec<Vec<PlasticStrain>>>],
+        origin: StrainOrigin,
+    ) -> Vec<Option<Vec<StrainOrigin>>> {
+        strains
+            .iter()
+            .map(|s| s.as_ref().map(|fields| vec![origin; fields.len()]))
+            .collect()
+    }
+
+    /// Where the field of organ `organ` (model order) at example `example` comes
+    /// from: [`Self::field_origins`], else [`Self::origin`].
+    pub fn field_origin(&self, organ: usize, example: usize) -> StrainOrigin {
+        self.field_origins
+            .get(organ)
+            .and_then(|o| o.as_ref())
+            .and_then(|o| o.get(example))
+            .copied()
+            .unwrap_or(self.origin)
+    }
 }
 
 /// Writes the strain files of `ps` under `dir` and returns the manifest section.
@@ -110,7 +147,7 @@ pub(crate) fn save(dir: &Path, ps: &PoseSpaceAssets, organs: &[Organ]) -> Result
         ));
     }
     let mut strains = Vec::new();
-    for (organ, fields) in organs.iter().zip(&ps.strains) {
+    for (o, (organ, fields)) in organs.iter().zip(&ps.strains).enumerate() {
         let Some(fields) = fields else { continue };
         let folder = format!("pose_space/{}", organ.name);
         std::fs::create_dir_all(dir.join(&folder)).map_err(|source| AssetError::Io {
@@ -125,7 +162,7 @@ pub(crate) fn save(dir: &Path, ps: &PoseSpaceAssets, organs: &[Organ]) -> Result
             ));
         }
         let mut entries = Vec::new();
-        for (example, field) in ps.examples.iter().zip(fields) {
+        for (k, (example, field)) in ps.examples.iter().zip(fields).enumerate() {
             let file = format!("{folder}/{}.npy", example.name);
             let path = dir.join(&file);
             let flat = field.iter().flat_map(|s| s.0);
@@ -135,9 +172,11 @@ pub(crate) fn save(dir: &Path, ps: &PoseSpaceAssets, organs: &[Organ]) -> Result
                 }
                 StrainStorage::Float64 => write_npy(&path, &[field.len(), 6], &flat.collect::<Vec<_>>())?,
             }
+            let origin = ps.field_origin(o, k);
             entries.push(StrainFileEntry {
                 pose: example.name.clone(),
                 file,
+                source: (origin != ps.origin).then(|| origin.name().to_string()),
             });
         }
         strains.push(OrganStrainsEntry {
@@ -170,19 +209,7 @@ pub(crate) fn load(
     e: &PoseSpaceEntry,
     organs: &[Organ],
 ) -> Result<PoseSpaceAssets, AssetError> {
-    let origin = [StrainOrigin::GroundTruthTransfer, StrainOrigin::Fitted]
-        .into_iter()
-        .find(|o| o.name() == e.source)
-        .ok_or_else(|| {
-            invalid(
-                manifest,
-                "pose_space.source",
-                format!(
-                    "unknown source '{}' (known: 'ground-truth transfer', 'fitted')",
-                    e.source
-                ),
-            )
-        })?;
+    let origin = parse_origin(manifest, "pose_space.source", &e.source)?;
     let storage = [StrainStorage::Float32, StrainStorage::Float64]
         .into_iter()
         .find(|s| s.name() == e.strain_dtype)
@@ -215,6 +242,7 @@ pub(crate) fn load(
         });
     }
     let mut strains: Vec<Option<Vec<Vec<PlasticStrain>>>> = vec![None; organs.len()];
+    let mut field_origins: Vec<Option<Vec<StrainOrigin>>> = vec![None; organs.len()];
     for (i, s) in e.strains.iter().enumerate() {
         let item = format!("pose_space.strains[{i}] ({})", s.organ);
         let o = organs
@@ -225,6 +253,7 @@ pub(crate) fn load(
             return Err(invalid(manifest, &item, "organ listed twice".into()));
         }
         let mut files: Vec<Option<&str>> = vec![None; examples.len()];
+        let mut origins = vec![origin; examples.len()];
         for f in &s.fields {
             let k = examples
                 .iter()
@@ -232,6 +261,9 @@ pub(crate) fn load(
                 .ok_or_else(|| invalid(manifest, &item, format!("unknown example pose '{}'", f.pose)))?;
             if files[k].replace(&f.file).is_some() {
                 return Err(invalid(manifest, &item, format!("pose '{}' listed twice", f.pose)));
+            }
+            if let Some(source) = &f.source {
+                origins[k] = parse_origin(manifest, &format!("{item}: source of pose '{}'", f.pose), source)?;
             }
         }
         let mut fields = Vec::with_capacity(examples.len());
@@ -243,12 +275,24 @@ pub(crate) fn load(
             fields.push(read_strains(&dir.join(file), storage, organs[o].mesh.n_tets())?);
         }
         strains[o] = Some(fields);
+        field_origins[o] = Some(origins);
     }
     Ok(PoseSpaceAssets {
         origin,
+        field_origins,
         storage,
         examples,
         strains,
+    })
+}
+
+fn parse_origin(manifest: &Path, item: &str, name: &str) -> Result<StrainOrigin, AssetError> {
+    StrainOrigin::from_name(name).ok_or_else(|| {
+        invalid(
+            manifest,
+            item,
+            format!("unknown source '{name}' (known: 'ground-truth transfer', 'fitted')"),
+        )
     })
 }
 

@@ -1,0 +1,412 @@
+//! One job of `handsim fit` ([`super::jobs`]): the strains of one muscle in
+//! one example pose, fitted to its scanned surface.
+//!
+//! The stages, in order (SPEC §4):
+//! 1. once per muscle ([`OrganSetup`]): the fiber field, the handle tets and
+//!    the bounded biharmonic basis $U$ of its contraction ([`super::fiber`],
+//!    [`super::handles`], [`super::bbw`]);
+//! 2. the seed's **Eq. 2 initial guess** at the pose ([`super::posed_muscle`],
+//!    [`super::fit_contraction`]): per-tet contractions $a = U\hat a$, strains
+//!    $F^0_p = R\,\mathrm{diag}(a, 1, 1)\,R^T$;
+//! 3. the scene of the fit ([`super::AttachedOrgan`], tied as the hand body
+//!    ties it by default: origin and insertion balls only) load-stepped from
+//!    the neutral pose to the pose with the strains
+//!    $\exp(t \log F^0_p)$, $t = f/n$ — once with the identity, for the error
+//!    of the unfitted muscle, and once with $F^0_p$, the start of the fit;
+//! 4. the **full per-tet strain fit** against the scan
+//!    ([`super::fit_strains_with`]).
+//!
+//! By default ([`FitStart::Best`]) the fit starts from whichever of the two
+//! equilibria is closer to the scan; where Eq. 2 fails or its equilibrium
+//! does not converge, from the identity. The report says which, and why
+//! ([`JobReport::start`]).
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::attached_organ::{AttachedOrgan, AttachedOrganSettings};
+use super::bbw::{BbwSettings, ContractionBasis, bounded_biharmonic_weights};
+use super::contraction::{ContractionProblem, ContractionSettings, fit_contraction};
+use super::correspondence::{SurfaceError, TargetSurface, symmetric_error};
+use super::error::StrainFitError;
+use super::fiber::{EmptyRegion, FiberField, organ_fiber_field};
+use super::handles::{DEFAULT_HANDLES, automatic_handles};
+use super::job_error::{JobFailure, SetupFailure};
+use super::jobs::FitJob;
+use super::log_strain::{log_parameters, strains_from_log};
+use super::muscle_pose::{MusclePoseSettings, posed_muscle};
+use super::strain_fit::{OuterIteration, StrainFitSettings, fit_strains_with};
+use crate::fem::PlasticStrain;
+use crate::model::{HandModel, Organ};
+use crate::skeleton::Pose;
+use crate::solver::{NewtonSettings, NewtonSolver};
+
+/// Where a fit starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FitStart {
+    /// The seed's Eq. 2 contraction guess, unless the identity's equilibrium
+    /// is closer to the scan (the default). Eq. 2 contracts the muscle until
+    /// its ends reach their bones; where the body leaves an end free (held
+    /// only by the envelope, which the fit's scene does not have), that
+    /// contraction moves the free end away, and on the shipped hand the
+    /// identity was the closer start in about half the jobs.
+    Best,
+    /// The seed's Eq. 2 contraction guess (identity only where it fails).
+    Eq2,
+    /// The identity strain.
+    Identity,
+}
+
+/// Settings of a job.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FitSettings {
+    /// Where the strain fit starts. Default [`FitStart::Best`].
+    pub start: FitStart,
+    /// The attachments of Eq. 2. Default [`MusclePoseSettings::default`].
+    pub muscle_pose: MusclePoseSettings,
+    /// Handle tets of the contraction basis. Default [`DEFAULT_HANDLES`].
+    pub handles: usize,
+    /// Bounded biharmonic weights. Default [`BbwSettings::default`].
+    pub bbw: BbwSettings,
+    /// The Eq. 2 solve. Default [`ContractionSettings::default`].
+    pub contraction: ContractionSettings,
+    /// The ties of the fit's scene. Default: as the hand body ties a muscle
+    /// (origin and insertion balls only, [`EmptyRegion::Fail`]; an end that
+    /// the balls miss is free, as it is held only by the envelope there).
+    pub ties: AttachedOrganSettings,
+    /// Load steps from the neutral pose to the pose. Default 4.
+    pub load_steps: usize,
+    /// Newton settings of the load steps. Default: the strain fit's, with
+    /// 200 iterations at most.
+    pub start_newton: NewtonSettings,
+    /// The strain fit. Default [`StrainFitSettings::default`].
+    pub strain: StrainFitSettings,
+}
+
+impl Default for FitSettings {
+    fn default() -> Self {
+        let strain = StrainFitSettings::default();
+        Self {
+            start: FitStart::Best,
+            muscle_pose: MusclePoseSettings::default(),
+            handles: DEFAULT_HANDLES,
+            bbw: BbwSettings::default(),
+            contraction: ContractionSettings::default(),
+            ties: AttachedOrganSettings {
+                empty_region: EmptyRegion::Fail,
+                ..AttachedOrganSettings::default()
+            },
+            load_steps: 4,
+            start_newton: NewtonSettings {
+                max_iterations: 200,
+                ..strain.newton
+            },
+            strain,
+        }
+    }
+}
+
+impl FitSettings {
+    /// A one-line description (recorded with shard outputs, which must agree to merge).
+    pub fn describe(&self) -> String {
+        format!(
+            "start {:?}; {} handles; ties {:?} x{}; {} load steps; strain fit: smoothness {:e}..{:e} m2, {} outer x {} inner, stretch {:.4}..{:.4}",
+            self.start,
+            self.handles,
+            self.ties.empty_region,
+            self.ties.bone_tie,
+            self.load_steps,
+            self.strain.initial_smoothness,
+            self.strain.smoothness,
+            self.strain.outer_iterations,
+            self.strain.inner_iterations,
+            self.strain.stretch_range.0,
+            self.strain.stretch_range.1
+        )
+    }
+}
+
+/// What a muscle's jobs share: its fiber field and contraction basis.
+#[derive(Clone, Debug)]
+pub struct OrganSetup {
+    /// The fiber field.
+    pub fiber: FiberField,
+    /// The contraction basis $U$.
+    pub basis: ContractionBasis,
+    /// Wall time to build them, s.
+    pub seconds: f64,
+}
+
+impl OrganSetup {
+    /// The setup of muscle `organ`.
+    pub fn new(organ: &Organ, settings: &FitSettings) -> Result<Self, SetupFailure> {
+        let t = Instant::now();
+        let fiber = organ_fiber_field(organ, &settings.muscle_pose.fiber)?;
+        let handles = automatic_handles(&organ.mesh, &fiber, settings.handles)?;
+        let basis = bounded_biharmonic_weights(&organ.mesh, &handles, &settings.bbw)?;
+        Ok(Self {
+            fiber,
+            basis,
+            seconds: t.elapsed().as_secs_f64(),
+        })
+    }
+}
+
+/// A surface error both ways, mm.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SurfaceErrorMm {
+    /// Mean distance of the organ's surface vertices to the scan, mm.
+    pub organ_to_scan_mean_mm: f64,
+    /// Largest such distance, mm.
+    pub organ_to_scan_max_mm: f64,
+    /// Mean distance of the scan's vertices to the organ's surface, mm.
+    pub scan_to_organ_mean_mm: f64,
+    /// Largest such distance, mm.
+    pub scan_to_organ_max_mm: f64,
+}
+
+impl SurfaceErrorMm {
+    /// From the two directions (m).
+    pub fn new(organ_to_scan: &SurfaceError, scan_to_organ: &SurfaceError) -> Self {
+        Self {
+            organ_to_scan_mean_mm: 1e3 * organ_to_scan.mean,
+            organ_to_scan_max_mm: 1e3 * organ_to_scan.max,
+            scan_to_organ_mean_mm: 1e3 * scan_to_organ.mean,
+            scan_to_organ_max_mm: 1e3 * scan_to_organ.max,
+        }
+    }
+
+    /// The mean of both directions' means (what the fit lowers), mm.
+    pub fn mean_mm(&self) -> f64 {
+        0.5 * (self.organ_to_scan_mean_mm + self.scan_to_organ_mean_mm)
+    }
+
+    /// The larger of both maxima (a discrete Hausdorff distance), mm.
+    pub fn max_mm(&self) -> f64 {
+        self.organ_to_scan_max_mm.max(self.scan_to_organ_max_mm)
+    }
+}
+
+/// What the Eq. 2 initial guess did.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Eq2Summary {
+    /// Newton iterations.
+    pub iterations: usize,
+    /// Whether it converged.
+    pub converged: bool,
+    /// Smallest and largest tet contraction.
+    pub contraction_range: [f64; 2],
+    /// Parameters at a bound at the end.
+    pub params_at_bounds: usize,
+}
+
+/// Wall-clock seconds of a job.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JobSeconds {
+    /// The muscle's fiber field and basis, when this job built them (once per muscle and process), else 0.
+    pub setup: f64,
+    /// Eq. 2.
+    pub eq2: f64,
+    /// The load steps to the pose (identity and start).
+    pub start: f64,
+    /// The strain fit.
+    pub fit: f64,
+    /// The whole job.
+    pub total: f64,
+}
+
+/// What a job did (a line of `fit_report.json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JobReport {
+    /// Organ.
+    pub organ: String,
+    /// Example pose.
+    pub pose: String,
+    /// Its tets.
+    pub tets: usize,
+    /// Where the fit started: `eq2`, or `identity` (with the reason when Eq. 2 was asked for).
+    pub start: String,
+    /// Eq. 2, when it ran.
+    pub eq2: Option<Eq2Summary>,
+    /// Surface error of the muscle under the identity strain.
+    pub identity: SurfaceErrorMm,
+    /// Surface error at the start of the fit.
+    pub before: SurfaceErrorMm,
+    /// Surface error of the fitted equilibrium.
+    pub after: SurfaceErrorMm,
+    /// Outer (correspondence) iterations.
+    pub outer_iterations: usize,
+    /// Accepted Gauss–Newton steps.
+    pub steps: usize,
+    /// Conjugate-gradient iterations.
+    pub cg_iterations: usize,
+    /// Newton iterations of the fit's equilibrium solves.
+    pub newton_iterations: usize,
+    /// Whether a stopping criterion (not the iteration cap) ended the fit.
+    pub converged: bool,
+    /// Tets whose strain was clamped by the stretch range at least once.
+    pub clamped_tets: usize,
+    /// Tets at a stretch bound at the end.
+    pub tets_at_bound: usize,
+    /// Smallest and largest eigenvalue of the fitted strains.
+    pub stretch_range: [f64; 2],
+    /// Inverted tets at the fitted equilibrium.
+    pub inverted_tets: usize,
+    /// Time split.
+    pub seconds: JobSeconds,
+}
+
+/// A finished job: the fitted strains and the report.
+#[derive(Clone, Debug)]
+pub struct JobResult {
+    /// The job.
+    pub job: FitJob,
+    /// (n_tets) fitted strains, SPD.
+    pub strains: Vec<PlasticStrain>,
+    /// What it did.
+    pub report: JobReport,
+}
+
+/// Runs `job` of `model` (its example pose `pose`) against the scanned
+/// surface `target` of its organ, with the organ's `setup`, calling
+/// `progress` after every outer iteration of the fit. The report's
+/// `seconds.setup` is 0 (the caller adds the setup's time where this job
+/// built it).
+pub fn run_job(
+    model: &HandModel,
+    job: &FitJob,
+    pose: &Pose,
+    setup: &OrganSetup,
+    target: &TargetSurface,
+    settings: &FitSettings,
+    progress: impl FnMut(&OuterIteration),
+) -> Result<JobResult, JobFailure> {
+    let clock = Instant::now();
+    let organ = &model.organs[job.organ];
+    let n_tets = organ.mesh.n_tets();
+    let mut seconds = JobSeconds::default();
+    let identity = vec![PlasticStrain::IDENTITY; n_tets];
+    // 2. Eq. 2
+    let t = Instant::now();
+    let (mut initial, mut start, eq2) = match settings.start {
+        FitStart::Identity => (identity.clone(), "identity".to_string(), None),
+        FitStart::Eq2 | FitStart::Best => match eq2_guess(organ, pose, setup, model, settings) {
+            Ok((strains, summary)) => (strains, "eq2".to_string(), Some(summary)),
+            Err(e) => (identity.clone(), format!("identity (Eq. 2 failed: {e})"), None),
+        },
+    };
+    seconds.eq2 = t.elapsed().as_secs_f64();
+    // 3. the scene, load-stepped to the pose
+    let t = Instant::now();
+    let mut scene = AttachedOrgan::new(organ, &model.skeleton, &settings.ties)?;
+    let mut solver = NewtonSolver::new(&scene.problem, settings.start_newton).map_err(StrainFitError::from)?;
+    let rest = scene.problem.mesh.vertices.clone();
+    let mut x_identity = rest.clone();
+    scene.solve_to_pose(
+        &mut solver,
+        &model.skeleton,
+        pose,
+        settings.load_steps,
+        |_, _| identity.clone(),
+        &mut x_identity,
+    )?;
+    let (a, b) = symmetric_error(&x_identity, &scene.surface, target);
+    let identity_error = SurfaceErrorMm::new(&a, &b);
+    let mut x_start = x_identity.clone();
+    if eq2.is_some() {
+        let theta = log_parameters(&initial);
+        let mut x = rest;
+        let (_, converged) = scene.solve_to_pose(
+            &mut solver,
+            &model.skeleton,
+            pose,
+            settings.load_steps,
+            |f, _| strains_from_log(&theta.iter().map(|v| v * f).collect::<Vec<_>>()),
+            &mut x,
+        )?;
+        let (a, b) = symmetric_error(&x, &scene.surface, target);
+        let eq2_error = SurfaceErrorMm::new(&a, &b);
+        if !converged {
+            initial = identity.clone();
+            start = "identity (the Eq. 2 guess's equilibrium did not converge)".into();
+        } else if settings.start == FitStart::Best && identity_error.mean_mm() <= eq2_error.mean_mm() {
+            initial = identity.clone();
+            start = format!(
+                "identity (closer to the scan than Eq. 2: {:.3} vs {:.3} mm)",
+                identity_error.mean_mm(),
+                eq2_error.mean_mm()
+            );
+        } else {
+            x_start = x;
+        }
+    }
+    seconds.start = t.elapsed().as_secs_f64();
+    // 4. the strain fit
+    let t = Instant::now();
+    let fit = fit_strains_with(
+        &mut scene.problem,
+        &scene.surface,
+        target,
+        &initial,
+        &x_start,
+        &settings.strain,
+        progress,
+    )?;
+    seconds.fit = t.elapsed().as_secs_f64();
+    seconds.total = clock.elapsed().as_secs_f64();
+    let r = &fit.report;
+    let report = JobReport {
+        organ: job.organ_name.clone(),
+        pose: job.pose_name.clone(),
+        tets: n_tets,
+        start,
+        eq2,
+        identity: identity_error,
+        before: SurfaceErrorMm::new(&r.error_before, &r.reverse_error_before),
+        after: SurfaceErrorMm::new(&r.error_after, &r.reverse_error_after),
+        outer_iterations: r.outer_iterations,
+        steps: r.steps,
+        cg_iterations: r.cg_iterations,
+        newton_iterations: r.newton_iterations,
+        converged: r.converged,
+        clamped_tets: r.clamped_tets,
+        tets_at_bound: r.tets_at_bound,
+        stretch_range: [r.stretch_extremes.0, r.stretch_extremes.1],
+        inverted_tets: r.inverted_tets,
+        seconds,
+    };
+    Ok(JobResult {
+        job: job.clone(),
+        strains: fit.strains,
+        report,
+    })
+}
+
+/// The Eq. 2 contraction strains of `organ` at `pose`.
+fn eq2_guess(
+    organ: &Organ,
+    pose: &Pose,
+    setup: &OrganSetup,
+    model: &HandModel,
+    settings: &FitSettings,
+) -> Result<(Vec<PlasticStrain>, Eq2Summary), JobFailure> {
+    let posed = posed_muscle(organ, &setup.fiber, &model.skeleton, pose, &settings.muscle_pose)?;
+    let problem = ContractionProblem {
+        mesh: &organ.mesh,
+        material: organ.material,
+        fiber: &setup.fiber,
+        attachments: &posed.attachments,
+    };
+    let fit = fit_contraction(&problem, &setup.basis, &posed.initial, &settings.contraction)?;
+    let r = &fit.report;
+    Ok((
+        setup.fiber.contraction_strains(&fit.contraction),
+        Eq2Summary {
+            iterations: r.iterations,
+            converged: r.converged,
+            contraction_range: [r.contraction_range.0, r.contraction_range.1],
+            params_at_bounds: r.params_at_bounds,
+        },
+    ))
+}

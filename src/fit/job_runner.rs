@@ -1,0 +1,292 @@
+//! Running `handsim fit`'s jobs on the local cores: the scan targets they
+//! need ([`ScanSource`], [`ScanTargets`]) and the jobs themselves in
+//! parallel ([`run_jobs`]), reporting what happens through [`FitEvent`]s.
+//!
+//! **Scans.** The targets are the organs' surfaces in the synthetic scans of
+//! the example poses ([`crate::groundtruth::scans`]): read from a scan
+//! folder (`handsim scans`, [`ScanSource::Folder`]), or simulated here with
+//! the hidden ground truth on a finer level of detail
+//! ([`ScanSource::Simulate`]; default: the model's level + 1), only for the
+//! poses the jobs need, several poses in parallel, and cached in a scan
+//! folder so that a second run (or the next shard on the same machine) reads
+//! them instead.
+//!
+//! **Jobs.** First every selected muscle's fiber field and basis
+//! ([`OrganSetup`]) in parallel, then every job in parallel (rayon: on the
+//! current thread pool, so `--threads N` is a pool of N threads); each job's
+//! own equilibrium solves use the same pool. Results come back in job order
+//! and do not depend on the number of threads or on the sharding.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+
+use super::correspondence::TargetSurface;
+use super::job_error::{FitJobError, JobFailure, SetupFailure};
+use super::job_run::{FitSettings, JobReport, JobResult, OrganSetup, run_job};
+use super::jobs::FitJob;
+use super::strain_fit::OuterIteration;
+use crate::groundtruth::{
+    GroundTruthField, GroundTruthSettings, ScanFolder, ScanReport, ScanSettings, ScannedOrgan, rest_surfaces,
+    simulate_scan,
+};
+use crate::model::HandModel;
+use crate::skeleton::{Dof, NamedPose};
+
+/// Where the scans come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ScanSource {
+    /// A scan folder written by `handsim scans`.
+    Folder(PathBuf),
+    /// Simulated with the ground truth on the procedural hand of level
+    /// `level` in `frames` frames; cached in the scan folder `cache` (poses
+    /// already there are read, not simulated).
+    Simulate {
+        /// Level of detail of the reference simulation.
+        level: u8,
+        /// Frames from the neutral pose.
+        frames: usize,
+        /// Cache folder.
+        cache: Option<PathBuf>,
+    },
+}
+
+impl ScanSource {
+    /// A one-line description (recorded with shard outputs, which must agree to merge).
+    pub fn describe(&self) -> String {
+        match self {
+            Self::Folder(dir) => format!("scan folder {}", dir.display()),
+            Self::Simulate { level, frames, .. } => {
+                format!("simulated with the ground truth at level of detail {level}, {frames} frames")
+            }
+        }
+    }
+}
+
+/// Something that happened while fitting (for progress display).
+#[derive(Clone, Copy, Debug)]
+pub enum FitEvent<'a> {
+    /// A scan simulation started.
+    ScanStarted {
+        /// Its pose.
+        pose: &'a str,
+    },
+    /// A scan was read from the cache or the scan folder.
+    ScanRead {
+        /// Its pose.
+        pose: &'a str,
+    },
+    /// A scan simulation finished.
+    ScanFinished {
+        /// What it did.
+        report: &'a ScanReport,
+    },
+    /// A job started.
+    JobStarted {
+        /// The job.
+        job: &'a FitJob,
+    },
+    /// A job's fit finished an outer iteration.
+    JobIteration {
+        /// The job.
+        job: &'a FitJob,
+        /// What the iteration did.
+        iteration: &'a OuterIteration,
+    },
+    /// A job finished.
+    JobFinished {
+        /// The job.
+        job: &'a FitJob,
+        /// Its report, or why it failed.
+        result: Result<&'a JobReport, &'a FitJobError>,
+    },
+}
+
+/// The scanned organ surfaces of the poses the jobs need.
+#[derive(Clone, Debug)]
+pub struct ScanTargets {
+    /// Where they come from.
+    pub source: ScanSource,
+    /// Per pose name, every organ's scanned surface.
+    pub poses: BTreeMap<String, Vec<ScannedOrgan>>,
+}
+
+impl ScanTargets {
+    /// The scans of `poses` for `model` from `source`.
+    pub fn prepare(
+        model: &HandModel,
+        poses: &[NamedPose],
+        source: &ScanSource,
+        events: &(dyn Fn(FitEvent<'_>) + Sync),
+    ) -> Result<Self, FitJobError> {
+        let mut out = BTreeMap::new();
+        match source {
+            ScanSource::Folder(dir) => {
+                let folder = ScanFolder::load(dir)?;
+                for pose in poses {
+                    if folder.entry(&pose.name).is_none() {
+                        return Err(FitJobError::MissingScan {
+                            pose: pose.name.clone(),
+                            dir: dir.clone(),
+                            has: folder.pose_names().into_iter().map(String::from).collect(),
+                        });
+                    }
+                    let (scanned, organs) = folder.read_pose(&pose.name)?;
+                    check_pose(pose, &scanned, dir)?;
+                    events(FitEvent::ScanRead { pose: &pose.name });
+                    out.insert(pose.name.clone(), organs);
+                }
+            }
+            ScanSource::Simulate { level, frames, cache } => {
+                let scan_model = HandModel::generate(*level)?;
+                let names = |m: &HandModel| m.organs.iter().map(|o| o.name.clone()).collect::<Vec<_>>();
+                if names(&scan_model) != names(model) {
+                    return Err(FitJobError::NoScanModel(format!(
+                        "its organs are not those of the procedural hand of level {level}"
+                    )));
+                }
+                let mut folder = cache
+                    .as_ref()
+                    .map(|dir| ScanFolder::open_or_create(dir, *level, *frames, &rest_surfaces(&scan_model)))
+                    .transpose()?;
+                let mut missing = Vec::new();
+                for pose in poses {
+                    match folder.as_ref().filter(|f| f.entry(&pose.name).is_some()) {
+                        Some(f) => {
+                            let (scanned, organs) = f.read_pose(&pose.name)?;
+                            check_pose(pose, &scanned, &f.dir)?;
+                            events(FitEvent::ScanRead { pose: &pose.name });
+                            out.insert(pose.name.clone(), organs);
+                        }
+                        None => missing.push(pose),
+                    }
+                }
+                if !missing.is_empty() {
+                    let field = GroundTruthField::new(&scan_model, &GroundTruthSettings::default())?;
+                    let settings = ScanSettings {
+                        frames: *frames,
+                        ..Default::default()
+                    };
+                    let folder_lock = Mutex::new(folder.as_mut());
+                    let simulated = missing
+                        .par_iter()
+                        .map(|pose| -> Result<(String, Vec<ScannedOrgan>), FitJobError> {
+                            events(FitEvent::ScanStarted { pose: &pose.name });
+                            let (mut organs, report) = simulate_scan(&scan_model, &field, pose, &settings)?;
+                            // as the scan folder stores them (float32), so that a run that simulates a
+                            // scan and one that reads it from the cache fit the same target
+                            for o in &mut organs {
+                                for v in &mut o.surface.vertices {
+                                    *v = v.map(|c| c as f32 as f64);
+                                }
+                            }
+                            if let Some(f) = folder_lock.lock().expect("scan cache lock").as_mut() {
+                                f.add("example", pose, &organs, &report)?;
+                            }
+                            events(FitEvent::ScanFinished { report: &report });
+                            Ok((pose.name.clone(), organs))
+                        })
+                        .collect::<Result<Vec<_>, _>>()?;
+                    out.extend(simulated);
+                }
+            }
+        }
+        Ok(Self {
+            source: source.clone(),
+            poses: out,
+        })
+    }
+
+    /// The scanned surface of organ `organ` at pose `pose`.
+    pub fn target(&self, organ: &str, pose: &str) -> Result<TargetSurface, FitJobError> {
+        let missing = || FitJobError::MissingScanOrgan {
+            organ: organ.into(),
+            pose: pose.into(),
+            dir: match &self.source {
+                ScanSource::Folder(d) => d.clone(),
+                ScanSource::Simulate { cache, .. } => cache.clone().unwrap_or_default(),
+            },
+        };
+        let organs = self.poses.get(pose).ok_or_else(missing)?;
+        let scanned = organs.iter().find(|o| o.name == organ).ok_or_else(missing)?;
+        if scanned.surface.triangles.is_empty() {
+            return Err(missing());
+        }
+        Ok(TargetSurface::new(scanned.surface.clone()))
+    }
+}
+
+/// The scan of a pose must be the model's example pose of that name.
+fn check_pose(model_pose: &NamedPose, scanned: &NamedPose, dir: &std::path::Path) -> Result<(), FitJobError> {
+    for d in Dof::ALL {
+        let (a, b) = (scanned.pose.get(d), model_pose.pose.get(d));
+        if (a - b).abs() > 1e-9 {
+            return Err(FitJobError::ScanPoseMismatch {
+                pose: model_pose.name.clone(),
+                joint: d.name(),
+                scan: a,
+                model: b,
+                dir: dir.to_path_buf(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Runs `jobs` of `model` (example poses `poses`, by the jobs' pose index)
+/// against `scans` in parallel on the current rayon pool; one result per
+/// job, in order. A failed job does not stop the others.
+pub fn run_jobs(
+    model: &HandModel,
+    poses: &[NamedPose],
+    jobs: &[FitJob],
+    scans: &ScanTargets,
+    settings: &FitSettings,
+    events: &(dyn Fn(FitEvent<'_>) + Sync),
+) -> Vec<Result<JobResult, FitJobError>> {
+    // every muscle's setup first (once each), then the jobs
+    let mut organs: Vec<usize> = jobs.iter().map(|j| j.organ).collect();
+    organs.sort_unstable();
+    organs.dedup();
+    let setups: BTreeMap<usize, Result<OrganSetup, SetupFailure>> = organs
+        .par_iter()
+        .map(|&o| (o, OrganSetup::new(&model.organs[o], settings)))
+        .collect();
+    // the first job of each muscle carries its setup time
+    let mut first_of = BTreeMap::new();
+    for (k, j) in jobs.iter().enumerate() {
+        first_of.entry(j.organ).or_insert(k);
+    }
+    jobs.par_iter()
+        .enumerate()
+        .map(|(k, job)| {
+            events(FitEvent::JobStarted { job });
+            let result = (|| {
+                let setup = setups[&job.organ].as_ref().map_err(|e| FitJobError::Job {
+                    job: job.to_string(),
+                    source: JobFailure::Setup(e.clone()),
+                })?;
+                let target = scans.target(&job.organ_name, &job.pose_name)?;
+                let mut result = run_job(model, job, &poses[job.pose].pose, setup, &target, settings, |it| {
+                    events(FitEvent::JobIteration { job, iteration: it })
+                })
+                .map_err(|source| FitJobError::Job {
+                    job: job.to_string(),
+                    source,
+                })?;
+                if first_of[&job.organ] == k {
+                    result.report.seconds.setup = setup.seconds;
+                    result.report.seconds.total += setup.seconds;
+                }
+                Ok(result)
+            })();
+            events(FitEvent::JobFinished {
+                job,
+                result: result.as_ref().map(|r| &r.report),
+            });
+            result
+        })
+        .collect()
+}

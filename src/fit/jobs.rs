@@ -1,0 +1,202 @@
+//! The jobs of `handsim fit` (SPEC §4.5): one per (muscle, example pose) of a
+//! hand model, which of them a selection keeps, and the slice of them one
+//! shard runs.
+//!
+//! **Jobs.** Every muscle of the model at every example pose of its pose
+//! space (or of [`crate::groundtruth::example_poses`] for a model without
+//! one). The fat/skin envelope and the tendon groups are not fitted: the
+//! ground truth is the identity there ([`crate::groundtruth`]), so their
+//! strains stay the identity and their shape is the elastic solve's
+//! ([`FitPlan::left_at_identity`] says so in the report). The jobs are in
+//! **pose-major order** (every muscle of the first pose, then of the second,
+//! ...), organs in model order.
+//!
+//! **Shards.** Shard $i$ of $n$ ([`Shard`], written `i/n`, $0 \le i < n$, the
+//! numbering of a batch scheduler's job array, e.g. SLURM's
+//! `$SLURM_ARRAY_TASK_ID` with `--array=0-(n-1)`) runs the contiguous block
+//! of jobs $[\lfloor iN/n \rfloor, \lfloor (i+1)N/n \rfloor)$ of the $N$ selected
+//! jobs. The blocks partition the jobs (disjoint, union all; sizes differ by
+//! at most one) and depend only on the selection, so every shard computes the
+//! same split without talking to the others. Contiguous blocks of the
+//! pose-major order, rather than every $n$-th job, let a shard that simulates
+//! its own scans simulate about $10/n + 1$ poses instead of all ten.
+
+use std::ops::Range;
+use std::str::FromStr;
+
+use super::job_error::FitJobError;
+use crate::model::HandModel;
+use crate::procedural::organs::OrganKind;
+use crate::skeleton::NamedPose;
+
+/// One (organ, example pose) fit.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct FitJob {
+    /// Index of the organ in the model.
+    pub organ: usize,
+    /// Its name.
+    pub organ_name: String,
+    /// Index of the example pose in the model's pose space.
+    pub pose: usize,
+    /// Its name.
+    pub pose_name: String,
+}
+
+impl std::fmt::Display for FitJob {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} @ {}", self.organ_name, self.pose_name)
+    }
+}
+
+/// The selected jobs of a model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FitPlan {
+    /// The example poses (the model's, in order).
+    pub poses: Vec<NamedPose>,
+    /// The selected jobs, pose-major.
+    pub jobs: Vec<FitJob>,
+    /// Organs not fitted, with the reason (every non-muscle organ).
+    pub left_at_identity: Vec<(String, String)>,
+}
+
+/// The model's example poses: its pose space's, else the ground truth's.
+pub fn model_example_poses(model: &HandModel) -> Vec<NamedPose> {
+    match &model.pose_space {
+        Some(ps) => ps.examples.clone(),
+        None => crate::groundtruth::example_poses(),
+    }
+}
+
+impl FitPlan {
+    /// The jobs of `model`: every muscle named in `organs` (all muscles if
+    /// empty) at every example pose named in `poses` (all if empty). Names
+    /// that the model does not have, and organs that are not muscles, are
+    /// errors.
+    pub fn new(model: &HandModel, organs: &[String], poses: &[String]) -> Result<Self, FitJobError> {
+        let examples = model_example_poses(model);
+        for name in organs {
+            let organ = model.organ(name).ok_or_else(|| FitJobError::UnknownOrgan {
+                name: name.clone(),
+                known: model.organs.iter().map(|o| o.name.clone()).collect(),
+            })?;
+            if organ.kind != OrganKind::Muscle {
+                return Err(FitJobError::NotFitted {
+                    organ: name.clone(),
+                    kind: format!("{:?}", organ.kind).to_lowercase(),
+                });
+            }
+        }
+        for name in poses {
+            if !examples.iter().any(|e| &e.name == name) {
+                return Err(FitJobError::UnknownPose {
+                    name: name.clone(),
+                    known: examples.iter().map(|e| e.name.clone()).collect(),
+                });
+            }
+        }
+        let mut jobs = Vec::new();
+        for (p, pose) in examples.iter().enumerate() {
+            if !poses.is_empty() && !poses.contains(&pose.name) {
+                continue;
+            }
+            for (o, organ) in model.organs.iter().enumerate() {
+                if organ.kind != OrganKind::Muscle || (!organs.is_empty() && !organs.contains(&organ.name)) {
+                    continue;
+                }
+                jobs.push(FitJob {
+                    organ: o,
+                    organ_name: organ.name.clone(),
+                    pose: p,
+                    pose_name: pose.name.clone(),
+                });
+            }
+        }
+        let left_at_identity = model
+            .organs
+            .iter()
+            .filter(|o| o.kind != OrganKind::Muscle)
+            .map(|o| {
+                (
+                    o.name.clone(),
+                    format!(
+                        "{}: the ground truth is the identity strain there, its shape is the elastic solve's",
+                        format!("{:?}", o.kind).to_lowercase()
+                    ),
+                )
+            })
+            .collect();
+        Ok(Self {
+            poses: examples,
+            jobs,
+            left_at_identity,
+        })
+    }
+
+    /// The jobs of shard `shard`.
+    pub fn shard(&self, shard: Shard) -> &[FitJob] {
+        &self.jobs[shard.range(self.jobs.len())]
+    }
+
+    /// The names of the poses that `jobs` need, in example order.
+    pub fn poses_of(&self, jobs: &[FitJob]) -> Vec<NamedPose> {
+        self.poses
+            .iter()
+            .enumerate()
+            .filter(|(p, _)| jobs.iter().any(|j| j.pose == *p))
+            .map(|(_, pose)| pose.clone())
+            .collect()
+    }
+}
+
+/// Shard `index` of `count` (0-based; module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Shard {
+    /// 0-based index, below `count`.
+    pub index: usize,
+    /// Number of shards, at least 1.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The whole job list as one shard, `0/1`.
+    pub const WHOLE: Self = Self { index: 0, count: 1 };
+
+    /// Shard `index` of `count`.
+    pub fn new(index: usize, count: usize) -> Result<Self, FitJobError> {
+        if count == 0 || index >= count {
+            return Err(FitJobError::BadShard(format!(
+                "{index}/{count}: need 0 <= i < n (i is 0-based, as a job array's task id)"
+            )));
+        }
+        Ok(Self { index, count })
+    }
+
+    /// The jobs of this shard among `n_jobs`: $[\lfloor iN/n \rfloor, \lfloor (i+1)N/n \rfloor)$.
+    pub fn range(&self, n_jobs: usize) -> Range<usize> {
+        (self.index * n_jobs / self.count)..((self.index + 1) * n_jobs / self.count)
+    }
+
+    /// The file-name tag `shard-<i>-of-<n>`.
+    pub fn tag(&self) -> String {
+        format!("shard-{}-of-{}", self.index, self.count)
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl FromStr for Shard {
+    type Err = FitJobError;
+
+    /// Parses `i/n`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || FitJobError::BadShard(format!("'{s}': expected i/n, e.g. 0/8"));
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let i: usize = i.trim().parse().map_err(|_| bad())?;
+        let n: usize = n.trim().parse().map_err(|_| bad())?;
+        Self::new(i, n)
+    }
+}
