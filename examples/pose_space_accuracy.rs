@@ -19,7 +19,8 @@
 //! (about ten minutes on 2 cores): `--scan-lod L` (default 1), `--frames N`
 //! (default 6), `--poses a,b` (default all), `--examples` (the example poses
 //! instead: the runtime must reproduce them), `--csv FILE` (every organ's
-//! errors).
+//! errors), `--scans DIR` (read the scans from a scan folder, e.g. the cache
+//! of `handsim fit`, instead of simulating them).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -27,8 +28,8 @@ use std::time::Instant;
 
 use clap::Parser;
 use handsim::groundtruth::{
-    GroundTruthField, GroundTruthSettings, OrganError, ScanSettings, ScannedOrgan, example_poses, organ_errors,
-    rest_surfaces, runtime_surfaces, simulate_scan, skin_only, validation_poses,
+    GroundTruthField, GroundTruthSettings, OrganError, ScanFolder, ScanSettings, ScannedOrgan, example_poses,
+    organ_errors, rest_surfaces, runtime_surfaces, simulate_scan, skin_only, validation_poses,
 };
 use handsim::model::HandModel;
 use handsim::posespace::{Blend, HandPoseSpace, HandPoseSpaceSettings, InterpolationSettings, StrainSource};
@@ -59,6 +60,10 @@ struct Args {
     /// Write every organ's errors to this CSV file.
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Read the scans from this scan folder (`handsim scans`, or the cache of
+    /// `handsim fit`) instead of simulating them; pass the `--frames` they were made with.
+    #[arg(long)]
+    scans: Option<PathBuf>,
 }
 
 /// Mean of the means and max of the maxima over the organs of a kind, mm.
@@ -87,6 +92,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(l) => HandModel::generate_with_pose_space(l)?,
         None => HandModel::load(&args.model)?,
     };
+    let scan_folder = args.scans.as_deref().map(ScanFolder::load).transpose()?;
+    if let Some(f) = &scan_folder {
+        if f.index.level_of_detail != args.scan_lod || f.index.frames != args.frames {
+            return Err(format!(
+                "--scans holds level-{} scans with {} frames: pass --scan-lod {} --frames {}",
+                f.index.level_of_detail, f.index.frames, f.index.level_of_detail, f.index.frames
+            )
+            .into());
+        }
+    }
     let fine = HandModel::generate(args.scan_lod)?;
     let gt_settings = GroundTruthSettings::default();
     let fine_field = GroundTruthField::new(&fine, &gt_settings)?;
@@ -160,12 +175,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // per source: sums of skin mean, max of skin max
     let mut totals = vec![(0.0, 0.0f64, 0.0, 0.0f64); sources.len()];
     for pose in &poses {
-        let (mut scan, report) = simulate_scan(&fine, &fine_field, pose, &scan_settings)?;
+        let (mut scan, converged, residual, inverted) = match &scan_folder {
+            Some(folder) => {
+                let e = folder
+                    .entry(&pose.name)
+                    .ok_or(format!("no scan of '{}' in --scans", pose.name))?;
+                (
+                    folder.read_pose(&pose.name)?.1,
+                    e.converged,
+                    e.residual_inf,
+                    e.inverted_tets,
+                )
+            }
+            None => {
+                let (scan, r) = simulate_scan(&fine, &fine_field, pose, &scan_settings)?;
+                (scan, r.converged, r.residual_inf, r.inverted_tets)
+            }
+        };
         skin_only(&mut scan, &fine, skin_margin);
-        if !report.converged || report.inverted_tets > 0 {
+        if !converged || inverted > 0 {
             println!(
-                "  warning: the scan of {} did not converge cleanly (residual {:.2e} N, {} inverted tets)",
-                pose.name, report.residual_inf, report.inverted_tets
+                "  warning: the scan of {} did not converge cleanly (residual {residual:.2e} N, {inverted} inverted tets)",
+                pose.name
             );
         }
         for (i, name) in sources.iter().enumerate() {
