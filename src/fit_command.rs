@@ -100,7 +100,13 @@ fn run(args: &FitArgs, threads: usize) -> Result<bool, Box<dyn std::error::Error
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let jobs = plan.shard(shard);
     if args.list {
-        println!("{} jobs selected; shard {shard}: {} jobs", plan.jobs.len(), jobs.len());
+        println!(
+            "{} jobs ({} fields) selected; shard {shard}: {} jobs ({} fields)",
+            plan.jobs.len(),
+            FitPlan::fields_of(&plan.jobs),
+            jobs.len(),
+            FitPlan::fields_of(jobs)
+        );
         for j in jobs {
             println!("{j}");
         }
@@ -127,9 +133,11 @@ fn run(args: &FitArgs, threads: usize) -> Result<bool, Box<dyn std::error::Error
     };
     let needed = plan.poses_of(jobs);
     eprintln!(
-        "{}: {} jobs ({} muscles x {} example poses selected{}), {} threads; scans: {}",
+        "{}: {} jobs for {} (muscle, example pose) fields ({} muscles x {} example poses selected{}; a job fits \
+         the poses that a muscle's pose space cannot tell apart together), {} threads; scans: {}",
         args.model.display(),
         jobs.len(),
+        FitPlan::fields_of(jobs),
         {
             let mut o: Vec<usize> = plan.jobs.iter().map(|j| j.organ).collect();
             o.dedup();

@@ -113,10 +113,25 @@ fn fixture() -> &'static Fixture {
 fn shards_partition_the_jobs() {
     let model = HandModel::generate(0).unwrap();
     let plan = FitPlan::new(&model, &[], &[]).unwrap();
-    // 14 muscles x 10 example poses, pose-major
-    assert_eq!(plan.jobs.len(), 140);
-    assert_eq!(plan.jobs[0].pose_name, "neutral");
-    assert_eq!(plan.jobs[14].pose_name, "fist");
+    // 14 muscles x 10 example poses, each (muscle, pose) in one job: a job
+    // holds the poses that the muscle's pose space cannot tell apart
+    assert_eq!(FitPlan::fields_of(&plan.jobs), 140);
+    let mut fields: Vec<(usize, usize)> = plan
+        .jobs
+        .iter()
+        .flat_map(|j| j.poses.iter().map(move |&p| (j.organ, p)))
+        .collect();
+    fields.sort_unstable();
+    fields.dedup();
+    assert_eq!(fields.len(), 140);
+    assert!(plan.jobs.len() < 140, "{} jobs: no pose shares a node", plan.jobs.len());
+    // pose-major
+    assert_eq!(plan.jobs[0].pose_names[0], "neutral");
+    assert!(
+        plan.jobs
+            .windows(2)
+            .all(|w| (w[0].pose(), w[0].organ) < (w[1].pose(), w[1].organ))
+    );
     assert_eq!(plan.left_at_identity.len(), 11, "the envelope and the 10 tendon groups");
     for n in [1, 2, 3, 7, 8, 14, 139, 140, 200] {
         let mut union = Vec::new();
@@ -133,8 +148,8 @@ fn shards_partition_the_jobs() {
         // disjoint and complete, in order
         assert_eq!(union, plan.jobs, "{n} shards");
     }
-    // a shard of 8 needs few poses
-    assert!(plan.poses_of(plan.shard(Shard::new(3, 8).unwrap())).len() <= 3);
+    // the last of 8 shards needs few poses
+    assert!(plan.poses_of(plan.shard(Shard::new(7, 8).unwrap())).len() <= 3);
     // parsing
     assert_eq!("2/8".parse::<Shard>().unwrap(), Shard::new(2, 8).unwrap());
     for bad in ["8/8", "0/0", "a/2", "3", "-1/2"] {
@@ -143,6 +158,10 @@ fn shards_partition_the_jobs() {
     // selections
     let sel = FitPlan::new(&model, &["thenar".into()], &["fist".into(), "pinch".into()]).unwrap();
     assert_eq!(sel.jobs.len(), 2);
+    // a pose brings its node: the thenar does not see the fingers' hook
+    let hook = FitPlan::new(&model, &["thenar".into()], &["hook".into()]).unwrap();
+    assert_eq!(hook.jobs.len(), 1);
+    assert_eq!(hook.jobs[0].pose_names, ["neutral", "hook"]);
     assert!(matches!(
         FitPlan::new(&model, &["nope".into()], &[]),
         Err(FitJobError::UnknownOrgan { .. })

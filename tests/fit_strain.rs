@@ -17,7 +17,7 @@ use handsim::fem::element::{TetElement, gradient_strain_derivative};
 use handsim::fem::{Attachment, Material, PlasticStrain};
 use handsim::fit::{
     EquilibriumSensitivity, LogStrain, Smoothness, StrainFitSettings, SurfaceObjective, TargetSurface, fit_strains,
-    log_parameters, strains_from_log, symmetric_error,
+    fit_strains_to_all, log_parameters, strains_from_log, symmetric_error,
 };
 use handsim::procedural::{StructuredMesh, spindle};
 use handsim::solver::{NewtonSettings, NewtonSolver, QuasistaticProblem};
@@ -303,6 +303,61 @@ fn fit_recovers_the_surface_of_a_known_strain_on_a_spindle() {
     let mut x = fit.positions.clone();
     let check = solver.solve(&problem, &mut x).unwrap();
     assert!(check.converged && check.iterations <= 1, "{check}");
+}
+
+/// Fitting one strain field to several scans at once (a muscle at the
+/// example poses its pose space cannot tell apart): twice the same scan is
+/// the same fit as once, and two different scans give a shape between them,
+/// with the pooled errors the means of each scan's.
+#[test]
+fn a_fit_to_several_scans_at_once_lands_between_them() {
+    let (_, mut problem) = spindle_scene(2, 8);
+    let faces = handsim::fem::topology::boundary_faces(&problem.mesh.tets);
+    let mut solver = NewtonSolver::new(&problem, tight_newton()).unwrap();
+    let rest = problem.mesh.vertices.clone();
+    let known = log_parameters(&known_strains(&problem));
+    let half: Vec<f64> = known.iter().map(|v| 0.2 * v).collect();
+    let x_half = equilibrium(&mut problem, &mut solver, &half, &rest);
+    let targets = [
+        TargetSurface::from_faces(&equilibrium(&mut problem, &mut solver, &known, &rest), &faces),
+        TargetSurface::from_faces(&x_half, &faces),
+    ];
+    let identity = vec![PlasticStrain::IDENTITY; problem.mesh.n_tets()];
+    let start = equilibrium(&mut problem, &mut solver, &log_parameters(&identity), &rest);
+    let settings = StrainFitSettings::default();
+    let once = fit_strains(&mut problem, &faces, &targets[0], &identity, &start, &settings).unwrap();
+    let twice = fit_strains_to_all(
+        &mut problem,
+        &faces,
+        &[targets[0].clone(), targets[0].clone()],
+        &identity,
+        &start,
+        &settings,
+        |_| {},
+    )
+    .unwrap();
+    let gap = |a: &[Vector3<f64>], b: &[Vector3<f64>]| a.iter().zip(b).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max);
+    // (not bit for bit: the terms are summed in another order, and the fit's
+    // line searches and CG iterations amplify the rounding a little)
+    assert!(
+        gap(&once.positions, &twice.positions) < 1e-6,
+        "{} m",
+        gap(&once.positions, &twice.positions)
+    );
+    let both = fit_strains_to_all(&mut problem, &faces, &targets, &identity, &start, &settings, |_| {}).unwrap();
+    let each: Vec<_> = targets
+        .iter()
+        .map(|t| symmetric_error(&both.positions, &faces, t))
+        .collect();
+    let r = &both.report;
+    assert!((r.error_after.mean - 0.5 * (each[0].0.mean + each[1].0.mean)).abs() < 1e-12);
+    assert!((r.reverse_error_after.max - each[0].1.max.max(each[1].1.max)).abs() < 1e-12);
+    // the scans are apart; the joint fit is nearer to each than they are to each other
+    let apart = symmetric_error(&x_half, &faces, &targets[0]).0.mean;
+    assert!(apart > 0.2e-3, "{apart} m");
+    for (a, b) in &each {
+        assert!(a.mean < apart && b.mean < apart, "{a} | {b} vs {apart} m apart");
+    }
 }
 
 #[test]

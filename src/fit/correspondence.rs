@@ -88,6 +88,22 @@ impl SurfaceError {
             rms: (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
         }
     }
+
+    /// Of several surfaces together, each counting equally: the mean of the
+    /// means, the largest maximum, the root of the mean squared rms (one
+    /// error gives itself back).
+    pub fn pooled(errors: impl IntoIterator<Item = Self>) -> Self {
+        let errors: Vec<Self> = errors.into_iter().collect();
+        if let [one] = errors.as_slice() {
+            return *one;
+        }
+        let n = errors.len().max(1) as f64;
+        Self {
+            mean: errors.iter().map(|e| e.mean).sum::<f64>() / n,
+            max: errors.iter().map(|e| e.max).fold(0.0, f64::max),
+            rms: (errors.iter().map(|e| e.rms * e.rms).sum::<f64>() / n).sqrt(),
+        }
+    }
 }
 
 impl std::fmt::Display for SurfaceError {

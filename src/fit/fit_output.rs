@@ -2,6 +2,7 @@
 //! shards may share DIR), merged by [`super::merge`]:
 //! ```text
 //! <organ>/<pose>.npy          (n_tets, 6) float32 fitted strains, the manifest's strain layout
+//!                             (<pose>: the first example pose of the job's node)
 //! <organ>/<pose>.json         JobRecord: the model fingerprint, the job's report or its failure
 //! shard-<i>-of-<n>.json       ShardRecord, written last (the shard finished): the model
 //!                             fingerprint, the whole selection, this shard's jobs, the
@@ -35,22 +36,22 @@ pub const FIT_FORMAT_VERSION: u32 = 1;
 pub struct JobName {
     /// Organ.
     pub organ: String,
-    /// Example pose.
-    pub pose: String,
+    /// The example poses of its node.
+    pub poses: Vec<String>,
 }
 
 impl From<&FitJob> for JobName {
     fn from(j: &FitJob) -> Self {
         Self {
             organ: j.organ_name.clone(),
-            pose: j.pose_name.clone(),
+            poses: j.pose_names.clone(),
         }
     }
 }
 
 impl std::fmt::Display for JobName {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} @ {}", self.organ, self.pose)
+        write!(f, "{} @ {}", self.organ, self.poses.join("+"))
     }
 }
 
@@ -173,12 +174,15 @@ impl Fnv {
     }
 }
 
+/// The strain file (relative), its path and the record's path of `job` in `dir`:
+/// `<organ>/<first pose of the node>.npy` and `.json`.
 pub(crate) fn job_paths(dir: &Path, job: &JobName) -> (String, PathBuf, PathBuf) {
-    let file = format!("{}/{}.npy", job.organ, job.pose);
+    let first = job.poses.first().map_or("", String::as_str);
+    let file = format!("{}/{first}.npy", job.organ);
     (
         file.clone(),
         dir.join(&file),
-        dir.join(format!("{}/{}.json", job.organ, job.pose)),
+        dir.join(format!("{}/{first}.json", job.organ)),
     )
 }
 

@@ -37,6 +37,19 @@ pub enum JobFailure {
     /// The strain fit (or its scene, or its start).
     #[error("strain fit: {0}")]
     StrainFit(#[from] StrainFitError),
+    /// The poses of a node move the muscle's ties differently, so one
+    /// scene cannot stand for all of them.
+    #[error(
+        "example poses '{first}' and '{other}' place the muscle's ties {distance:.3e} m apart: they cannot share one fit"
+    )]
+    NodeScenesDiffer {
+        /// The node's first pose.
+        first: String,
+        /// The pose that differs.
+        other: String,
+        /// The largest distance between the two poses' tie targets, m.
+        distance: f64,
+    },
 }
 
 /// Why `handsim fit` could not plan or run its jobs.
@@ -130,6 +143,9 @@ pub enum FitJobError {
     /// Merging failed.
     #[error(transparent)]
     Merge(#[from] MergeError),
+    /// The pose-space nodes of a muscle could not be found.
+    #[error("pose-space nodes: {0}")]
+    PoseSpace(#[from] crate::posespace::PoseSpaceError),
 }
 
 /// Why shard outputs could not be merged.

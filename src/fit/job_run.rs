@@ -1,5 +1,6 @@
-//! One job of `handsim fit` ([`super::jobs`]): the strains of one muscle in
-//! one example pose, fitted to its scanned surface.
+//! One job of `handsim fit` ([`super::jobs`]): the strains of one muscle at
+//! one node of its pose space (the example poses it cannot tell apart),
+//! fitted to its scanned surfaces there.
 //!
 //! The stages, in order (SPEC §4):
 //! 1. once per muscle ([`OrganSetup`]): the fiber field, the handle tets and
@@ -13,8 +14,9 @@
 //!    the neutral pose to the pose with the strains
 //!    $\exp(t \log F^0_p)$, $t = f/n$ — once with the identity, for the error
 //!    of the unfitted muscle, and once with $F^0_p$, the start of the fit;
-//! 4. the **full per-tet strain fit** against the scan
-//!    ([`super::fit_strains_with`]).
+//! 4. the **full per-tet strain fit** against the scans of the node's
+//!    poses at once ([`super::fit_strains_to_all`]; the scene is the same
+//!    for all of them, checked).
 //!
 //! By default ([`FitStart::Best`]) the fit starts from whichever of the two
 //! equilibria is closer to the scan; where Eq. 2 fails or its equilibrium
@@ -36,7 +38,7 @@ use super::job_error::{JobFailure, SetupFailure};
 use super::jobs::FitJob;
 use super::log_strain::{log_parameters, strains_from_log};
 use super::muscle_pose::{MusclePoseSettings, posed_muscle};
-use super::strain_fit::{OuterIteration, StrainFitSettings, fit_strains_with};
+use super::strain_fit::{OuterIteration, StrainFitSettings, fit_strains_to_all};
 use crate::fem::PlasticStrain;
 use crate::model::{HandModel, Organ};
 use crate::skeleton::Pose;
@@ -216,25 +218,41 @@ pub struct JobSeconds {
     pub total: f64,
 }
 
+/// The surface errors of a job at one of its example poses.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MemberReport {
+    /// Example pose.
+    pub pose: String,
+    /// Under the identity strain.
+    pub identity: SurfaceErrorMm,
+    /// At the start of the fit.
+    pub before: SurfaceErrorMm,
+    /// Of the fitted equilibrium.
+    pub after: SurfaceErrorMm,
+}
+
 /// What a job did (a line of `fit_report.json`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct JobReport {
     /// Organ.
     pub organ: String,
-    /// Example pose.
-    pub pose: String,
+    /// The example poses of the node (one strain field for all).
+    pub poses: Vec<String>,
     /// Its tets.
     pub tets: usize,
     /// Where the fit started: `eq2`, or `identity` (with the reason when Eq. 2 was asked for).
     pub start: String,
-    /// Eq. 2, when it ran.
+    /// Eq. 2, when it ran (at the node's first pose).
     pub eq2: Option<Eq2Summary>,
-    /// Surface error of the muscle under the identity strain.
+    /// Surface error of the muscle under the identity strain, pooled over the
+    /// node's scans (mean of the means, largest maximum).
     pub identity: SurfaceErrorMm,
-    /// Surface error at the start of the fit.
+    /// Surface error at the start of the fit, pooled.
     pub before: SurfaceErrorMm,
-    /// Surface error of the fitted equilibrium.
+    /// Surface error of the fitted equilibrium, pooled.
     pub after: SurfaceErrorMm,
+    /// The same per example pose of the node.
+    pub members: Vec<MemberReport>,
     /// Outer (correspondence) iterations.
     pub outer_iterations: usize,
     /// Accepted Gauss–Newton steps.
@@ -268,23 +286,25 @@ pub struct JobResult {
     pub report: JobReport,
 }
 
-/// Runs `job` of `model` (its example pose `pose`) against the scanned
-/// surface `target` of its organ, with the organ's `setup`, calling
-/// `progress` after every outer iteration of the fit. The report's
-/// `seconds.setup` is 0 (the caller adds the setup's time where this job
-/// built it).
+/// Runs `job` of `model` (at its example poses `poses`, the node's members)
+/// against the scanned surfaces `targets` of its organ there (one per pose),
+/// with the organ's `setup`, calling `progress` after every outer iteration
+/// of the fit. The scene is the first pose's; the others must tie the muscle
+/// to the same places. The report's `seconds.setup` is 0 (the caller adds
+/// the setup's time where this job built it).
 pub fn run_job(
     model: &HandModel,
     job: &FitJob,
-    pose: &Pose,
+    poses: &[Pose],
     setup: &OrganSetup,
-    target: &TargetSurface,
+    targets: &[TargetSurface],
     settings: &FitSettings,
     progress: impl FnMut(&OuterIteration),
 ) -> Result<JobResult, JobFailure> {
     let clock = Instant::now();
     let organ = &model.organs[job.organ];
     let n_tets = organ.mesh.n_tets();
+    let pose = &poses[0];
     let mut seconds = JobSeconds::default();
     let identity = vec![PlasticStrain::IDENTITY; n_tets];
     // 2. Eq. 2
@@ -297,9 +317,10 @@ pub fn run_job(
         },
     };
     seconds.eq2 = t.elapsed().as_secs_f64();
-    // 3. the scene, load-stepped to the pose
+    // 3. the scene (the same for every pose of the node), load-stepped to the pose
     let t = Instant::now();
     let mut scene = AttachedOrgan::new(organ, &model.skeleton, &settings.ties)?;
+    check_same_scene(&mut scene, model, job, poses)?;
     let mut solver = NewtonSolver::new(&scene.problem, settings.start_newton).map_err(StrainFitError::from)?;
     let rest = scene.problem.mesh.vertices.clone();
     let mut x_identity = rest.clone();
@@ -311,8 +332,7 @@ pub fn run_job(
         |_, _| identity.clone(),
         &mut x_identity,
     )?;
-    let (a, b) = symmetric_error(&x_identity, &scene.surface, target);
-    let identity_error = SurfaceErrorMm::new(&a, &b);
+    let identity_errors = member_errors(&x_identity, &scene.surface, targets);
     let mut x_start = x_identity.clone();
     if eq2.is_some() {
         let theta = log_parameters(&initial);
@@ -325,46 +345,58 @@ pub fn run_job(
             |f, _| strains_from_log(&theta.iter().map(|v| v * f).collect::<Vec<_>>()),
             &mut x,
         )?;
-        let (a, b) = symmetric_error(&x, &scene.surface, target);
-        let eq2_error = SurfaceErrorMm::new(&a, &b);
+        let eq2_errors = member_errors(&x, &scene.surface, targets);
         if !converged {
             initial = identity.clone();
             start = "identity (the Eq. 2 guess's equilibrium did not converge)".into();
-        } else if settings.start == FitStart::Best && identity_error.mean_mm() <= eq2_error.mean_mm() {
+        } else if settings.start == FitStart::Best && identity_errors.0.mean_mm() <= eq2_errors.0.mean_mm() {
             initial = identity.clone();
             start = format!(
                 "identity (closer to the scan than Eq. 2: {:.3} vs {:.3} mm)",
-                identity_error.mean_mm(),
-                eq2_error.mean_mm()
+                identity_errors.0.mean_mm(),
+                eq2_errors.0.mean_mm()
             );
         } else {
             x_start = x;
         }
     }
+    let start_errors = member_errors(&x_start, &scene.surface, targets);
     seconds.start = t.elapsed().as_secs_f64();
-    // 4. the strain fit
+    // 4. the strain fit, against every scan of the node
     let t = Instant::now();
-    let fit = fit_strains_with(
+    let fit = fit_strains_to_all(
         &mut scene.problem,
         &scene.surface,
-        target,
+        targets,
         &initial,
         &x_start,
         &settings.strain,
         progress,
     )?;
+    let after_errors = member_errors(&fit.positions, &scene.surface, targets);
     seconds.fit = t.elapsed().as_secs_f64();
     seconds.total = clock.elapsed().as_secs_f64();
     let r = &fit.report;
     let report = JobReport {
         organ: job.organ_name.clone(),
-        pose: job.pose_name.clone(),
+        poses: job.pose_names.clone(),
         tets: n_tets,
         start,
         eq2,
-        identity: identity_error,
-        before: SurfaceErrorMm::new(&r.error_before, &r.reverse_error_before),
-        after: SurfaceErrorMm::new(&r.error_after, &r.reverse_error_after),
+        identity: identity_errors.0,
+        before: start_errors.0,
+        after: after_errors.0,
+        members: job
+            .pose_names
+            .iter()
+            .enumerate()
+            .map(|(m, p)| MemberReport {
+                pose: p.clone(),
+                identity: identity_errors.1[m],
+                before: start_errors.1[m],
+                after: after_errors.1[m],
+            })
+            .collect(),
         outer_iterations: r.outer_iterations,
         steps: r.steps,
         cg_iterations: r.cg_iterations,
@@ -381,6 +413,52 @@ pub fn run_job(
         strains: fit.strains,
         report,
     })
+}
+
+/// The pooled error of the organ at `x` against `targets` and each one's.
+fn member_errors(
+    x: &[nalgebra::Vector3<f64>],
+    faces: &[[u32; 3]],
+    targets: &[TargetSurface],
+) -> (SurfaceErrorMm, Vec<SurfaceErrorMm>) {
+    let each: Vec<(SurfaceError, SurfaceError)> = targets.iter().map(|t| symmetric_error(x, faces, t)).collect();
+    (
+        SurfaceErrorMm::new(
+            &SurfaceError::pooled(each.iter().map(|e| e.0)),
+            &SurfaceError::pooled(each.iter().map(|e| e.1)),
+        ),
+        each.iter().map(|(a, b)| SurfaceErrorMm::new(a, b)).collect(),
+    )
+}
+
+/// Every pose of the node must move the scene's ties to the same places.
+fn check_same_scene(
+    scene: &mut AttachedOrgan,
+    model: &HandModel,
+    job: &FitJob,
+    poses: &[Pose],
+) -> Result<(), JobFailure> {
+    let targets = |scene: &mut AttachedOrgan, pose: &Pose| -> Vec<nalgebra::Vector3<f64>> {
+        scene.set_pose(&model.skeleton, pose);
+        scene.problem.attachments.attachments.iter().map(|a| a.target).collect()
+    };
+    let first = targets(scene, &poses[0]);
+    for (m, pose) in poses.iter().enumerate().skip(1) {
+        let other = targets(scene, pose);
+        let distance = first
+            .iter()
+            .zip(&other)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        if distance > 1e-9 {
+            return Err(JobFailure::NodeScenesDiffer {
+                first: job.pose_names[0].clone(),
+                other: job.pose_names[m].clone(),
+                distance,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The Eq. 2 contraction strains of `organ` at `pose`.

@@ -235,7 +235,7 @@ fn check_pose(model_pose: &NamedPose, scanned: &NamedPose, dir: &std::path::Path
     Ok(())
 }
 
-/// Runs `jobs` of `model` (example poses `poses`, by the jobs' pose index)
+/// Runs `jobs` of `model` (example poses `poses`, by the jobs' pose indices)
 /// against `scans` in parallel on the current rayon pool; one result per
 /// job, in order. A failed job does not stop the others.
 pub fn run_jobs(
@@ -268,8 +268,13 @@ pub fn run_jobs(
                     job: job.to_string(),
                     source: JobFailure::Setup(e.clone()),
                 })?;
-                let target = scans.target(&job.organ_name, &job.pose_name)?;
-                let mut result = run_job(model, job, &poses[job.pose].pose, setup, &target, settings, |it| {
+                let targets = job
+                    .pose_names
+                    .iter()
+                    .map(|p| scans.target(&job.organ_name, p))
+                    .collect::<Result<Vec<_>, _>>()?;
+                let member_poses: Vec<_> = job.poses.iter().map(|&p| poses[p].pose).collect();
+                let mut result = run_job(model, job, &member_poses, setup, &targets, settings, |it| {
                     events(FitEvent::JobIteration { job, iteration: it })
                 })
                 .map_err(|source| FitJobError::Job {

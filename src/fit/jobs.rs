@@ -4,12 +4,24 @@
 //!
 //! **Jobs.** Every muscle of the model at every example pose of its pose
 //! space (or of [`crate::groundtruth::example_poses`] for a model without
-//! one). The fat/skin envelope and the tendon groups are not fitted: the
-//! ground truth is the identity there ([`crate::groundtruth`]), so their
-//! strains stay the identity and their shape is the elastic solve's
+//! one), grouped as the runtime's pose space groups them: example poses
+//! with the same angles in the joints a muscle spans
+//! ([`crate::posespace::organ_dofs_with`], merged by
+//! [`crate::posespace::PoseWeights`] with the default settings of
+//! [`crate::posespace::HandPoseSpace`]) are one *node* of its pose space,
+//! and the runtime blends the mean of their strains there. So one job fits
+//! one strain field per (muscle, node) to the scans of all its poses at once
+//! ([`super::fit_strains_to_all`]) and stores it for each of them: what the
+//! runtime interpolates at an example pose is then the stored field. (Fitted
+//! one pose at a time, the fields of one node differed by up to 2.4 in
+//! $\|\log F_p\|_F$ on the shipped hand: their scans differ through the rest
+//! of the hand, which the muscle's pose space does not see.) The fat/skin
+//! envelope and the tendon groups are not fitted: the ground truth is the
+//! identity there ([`crate::groundtruth`]), so their strains stay the
+//! identity and their shape is the elastic solve's
 //! ([`FitPlan::left_at_identity`] says so in the report). The jobs are in
-//! **pose-major order** (every muscle of the first pose, then of the second,
-//! ...), organs in model order.
+//! **pose-major order** (by the first pose of their node, then organs in
+//! model order).
 //!
 //! **Shards.** Shard $i$ of $n$ ([`Shard`], written `i/n`, $0 \le i < n$, the
 //! numbering of a batch scheduler's job array, e.g. SLURM's
@@ -26,25 +38,39 @@ use std::str::FromStr;
 
 use super::job_error::FitJobError;
 use crate::model::HandModel;
+use crate::posespace::{OrganDofRule, PoseWeightParams, PoseWeights, organ_dofs_with};
 use crate::procedural::organs::OrganKind;
-use crate::skeleton::NamedPose;
+use crate::skeleton::{NamedPose, Pose};
 
-/// One (organ, example pose) fit.
+/// One fit: a muscle at one node of its pose space (one or more example
+/// poses it cannot tell apart).
 #[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct FitJob {
     /// Index of the organ in the model.
     pub organ: usize,
     /// Its name.
     pub organ_name: String,
-    /// Index of the example pose in the model's pose space.
-    pub pose: usize,
-    /// Its name.
-    pub pose_name: String,
+    /// Indices of the node's example poses in the model's pose space, ascending.
+    pub poses: Vec<usize>,
+    /// Their names.
+    pub pose_names: Vec<String>,
+}
+
+impl FitJob {
+    /// The node's first example pose (the scene of the fit).
+    pub fn pose(&self) -> usize {
+        self.poses[0]
+    }
+
+    /// Its poses' names joined with `+`.
+    pub fn poses_label(&self) -> String {
+        self.pose_names.join("+")
+    }
 }
 
 impl std::fmt::Display for FitJob {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} @ {}", self.organ_name, self.pose_name)
+        write!(f, "{} @ {}", self.organ_name, self.poses_label())
     }
 }
 
@@ -69,9 +95,10 @@ pub fn model_example_poses(model: &HandModel) -> Vec<NamedPose> {
 
 impl FitPlan {
     /// The jobs of `model`: every muscle named in `organs` (all muscles if
-    /// empty) at every example pose named in `poses` (all if empty). Names
-    /// that the model does not have, and organs that are not muscles, are
-    /// errors.
+    /// empty) at every node that holds an example pose named in `poses` (all
+    /// if empty; a pose brings the whole node, so that the node's fields
+    /// stay one). Names that the model does not have, and organs that are
+    /// not muscles, are errors.
     pub fn new(model: &HandModel, organs: &[String], poses: &[String]) -> Result<Self, FitJobError> {
         let examples = model_example_poses(model);
         for name in organs {
@@ -94,23 +121,28 @@ impl FitPlan {
                 });
             }
         }
+        let example_poses: Vec<_> = examples.iter().map(|e| e.pose).collect();
         let mut jobs = Vec::new();
-        for (p, pose) in examples.iter().enumerate() {
-            if !poses.is_empty() && !poses.contains(&pose.name) {
+        for (o, organ) in model.organs.iter().enumerate() {
+            if organ.kind != OrganKind::Muscle || (!organs.is_empty() && !organs.contains(&organ.name)) {
                 continue;
             }
-            for (o, organ) in model.organs.iter().enumerate() {
-                if organ.kind != OrganKind::Muscle || (!organs.is_empty() && !organs.contains(&organ.name)) {
+            let node_of = pose_space_nodes(model, o, &example_poses)?;
+            let n_nodes = node_of.iter().max().map_or(0, |m| m + 1);
+            for g in 0..n_nodes {
+                let members: Vec<usize> = (0..examples.len()).filter(|&k| node_of[k] == g).collect();
+                if !poses.is_empty() && !members.iter().any(|&k| poses.contains(&examples[k].name)) {
                     continue;
                 }
                 jobs.push(FitJob {
                     organ: o,
                     organ_name: organ.name.clone(),
-                    pose: p,
-                    pose_name: pose.name.clone(),
+                    pose_names: members.iter().map(|&k| examples[k].name.clone()).collect(),
+                    poses: members,
                 });
             }
         }
+        jobs.sort_by_key(|j| (j.pose(), j.organ));
         let left_at_identity = model
             .organs
             .iter()
@@ -137,15 +169,29 @@ impl FitPlan {
         &self.jobs[shard.range(self.jobs.len())]
     }
 
-    /// The names of the poses that `jobs` need, in example order.
+    /// The example poses that `jobs` need, in example order.
     pub fn poses_of(&self, jobs: &[FitJob]) -> Vec<NamedPose> {
         self.poses
             .iter()
             .enumerate()
-            .filter(|(p, _)| jobs.iter().any(|j| j.pose == *p))
+            .filter(|(p, _)| jobs.iter().any(|j| j.poses.contains(p)))
             .map(|(_, pose)| pose.clone())
             .collect()
     }
+
+    /// The (organ, example pose) fields that `jobs` fit.
+    pub fn fields_of(jobs: &[FitJob]) -> usize {
+        jobs.iter().map(|j| j.poses.len()).sum()
+    }
+}
+
+/// (n_examples) the pose-space node of each example pose for organ `organ`
+/// of `model`, as the runtime's [`crate::posespace::HandPoseSpace`] with its
+/// default settings groups them.
+pub fn pose_space_nodes(model: &HandModel, organ: usize, examples: &[Pose]) -> Result<Vec<usize>, FitJobError> {
+    let dofs = organ_dofs_with(&model.skeleton, &model.organs[organ], &OrganDofRule::default())?;
+    let weights = PoseWeights::new(examples, &dofs, &PoseWeightParams::default())?;
+    Ok(weights.node_of().to_vec())
 }
 
 /// Shard `index` of `count` (0-based; module docs).

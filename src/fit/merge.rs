@@ -11,8 +11,9 @@
 //! listed job has its files (the strains are validated as the model loader
 //! validates them: rows, finite, SPD).
 //!
-//! **Applying** ([`apply_fits`]) writes the fitted fields into the model's
-//! pose space with origin [`StrainOrigin::Fitted`] (rounded to its storage);
+//! **Applying** ([`apply_fits`]) writes each job's fitted field into the
+//! model's pose space at every example pose of its node, with origin
+//! [`StrainOrigin::Fitted`] (rounded to its storage);
 //! fields of failed or unselected jobs keep what they had (and their origin),
 //! and the section's `source` becomes `fitted` once every stored field is.
 
@@ -249,11 +250,17 @@ fn resolve(model: &HandModel, poses: &[NamedPose], name: &JobName, file: &Path) 
             .position(|o| o.name == name.organ)
             .ok_or_else(|| bad("organ"))?,
         organ_name: name.organ.clone(),
-        pose: poses
+        poses: name
+            .poses
             .iter()
-            .position(|p| p.name == name.pose)
-            .ok_or_else(|| bad("example pose"))?,
-        pose_name: name.pose.clone(),
+            .map(|n| {
+                poses
+                    .iter()
+                    .position(|p| &p.name == n)
+                    .ok_or_else(|| bad("example pose"))
+            })
+            .collect::<Result<_, _>>()?,
+        pose_names: name.poses.clone(),
     })
 }
 
@@ -298,7 +305,7 @@ pub fn apply_fits(model: &mut HandModel, poses: &[NamedPose], outcomes: &[FitOut
             let complete = (0..poses.len()).all(|p| {
                 outcomes
                     .iter()
-                    .any(|x| x.job.organ == o.job.organ && x.job.pose == p && x.result.is_ok())
+                    .any(|x| x.job.organ == o.job.organ && x.job.poses.contains(&p) && x.result.is_ok())
             });
             if !complete {
                 return Err(MergeError::PartialWithoutPoseSpace {
@@ -326,14 +333,16 @@ pub fn apply_fits(model: &mut HandModel, poses: &[NamedPose], outcomes: &[FitOut
     }
     for outcome in outcomes {
         let Ok((strains, _)) = &outcome.result else { continue };
-        let (o, p) = (outcome.job.organ, outcome.job.pose);
+        let o = outcome.job.organ;
         let n_tets = model.organs[o].mesh.n_tets();
         let fields = ps.strains[o].get_or_insert_with(|| vec![vec![PlasticStrain::IDENTITY; n_tets]; n_examples]);
         let origins = ps.field_origins[o].get_or_insert_with(|| vec![section; n_examples]);
         let mut s = strains.clone();
         ps.storage.round(&mut s);
-        fields[p] = s;
-        origins[p] = StrainOrigin::Fitted;
+        for &p in &outcome.job.poses {
+            fields[p].clone_from(&s);
+            origins[p] = StrainOrigin::Fitted;
+        }
     }
     if ps
         .field_origins

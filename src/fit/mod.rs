@@ -108,5 +108,6 @@ pub use muscle_pose::{MusclePose, MusclePoseSettings, posed_muscle};
 pub use objective::SurfaceObjective;
 pub use smoothness::Smoothness;
 pub use strain_fit::{
-    OuterIteration, StrainFit, StrainFitReport, StrainFitSeconds, StrainFitSettings, fit_strains, fit_strains_with,
+    OuterIteration, StrainFit, StrainFitReport, StrainFitSeconds, StrainFitSettings, fit_strains, fit_strains_to_all,
+    fit_strains_with,
 };

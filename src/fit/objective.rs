@@ -106,21 +106,42 @@ impl SurfaceObjective {
     /// vertices. Returns the errors of the two directions (organ to target,
     /// target to organ).
     pub fn update(&mut self, x: &[Vector3<f64>], target: &TargetSurface) -> (SurfaceError, SurfaceError) {
+        self.update_all(x, std::slice::from_ref(target))
+    }
+
+    /// [`Self::update`] for several targets at once (scans of one organ that
+    /// its strain field must match together): the terms of each target with
+    /// weights $1/n$, so that $J_{data}$ is the mean of the targets' data
+    /// terms. Returns the pooled errors: the mean of the targets' means, the
+    /// largest maximum, the root of the mean of the squared rms.
+    pub fn update_all(&mut self, x: &[Vector3<f64>], targets: &[TargetSurface]) -> (SurfaceError, SurfaceError) {
+        self.terms.clear();
+        let scale = 1.0 / targets.len().max(1) as f64;
+        let errors: Vec<(SurfaceError, SurfaceError)> = targets.iter().map(|t| self.add_terms(x, t, scale)).collect();
+        (
+            SurfaceError::pooled(errors.iter().map(|e| e.0)),
+            SurfaceError::pooled(errors.iter().map(|e| e.1)),
+        )
+    }
+
+    /// Adds the terms of `target`, their weights scaled by `scale`; returns
+    /// the errors of the two directions.
+    fn add_terms(&mut self, x: &[Vector3<f64>], target: &TargetSurface, scale: f64) -> (SurfaceError, SurfaceError) {
         let forward = target.closest_all(&self.surface_points(x));
         let share = 1.0 - self.reverse_share;
-        self.terms = self
-            .vertices
-            .iter()
-            .zip(&self.vertex_weights)
-            .zip(&forward)
-            .map(|((&v, &w), c)| SurfaceTerm {
-                vertices: [v; 3],
-                barycentric: [1.0, 0.0, 0.0],
-                weight: share * w,
-                target: c.point,
-                normal: c.normal,
-            })
-            .collect();
+        self.terms.extend(
+            self.vertices
+                .iter()
+                .zip(&self.vertex_weights)
+                .zip(&forward)
+                .map(|((&v, &w), c)| SurfaceTerm {
+                    vertices: [v; 3],
+                    barycentric: [1.0, 0.0, 0.0],
+                    weight: share * w * scale,
+                    target: c.point,
+                    normal: c.normal,
+                }),
+        );
         let to_target = SurfaceError::of(&forward.iter().map(|c| c.distance).collect::<Vec<_>>());
         let organ = TargetSurface::from_mesh_faces(x, &self.faces);
         let (scan_vertices, scan_weights) = vertex_area_weights(&target.surface.vertices, &target.surface.triangles);
@@ -132,7 +153,7 @@ impl SurfaceObjective {
                 self.terms.push(SurfaceTerm {
                     vertices: tri.map(|i| i as usize),
                     barycentric: c.barycentric,
-                    weight: self.reverse_share * w,
+                    weight: self.reverse_share * w * scale,
                     target: target.surface.vertices[v],
                     normal: target.normals[v],
                 });

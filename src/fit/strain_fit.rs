@@ -103,6 +103,33 @@ pub fn fit_strains_with(
     initial: &[PlasticStrain],
     start: &[Vector3<f64>],
     settings: &StrainFitSettings,
+    progress: impl FnMut(&OuterIteration),
+) -> Result<StrainFit, StrainFitError> {
+    fit_strains_to_all(
+        problem,
+        faces,
+        std::slice::from_ref(target),
+        initial,
+        start,
+        settings,
+        progress,
+    )
+}
+
+/// [`fit_strains_with`] against several targets at once: one strain field
+/// whose equilibrium matches all of them as well as it can (the data term is
+/// the mean of the targets' data terms, [`SurfaceObjective::update_all`];
+/// the report's errors are pooled, [`super::SurfaceError::pooled`]). This is
+/// the fit of a muscle in example poses that its pose space cannot tell
+/// apart (the same joint angles in the joints it spans, so the same scene),
+/// whose scans differ only through the rest of the hand.
+pub fn fit_strains_to_all(
+    problem: &mut QuasistaticProblem,
+    faces: &[[u32; 3]],
+    targets: &[TargetSurface],
+    initial: &[PlasticStrain],
+    start: &[Vector3<f64>],
+    settings: &StrainFitSettings,
     mut progress: impl FnMut(&OuterIteration),
 ) -> Result<StrainFit, StrainFitError> {
     let clock = Instant::now();
@@ -116,7 +143,7 @@ pub fn fit_strains_with(
     if faces.is_empty() {
         return Err(StrainFitError::EmptySurface("organ"));
     }
-    if target.surface.triangles.is_empty() {
+    if targets.is_empty() || targets.iter().any(|t| t.surface.triangles.is_empty()) {
         return Err(StrainFitError::EmptySurface("target"));
     }
     let mut report = StrainFitReport::default();
@@ -158,7 +185,7 @@ pub fn fit_strains_with(
     let mut previous_error: Option<f64> = None;
     for outer in 0..settings.outer_iterations {
         let t = Instant::now();
-        let (error, reverse_error) = data.update(&x, target);
+        let (error, reverse_error) = data.update_all(&x, targets);
         report.seconds.correspondences += t.elapsed().as_secs_f64();
         if outer == 0 {
             report.error_before = error;
@@ -306,7 +333,7 @@ pub fn fit_strains_with(
     // final state
     let strains = strains_from_log(&theta);
     problem.set_strains(&strains)?;
-    (report.error_after, report.reverse_error_after) = data.update(&x, target);
+    (report.error_after, report.reverse_error_after) = data.update_all(&x, targets);
     report.objective.1 = objective(&data, &smoothness, &x, &theta);
     report.clamped_tets = clamped.iter().filter(|&&c| c).count();
     report.tets_at_bound = strains
