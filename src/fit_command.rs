@@ -94,7 +94,7 @@ fn run(args: &FitArgs, threads: usize) -> Result<bool, Box<dyn std::error::Error
             &merged.outcomes,
             &plan.left_at_identity,
         );
-        return write_model(&mut model, &poses, &merged.outcomes, &report, &out);
+        return write_model(&args.model, &mut model, &poses, &merged.outcomes, &report, &out);
     }
     let plan = FitPlan::new(&model, &args.organs, &args.poses)?;
     let shard = args.shard.unwrap_or(Shard::WHOLE);
@@ -297,7 +297,27 @@ fn run(args: &FitArgs, threads: usize) -> Result<bool, Box<dyn std::error::Error
         );
         return Ok(report.failed.is_empty());
     }
-    write_model(&mut model, &plan.poses, &outcomes, &report, &out)
+    write_model(&args.model, &mut model, &plan.poses, &outcomes, &report, &out)
+}
+
+/// Copies the asset folder `from` to `to`, byte for byte, without the scans
+/// cached in it and without its fit report.
+fn copy_model_folder(from: &Path, to: &Path) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    std::fs::create_dir_all(to).map_err(|e| format!("{}: {e}", to.display()))?;
+    for entry in std::fs::read_dir(from).map_err(|e| format!("{}: {e}", from.display()))? {
+        let entry = entry?;
+        let name = entry.file_name();
+        if name == "scans" || name == "fit_report.json" {
+            continue;
+        }
+        let (src, dst) = (entry.path(), to.join(&name));
+        if entry.file_type()?.is_dir() {
+            copy_model_folder(&src, &dst)?;
+        } else {
+            std::fs::copy(&src, &dst).map_err(|e| format!("{} -> {}: {e}", src.display(), dst.display()))?;
+        }
+    }
+    Ok(())
 }
 
 /// Prints `line` above the bar, or to stderr when the bar is hidden (not a terminal).
@@ -309,9 +329,12 @@ fn say(bar: &ProgressBar, line: String) {
     }
 }
 
-/// Writes the fitted strains of `outcomes` into `model`, saves it to `out`
-/// with `fit_report.json`, prints the table; false if a job failed.
+/// Writes the fitted strains of `outcomes` into `model` and its pose space
+/// into `out` (first a copy of the folder `model_dir`, unless it is that
+/// folder: the other files stay byte for byte), with `fit_report.json`;
+/// prints the table; false if a job failed.
 fn write_model(
+    model_dir: &Path,
     model: &mut HandModel,
     poses: &[handsim::skeleton::NamedPose],
     outcomes: &[FitOutcome],
@@ -319,7 +342,14 @@ fn write_model(
     out: &Path,
 ) -> Result<bool, Box<dyn std::error::Error + Send + Sync>> {
     apply_fits(model, poses, outcomes)?;
-    model.save(out)?;
+    let same = |a: &Path, b: &Path| match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if !same(model_dir, out) {
+        copy_model_folder(model_dir, out)?;
+    }
+    model.save_pose_space(out)?;
     write_json(&out.join("fit_report.json"), report)?;
     println!("{}", report.table());
     let ps = model

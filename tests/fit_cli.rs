@@ -288,6 +288,27 @@ fn the_fitted_manifest_says_fitted_and_loads() {
         }
         ok(handsim(&[&"check", dir]));
     }
+    // everything but the pose space is left byte for byte (a whole save would
+    // round the materials' Young's moduli and Poisson ratios anew)
+    for file in [
+        "bones/carpus.obj",
+        "organs/thenar/vertices.npy",
+        "organs/thenar/tets.npy",
+    ] {
+        assert_eq!(
+            std::fs::read(f.model.join(file)).unwrap(),
+            std::fs::read(f.whole.join(file)).unwrap(),
+            "{file}"
+        );
+    }
+    let without_pose_space = |dir: &Path| {
+        let mut m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+        m.as_object_mut().unwrap().remove("pose_space");
+        m
+    };
+    assert_eq!(without_pose_space(&f.model), without_pose_space(&f.whole));
+    assert_eq!(without_pose_space(&f.model), without_pose_space(&f.merged));
     // a partial fit marks only the fitted fields
     let partial = temp("partial");
     ok(handsim(&[

@@ -253,6 +253,36 @@ impl HandModel {
         write_json(&dir.join("manifest.json"), &m)
     }
 
+    /// Rewrites only the pose-space part of the asset folder `dir`, which
+    /// holds this model: its strain files and the manifest's `pose_space`
+    /// section (the manifest's other sections and every other file are left
+    /// byte for byte as they are). This is what `handsim fit` writes: a
+    /// whole [`Self::save`] would also rewrite the materials, whose Young's
+    /// moduli and Poisson ratios do not survive a load–save round trip bit
+    /// for bit (they are derived from the Lamé parameters), and the fit is
+    /// sensitive to such last-bit changes of its input.
+    pub fn save_pose_space(&self, dir: &Path) -> Result<(), AssetError> {
+        let path = dir.join("manifest.json");
+        let mut m: Manifest = read_json(&path)?;
+        let names: Vec<&str> = m.organs.iter().map(|o| o.name.as_str()).collect();
+        if names.iter().copied().ne(self.organs.iter().map(|o| o.name.as_str())) {
+            return Err(invalid(
+                &path,
+                "organs",
+                "the folder holds other organs than the model whose pose space is written".into(),
+            ));
+        }
+        m.pose_space = self
+            .pose_space
+            .as_ref()
+            .map(|ps| super::pose_space::save(dir, ps, &self.organs))
+            .transpose()?;
+        if m.pose_space.is_some() {
+            m.version = m.version.max(2);
+        }
+        write_json(&path, &m)
+    }
+
     /// Loads and validates the asset folder `dir`.
     pub fn load(dir: &Path) -> Result<Self, AssetError> {
         let path = dir.join("manifest.json");
