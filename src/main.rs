@@ -286,22 +286,35 @@ fn scans(
         frames,
         ..Default::default()
     };
-    let mut folder = ScanFolder::create(out, lod, frames, &rest_surfaces(&model), obj)?;
-    for (i, (set, pose)) in poses.iter().enumerate() {
-        let (organs, report) = simulate_scan(&model, &field, pose, &settings)?;
-        folder.add(set, pose, &organs, &report)?;
-        eprintln!(
-            "[{}/{}] {set} pose {}: {} Newton iterations, residual {:.1e} N{}, {} inverted tets, {:.1} s",
-            i + 1,
-            poses.len(),
-            pose.name,
-            report.newton_iterations,
-            report.residual_inf,
-            if report.converged { "" } else { " (not converged)" },
-            report.inverted_tets,
-            report.seconds
-        );
-    }
+    let folder = std::sync::Mutex::new(ScanFolder::create(out, lod, frames, &rest_surfaces(&model), obj)?);
+    // the poses in parallel, each on one thread: the same scans as `handsim fit` simulates
+    // (the solver's sums depend on the number of threads it runs on)
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    handsim::fit::on_workers(
+        &poses,
+        |(set, pose)| -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+            let (organs, report) = simulate_scan(&model, &field, pose, &settings)?;
+            folder
+                .lock()
+                .expect("scan folder lock")
+                .add(set, pose, &organs, &report)?;
+            eprintln!(
+                "[{}/{}] {set} pose {}: {} Newton iterations, residual {:.1e} N{}, {} inverted tets, {:.1} s",
+                done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1,
+                poses.len(),
+                pose.name,
+                report.newton_iterations,
+                report.residual_inf,
+                if report.converged { "" } else { " (not converged)" },
+                report.inverted_tets,
+                report.seconds
+            );
+            Ok(())
+        },
+    )
+    .into_iter()
+    .collect::<Result<Vec<()>, _>>()
+    .map_err(|e| e.to_string())?;
     eprintln!(
         "{} scans in {:.1} s, written to {}",
         poses.len(),

@@ -60,6 +60,8 @@ struct Fixture {
     parts: PathBuf,
     /// Their merge.
     merged: PathBuf,
+    /// The unsharded fit with scans simulated by `handsim fit` itself.
+    simulated: PathBuf,
 }
 
 fn fixture() -> &'static Fixture {
@@ -92,19 +94,44 @@ fn fixture() -> &'static Fixture {
         ok(handsim(&args));
         let parts = root.join("parts");
         for shard in ["0/2", "1/2"] {
-            let mut args: Vec<&dyn AsRef<std::ffi::OsStr>> =
-                vec![&"fit", &model, &"--shard", &shard, &"--partial-out", &parts];
+            // on one thread each: the results do not depend on the thread count
+            let mut args: Vec<&dyn AsRef<std::ffi::OsStr>> = vec![
+                &"fit",
+                &model,
+                &"--shard",
+                &shard,
+                &"--partial-out",
+                &parts,
+                &"--threads",
+                &"1",
+            ];
             args.extend(select.iter().copied());
             ok(handsim(&args));
         }
         let merged = root.join("merged");
         ok(handsim(&[&"fit", &model, &"--merge", &parts, &"--out", &merged]));
+        // the same fit, simulating its own scan of the neutral pose
+        let simulated = root.join("simulated");
+        let cache = root.join("cache");
+        ok(handsim(&[
+            &"fit",
+            &model,
+            &"--organ",
+            &MUSCLES[0],
+            &"--organ",
+            &MUSCLES[1],
+            &"--scan-cache",
+            &cache,
+            &"--out",
+            &simulated,
+        ]));
         Fixture {
             model,
             scans,
             whole,
             parts,
             merged,
+            simulated,
         }
     })
 }
@@ -234,13 +261,18 @@ fn strain_bytes(dir: &Path, organ: &str) -> Vec<u8> {
 }
 
 #[test]
-fn merged_shards_equal_an_unsharded_run() {
+fn merged_shards_equal_an_unsharded_run_and_scans_simulated_alike() {
     let f = fixture();
     for organ in MUSCLES {
         assert_eq!(
             strain_bytes(&f.whole, organ),
             strain_bytes(&f.merged, organ),
             "{organ}: merged shards differ from the unsharded run"
+        );
+        assert_eq!(
+            strain_bytes(&f.whole, organ),
+            strain_bytes(&f.simulated, organ),
+            "{organ}: the fit to its own simulated scans differs from the fit to `handsim scans`' folder"
         );
         assert_ne!(
             strain_bytes(&f.model, organ),

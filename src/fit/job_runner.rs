@@ -13,15 +13,14 @@
 //!
 //! **Jobs.** First every selected muscle's fiber field and basis
 //! ([`OrganSetup`]) in parallel, then every job in parallel (rayon: on the
-//! current thread pool, so `--threads N` is a pool of N threads); each job's
-//! own equilibrium solves use the same pool. Results come back in job order
-//! and do not depend on the number of threads or on the sharding.
+//! current thread pool, so `--threads N` is a pool of N threads), each job
+//! (and each scan simulation) on one thread of its own ([`on_workers`]). Results come back in job order and do not depend
+//! on the number of threads or on the sharding.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Mutex;
-
-use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use super::correspondence::TargetSurface;
 use super::job_error::{FitJobError, JobFailure, SetupFailure};
@@ -170,25 +169,24 @@ impl ScanTargets {
                         ..Default::default()
                     };
                     let folder_lock = Mutex::new(folder.as_mut());
-                    let simulated = missing
-                        .par_iter()
-                        .map(|pose| -> Result<(String, Vec<ScannedOrgan>), FitJobError> {
-                            events(FitEvent::ScanStarted { pose: &pose.name });
-                            let (mut organs, report) = simulate_scan(&scan_model, &field, pose, &settings)?;
-                            // as the scan folder stores them (float32), so that a run that simulates a
-                            // scan and one that reads it from the cache fit the same target
-                            for o in &mut organs {
-                                for v in &mut o.surface.vertices {
-                                    *v = v.map(|c| c as f32 as f64);
-                                }
+                    let simulated = on_workers(&missing, |pose| -> Result<(String, Vec<ScannedOrgan>), FitJobError> {
+                        events(FitEvent::ScanStarted { pose: &pose.name });
+                        let (mut organs, report) = simulate_scan(&scan_model, &field, pose, &settings)?;
+                        // as the scan folder stores them (float32), so that a run that simulates a
+                        // scan and one that reads it from the cache fit the same target
+                        for o in &mut organs {
+                            for v in &mut o.surface.vertices {
+                                *v = v.map(|c| c as f32 as f64);
                             }
-                            if let Some(f) = folder_lock.lock().expect("scan cache lock").as_mut() {
-                                f.add("example", pose, &organs, &report)?;
-                            }
-                            events(FitEvent::ScanFinished { report: &report });
-                            Ok((pose.name.clone(), organs))
-                        })
-                        .collect::<Result<Vec<_>, _>>()?;
+                        }
+                        if let Some(f) = folder_lock.lock().expect("scan cache lock").as_mut() {
+                            f.add("example", pose, &organs, &report)?;
+                        }
+                        events(FitEvent::ScanFinished { report: &report });
+                        Ok((pose.name.clone(), organs))
+                    })
+                    .into_iter()
+                    .collect::<Result<Vec<_>, _>>()?;
                     out.extend(simulated);
                 }
             }
@@ -218,6 +216,48 @@ impl ScanTargets {
     }
 }
 
+/// `f` of every item of `items`, in item order: on as many worker threads
+/// as the current rayon pool has, each item on one thread (the worker's
+/// own one-thread rayon pool; nothing else runs on it meanwhile).
+///
+/// The solvers' assembly splits the tets into one chunk per thread of the
+/// pool it runs on, so its sums, and through them every fitted strain,
+/// depend in the last bits on the number of threads, which the fit (an
+/// ill-conditioned inverse problem) amplifies. With each job and each scan
+/// on one thread, the results do not depend on `--threads` or on the
+/// machine a shard ran on. (Nested in a rayon pool instead, a worker waiting
+/// for its job's one-thread pool steals the next job, and all the jobs end
+/// up running at once.)
+pub fn on_workers<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let workers = rayon::current_num_threads().clamp(1, items.len().max(1));
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<R>>> = Mutex::new((0..items.len()).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().ok();
+                loop {
+                    let k = next.fetch_add(1, Ordering::SeqCst);
+                    if k >= items.len() {
+                        break;
+                    }
+                    let r = match &pool {
+                        Some(pool) => pool.install(|| f(&items[k])),
+                        None => f(&items[k]),
+                    };
+                    results.lock().expect("results lock")[k] = Some(r);
+                }
+            });
+        }
+    });
+    results
+        .into_inner()
+        .expect("results lock")
+        .into_iter()
+        .map(|r| r.expect("every item ran"))
+        .collect()
+}
+
 /// The scan of a pose must be the model's example pose of that name.
 fn check_pose(model_pose: &NamedPose, scanned: &NamedPose, dir: &std::path::Path) -> Result<(), FitJobError> {
     for d in Dof::ALL {
@@ -236,7 +276,7 @@ fn check_pose(model_pose: &NamedPose, scanned: &NamedPose, dir: &std::path::Path
 }
 
 /// Runs `jobs` of `model` (example poses `poses`, by the jobs' pose indices)
-/// against `scans` in parallel on the current rayon pool; one result per
+/// against `scans` in parallel ([`on_workers`]); one result per
 /// job, in order. A failed job does not stop the others.
 pub fn run_jobs(
     model: &HandModel,
@@ -251,47 +291,46 @@ pub fn run_jobs(
     organs.sort_unstable();
     organs.dedup();
     let setups: BTreeMap<usize, Result<OrganSetup, SetupFailure>> = organs
-        .par_iter()
-        .map(|&o| (o, OrganSetup::new(&model.organs[o], settings)))
+        .iter()
+        .copied()
+        .zip(on_workers(&organs, |&o| OrganSetup::new(&model.organs[o], settings)))
         .collect();
     // the first job of each muscle carries its setup time
     let mut first_of = BTreeMap::new();
     for (k, j) in jobs.iter().enumerate() {
         first_of.entry(j.organ).or_insert(k);
     }
-    jobs.par_iter()
-        .enumerate()
-        .map(|(k, job)| {
-            events(FitEvent::JobStarted { job });
-            let result = (|| {
-                let setup = setups[&job.organ].as_ref().map_err(|e| FitJobError::Job {
-                    job: job.to_string(),
-                    source: JobFailure::Setup(e.clone()),
-                })?;
-                let targets = job
-                    .pose_names
-                    .iter()
-                    .map(|p| scans.target(&job.organ_name, p))
-                    .collect::<Result<Vec<_>, _>>()?;
-                let member_poses: Vec<_> = job.poses.iter().map(|&p| poses[p].pose).collect();
-                let mut result = run_job(model, job, &member_poses, setup, &targets, settings, |it| {
-                    events(FitEvent::JobIteration { job, iteration: it })
-                })
-                .map_err(|source| FitJobError::Job {
-                    job: job.to_string(),
-                    source,
-                })?;
-                if first_of[&job.organ] == k {
-                    result.report.seconds.setup = setup.seconds;
-                    result.report.seconds.total += setup.seconds;
-                }
-                Ok(result)
-            })();
-            events(FitEvent::JobFinished {
-                job,
-                result: result.as_ref().map(|r| &r.report),
-            });
-            result
-        })
-        .collect()
+    let indexed: Vec<(usize, &FitJob)> = jobs.iter().enumerate().collect();
+    on_workers(&indexed, |&(k, job)| {
+        events(FitEvent::JobStarted { job });
+        let result = (|| {
+            let setup = setups[&job.organ].as_ref().map_err(|e| FitJobError::Job {
+                job: job.to_string(),
+                source: JobFailure::Setup(e.clone()),
+            })?;
+            let targets = job
+                .pose_names
+                .iter()
+                .map(|p| scans.target(&job.organ_name, p))
+                .collect::<Result<Vec<_>, _>>()?;
+            let member_poses: Vec<_> = job.poses.iter().map(|&p| poses[p].pose).collect();
+            let mut result = run_job(model, job, &member_poses, setup, &targets, settings, |it| {
+                events(FitEvent::JobIteration { job, iteration: it })
+            })
+            .map_err(|source| FitJobError::Job {
+                job: job.to_string(),
+                source,
+            })?;
+            if first_of[&job.organ] == k {
+                result.report.seconds.setup = setup.seconds;
+                result.report.seconds.total += setup.seconds;
+            }
+            Ok(result)
+        })();
+        events(FitEvent::JobFinished {
+            job,
+            result: result.as_ref().map(|r| &r.report),
+        });
+        result
+    })
 }

@@ -100,7 +100,7 @@ pub use job_error::{FitJobError, JobFailure, MergeError, SetupFailure};
 pub use job_run::{
     Eq2Summary, FitSettings, FitStart, JobReport, JobResult, JobSeconds, OrganSetup, SurfaceErrorMm, run_job,
 };
-pub use job_runner::{FitEvent, ScanSource, ScanTargets, run_jobs};
+pub use job_runner::{FitEvent, ScanSource, ScanTargets, on_workers, run_jobs};
 pub use jobs::{FitJob, FitPlan, Shard, model_example_poses};
 pub use log_strain::{LogStrain, log_parameters, strains_from_log};
 pub use merge::{MergedShards, apply_fits, read_shards};
