@@ -93,14 +93,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => HandModel::load(&args.model)?,
     };
     let scan_folder = args.scans.as_deref().map(ScanFolder::load).transpose()?;
-    if let Some(f) = &scan_folder {
-        if f.index.level_of_detail != args.scan_lod || f.index.frames != args.frames {
-            return Err(format!(
-                "--scans holds level-{} scans with {} frames: pass --scan-lod {} --frames {}",
-                f.index.level_of_detail, f.index.frames, f.index.level_of_detail, f.index.frames
-            )
-            .into());
-        }
+    if let Some(f) = &scan_folder
+        && (f.index.level_of_detail != args.scan_lod || f.index.frames != args.frames)
+    {
+        return Err(format!(
+            "--scans holds level-{} scans with {} frames: pass --scan-lod {} --frames {}",
+            f.index.level_of_detail, f.index.frames, f.index.level_of_detail, f.index.frames
+        )
+        .into());
     }
     let fine = HandModel::generate(args.scan_lod)?;
     let gt_settings = GroundTruthSettings::default();

@@ -58,6 +58,9 @@ pub struct FitArgs {
     /// identity's equilibrium is closer to the scan), `eq2`, or `identity`.
     #[arg(long, value_parser = ["best", "eq2", "identity"], default_value = "best")]
     pub start: String,
+    /// Largest stretch of a fitted strain: every eigenvalue of F_p is kept in [1/S, S].
+    #[arg(long, value_name = "S", default_value_t = 2.0)]
+    pub max_stretch: f64,
     /// Print the selected jobs (of this shard) and exit.
     #[arg(long)]
     pub list: bool,
@@ -120,6 +123,15 @@ fn run(args: &FitArgs, threads: usize) -> Result<bool, Box<dyn std::error::Error
         },
         ..FitSettings::default()
     };
+    if !(args.max_stretch.is_finite() && args.max_stretch > 1.0) {
+        return Err(format!(
+            "--max-stretch must be a finite number above 1, not {}",
+            args.max_stretch
+        )
+        .into());
+    }
+    let mut settings = settings;
+    settings.strain.stretch_range = (1.0 / args.max_stretch, args.max_stretch);
     let source = match &args.scans {
         Some(dir) => ScanSource::Folder(dir.clone()),
         None => ScanSource::Simulate {

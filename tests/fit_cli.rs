@@ -24,11 +24,10 @@ use nalgebra::Vector3;
 const MUSCLES: [&str; 2] = ["adductor_pollicis", "dorsal_interosseous_1"];
 
 fn handsim(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_handsim"))
+    Command::new(env!("CARGO_BIN_EXE_handsim"))
         .args(args.iter().map(|a| a.as_ref()))
         .output()
-        .unwrap();
-    out
+        .unwrap()
 }
 
 fn ok(out: Output) -> String {

@@ -48,7 +48,7 @@ fn a_sequence_through_the_example_poses_reproduces_their_equilibrium_shapes() {
             runtime.step().expect("step");
         }
         previous = example.pose;
-        let stats = runtime.frame().expect("a frame").stats().clone();
+        let stats = *runtime.frame().expect("a frame").stats();
         // the stored strains of this example, body order
         let strains: Vec<PlasticStrain> = model
             .organs

@@ -82,13 +82,22 @@ pub struct FitSettings {
     /// Newton settings of the load steps. Default: the strain fit's, with
     /// 200 iterations at most.
     pub start_newton: NewtonSettings,
-    /// The strain fit. Default [`StrainFitSettings::default`].
+    /// The strain fit. Default [`StrainFitSettings::default`] with the
+    /// stretch range (1/2, 2) instead of (1/3, 3): the shipped hand fitted
+    /// with (1/3, 3) had 366 tets at a bound (up to 21 per muscle) and the
+    /// runtime no longer converged at the thumb opposition within the three
+    /// frames of `tests/runtime_examples.rs` (100 Newton iterations, residual
+    /// 9e-4); with (1/2, 2) it converges there in 80 (the ground-truth strains:
+    /// 67), at a mean fitted surface error of 0.093 mm instead of 0.088 mm.
     pub strain: StrainFitSettings,
 }
 
 impl Default for FitSettings {
     fn default() -> Self {
-        let strain = StrainFitSettings::default();
+        let strain = StrainFitSettings {
+            stretch_range: (0.5, 2.0),
+            ..StrainFitSettings::default()
+        };
         Self {
             start: FitStart::Best,
             muscle_pose: MusclePoseSettings::default(),

@@ -205,7 +205,6 @@ pub fn read_shards(model: &HandModel, dirs: &[PathBuf]) -> Result<MergedShards, 
         };
         outcomes.push(FitOutcome { job, result });
     }
-    let mut records = records;
     records.sort_by_key(|(_, r)| r.index);
     Ok(MergedShards { outcomes, records })
 }
