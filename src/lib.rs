@@ -37,7 +37,8 @@
 //!   attached. [`runtime::Motion`] reads joint-angle keyframes from CSV or JSON.
 //!
 //! The hand model (rapier skeleton, organs, tendons) and offline fitting
-//! build on this.
+//! ([`fit`]: the per-pose strains of every muscle fitted to scans, `handsim
+//! fit`) build on this.
 //!
 //! ## Example: embedding the runtime
 //! ```no_run
