@@ -102,6 +102,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|((s, r), o)| s.frame(r.problem(), r.positions(), o))
             .collect(),
         tendons: Vec::new(),
+        fibers: Vec::new(),
         stats,
     };
     if let Some(rec) = recorder.as_mut() {

@@ -222,6 +222,7 @@ fn organ_with(mesh: Tet4Mesh, origin: BoneRegion, insertion: BoneRegion) -> Orga
         origin: vec![origin],
         insertion: vec![insertion],
         tendon: None,
+        fibers: None,
     }
 }
 

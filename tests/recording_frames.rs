@@ -259,6 +259,16 @@ fn hand_frames_describe_the_level0_hand() {
             .sum();
         assert!(length > 0.05 && length < 0.4, "centreline length {length} m");
     }
+    // fiber arrows on every muscle, 3 mm long at rest, in the muscle's direction
+    let n_muscles = model.organs.iter().filter(|o| o.kind == OrganKind::Muscle).count();
+    assert_eq!(scene.fibers.len(), n_muscles);
+    for (name, arrows) in scene.fibers.iter().zip(&frame.fibers) {
+        assert!(arrows.vectors.len() >= 5, "{name}: {} arrows", arrows.vectors.len());
+        for v in &arrows.vectors {
+            let length = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            assert!((length - 3e-3).abs() < 1e-6, "{name}: rest arrow {length} m");
+        }
+    }
     // the bone transforms are the skeleton's, so a posed frame carries the pose
     skeleton.set_pose(&Pose::fist());
     let posed = builder.frame(

@@ -19,7 +19,14 @@ use recording_common::{BONES, python_tools, rerun_cli, run_script, synthetic};
 use serde_json::Value;
 
 const FRAMES: u64 = 3;
-const TOPICS: [&str; 5] = ["/tf", "/hand/bones", "/hand/organs", "/hand/tendons", "/stats"];
+const TOPICS: [&str; 6] = [
+    "/tf",
+    "/hand/bones",
+    "/hand/organs",
+    "/hand/tendons",
+    "/hand/fibers",
+    "/stats",
+];
 
 fn count(out: &Value, topic: &str) -> u64 {
     out["channels"][topic]["count"].as_u64().unwrap_or(0)
@@ -49,7 +56,7 @@ fn mcap_reads_back_with_foxglove_schemas() {
 
     let schema = |t: &str| out["channels"][t]["schema"].as_str().unwrap_or("").to_string();
     assert_eq!(schema("/tf"), "foxglove.FrameTransforms");
-    for t in ["/hand/bones", "/hand/organs", "/hand/tendons"] {
+    for t in ["/hand/bones", "/hand/organs", "/hand/tendons", "/hand/fibers"] {
         assert_eq!(schema(t), "foxglove.SceneUpdate", "{t}");
         assert_eq!(out["channels"][t]["message_encoding"], "protobuf");
         assert_eq!(out["channels"][t]["schema_encoding"], "protobuf");
@@ -57,11 +64,11 @@ fn mcap_reads_back_with_foxglove_schemas() {
     assert_eq!(out["channels"]["/stats"]["message_encoding"], "json");
     assert_eq!(out["channels"]["/stats"]["schema_encoding"], "jsonschema");
     assert_eq!(out["channels"].as_object().unwrap().len(), TOPICS.len());
-    for (t, n) in TOPICS.iter().zip([FRAMES, 1, FRAMES, FRAMES, FRAMES]) {
+    for (t, n) in TOPICS.iter().zip([FRAMES, 1, FRAMES, FRAMES, FRAMES, FRAMES]) {
         assert_eq!(count(&out, t), n, "{t}");
         assert_eq!(out["statistics"]["channel_message_counts"][t], n, "{t}");
     }
-    assert_eq!(out["statistics"]["message_count"], 4 * FRAMES + 1);
+    assert_eq!(out["statistics"]["message_count"], 5 * FRAMES + 1);
     // timestamps: simulated time, frame i at i/30 s
     let times: Vec<u64> = serde_json::from_value(out["channels"]["/tf"]["log_times"].clone()).unwrap();
     assert_eq!(times, vec![0, 33_333_333, 66_666_667]);
@@ -86,6 +93,7 @@ fn mcap_reads_back_with_foxglove_schemas() {
     assert_eq!(model["bone_frames"], "proximal,distal");
     assert_eq!(model["organ_entities"], "skin,muscles/belly");
     assert_eq!(model["tendon_groups"], "flexor");
+    assert_eq!(model["fiber_muscles"], "belly");
     assert!(out["library"].as_str().unwrap().starts_with("handsim"));
 
     // decoded Foxglove messages
@@ -116,6 +124,9 @@ fn mcap_reads_back_with_foxglove_schemas() {
         let line = &out["messages"]["/hand/tendons"][f]["entities"][0];
         assert_eq!(line["id"], "tendons/flexor/centreline");
         assert_eq!(line["lines"][0]["points"], 5);
+        let fibers = &out["messages"]["/hand/fibers"][f]["entities"][0];
+        assert_eq!(fibers["id"], "muscles/belly/fibers");
+        assert_eq!(fibers["lines"][0]["points"], 2 * syn.fibers.len());
         let stats = &out["messages"]["/stats"][f];
         assert_eq!(stats["frame"], f);
         assert_eq!(stats["solves"]["hand"]["newton_iterations"], 3.0 + f as f64);
@@ -153,7 +164,7 @@ fn an_interrupted_recording_keeps_its_completed_frames() {
             !out["error"].is_null(),
             "{error}: the file has no end, the reader must notice"
         );
-        for (t, n) in TOPICS.iter().zip([FRAMES, 1, FRAMES, FRAMES, FRAMES]) {
+        for (t, n) in TOPICS.iter().zip([FRAMES, 1, FRAMES, FRAMES, FRAMES, FRAMES]) {
             assert_eq!(count(&out, t), n, "{error} cut, {t}: every completed frame is readable");
         }
         assert_eq!(out["messages"]["/stats"][2]["frame"], 2);

@@ -95,6 +95,14 @@ fn rrd_of_a_short_sequence_verifies_and_has_every_entity_and_frame() {
         frames_of("/hand/tendons/flexor/centreline", "LineStrips3D:strips"),
         frames
     );
+    // the fiber arrows: one per sampled spindle tet, every frame
+    let path = "/hand/muscles/belly/fibers";
+    for comp in ["Arrows3D:vectors", "Arrows3D:origins"] {
+        assert_eq!(frames_of(path, comp), frames, "{comp}");
+        let rows: Vec<u64> = serde_json::from_value(ent(path)["temporal"][comp]["rows"].clone()).unwrap();
+        assert_eq!(rows, vec![syn.fibers.len() as u64; FRAMES as usize], "{comp}");
+    }
+    assert!(syn.fibers.len() >= 3, "{} fiber arrows", syn.fibers.len());
     let iterations: Vec<Vec<f64>> =
         serde_json::from_value(ent("/stats/newton_iterations/hand")["temporal"]["Scalars:scalars"]["rows"].clone())
             .unwrap();

@@ -31,6 +31,11 @@ fn shipped_hand_matches_the_generator() {
             s.name
         );
         assert_eq!(s.surface, g.surface, "{}", s.name);
+        assert_eq!(
+            s.fibers, g.fibers,
+            "{}: fibers differ: run `handsim generate --lod 0` and `handsim fit assets/hand`",
+            s.name
+        );
     }
     // it ships the per-pose strains the runtime interpolates: the generator's
     // example poses and organs, every field fitted (loading validated them)

@@ -141,6 +141,28 @@ impl FiberField {
             .collect()
     }
 
+    /// The field of a stored coordinate and fibers (e.g.
+    /// [`crate::model::fibers::MuscleFibers`]) with the frames that
+    /// [`fiber_field`] builds from them; the report holds the counts it can
+    /// tell (coordinate range, frame fallbacks).
+    pub fn from_parts(mesh: &Tet4Mesh, coordinate: Vec<f64>, fibers: Vec<Vector3<f64>>) -> Self {
+        let (frames, reference_axis, frame_fallbacks) = fiber_frames(mesh, &fibers);
+        let coordinate_range = coordinate
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &u| (a.min(u), b.max(u)));
+        Self {
+            coordinate,
+            fibers,
+            frames,
+            reference_axis,
+            report: FiberReport {
+                frame_fallbacks,
+                coordinate_range,
+                ..FiberReport::default()
+            },
+        }
+    }
+
     /// Laplace value of tet `t`: the mean of its vertices' values.
     pub fn tet_coordinate(&self, mesh: &Tet4Mesh, t: usize) -> f64 {
         mesh.tets[t].iter().map(|&v| self.coordinate[v as usize]).sum::<f64>() / 4.0
@@ -278,24 +300,7 @@ pub fn fiber_field(
         })
         .collect();
     let (fibers, filled_tets) = fill_vanishing(mesh, gradients);
-    let mean = fibers
-        .iter()
-        .zip(&mesh.volumes)
-        .fold(Vector3::zeros(), |acc, (f, &v)| acc + f * v);
-    let reference_axis = least_aligned_axis(&mean);
-    let mut frame_fallbacks = 0;
-    let frames = fibers
-        .iter()
-        .map(|f| {
-            let r = if reference_axis.dot(f).abs() > 0.9 {
-                frame_fallbacks += 1;
-                least_aligned_axis(f)
-            } else {
-                reference_axis
-            };
-            frame(f, &r)
-        })
-        .collect();
+    let (frames, reference_axis, frame_fallbacks) = fiber_frames(mesh, &fibers);
     let coordinate_range = coordinate
         .iter()
         .zip(&used)
@@ -320,6 +325,30 @@ pub fn fiber_field(
         reference_axis,
         report,
     })
+}
+
+/// The frames of `fibers` (module docs), the reference axis and the number
+/// of tets that fell back to their own least-aligned axis.
+fn fiber_frames(mesh: &Tet4Mesh, fibers: &[Vector3<f64>]) -> (Vec<Matrix3<f64>>, Vector3<f64>, usize) {
+    let mean = fibers
+        .iter()
+        .zip(&mesh.volumes)
+        .fold(Vector3::zeros(), |acc, (f, &v)| acc + f * v);
+    let reference_axis = least_aligned_axis(&mean);
+    let mut frame_fallbacks = 0;
+    let frames = fibers
+        .iter()
+        .map(|f| {
+            let r = if reference_axis.dot(f).abs() > 0.9 {
+                frame_fallbacks += 1;
+                least_aligned_axis(f)
+            } else {
+                reference_axis
+            };
+            frame(f, &r)
+        })
+        .collect();
+    (frames, reference_axis, frame_fallbacks)
 }
 
 /// Every connected piece must hold an origin (0) and an insertion (1) vertex.

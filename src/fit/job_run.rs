@@ -67,7 +67,9 @@ pub struct FitSettings {
     pub start: FitStart,
     /// The attachments of Eq. 2. Default [`MusclePoseSettings::default`].
     pub muscle_pose: MusclePoseSettings,
-    /// Handle tets of the contraction basis. Default [`DEFAULT_HANDLES`].
+    /// Handle tets of the contraction basis, for a muscle whose fibers the
+    /// model does not store (stored fibers bring their own handles, which
+    /// the manifest may override). Default [`DEFAULT_HANDLES`].
     pub handles: usize,
     /// Bounded biharmonic weights. Default [`BbwSettings::default`].
     pub bbw: BbwSettings,
@@ -150,11 +152,19 @@ pub struct OrganSetup {
 }
 
 impl OrganSetup {
-    /// The setup of muscle `organ`.
+    /// The setup of muscle `organ`: its stored fiber field and handles
+    /// ([`crate::model::MuscleFibers`]) when the model has them, else
+    /// computed with `settings`.
     pub fn new(organ: &Organ, settings: &FitSettings) -> Result<Self, SetupFailure> {
         let t = Instant::now();
-        let fiber = organ_fiber_field(organ, &settings.muscle_pose.fiber)?;
-        let handles = automatic_handles(&organ.mesh, &fiber, settings.handles)?;
+        let (fiber, handles) = match &organ.fibers {
+            Some(stored) => (stored.field(&organ.mesh), stored.handles.clone()),
+            None => {
+                let fiber = organ_fiber_field(organ, &settings.muscle_pose.fiber)?;
+                let handles = automatic_handles(&organ.mesh, &fiber, settings.handles)?;
+                (fiber, handles)
+            }
+        };
         let basis = bounded_biharmonic_weights(&organ.mesh, &handles, &settings.bbw)?;
         Ok(Self {
             fiber,

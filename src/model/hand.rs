@@ -40,6 +40,9 @@ pub struct Organ {
     pub insertion: Vec<BoneRegion>,
     /// Tendon anatomy (tendon groups).
     pub tendon: Option<TendonGroup>,
+    /// Fiber field and contraction handles (muscles; `None`: not stored,
+    /// the fitter computes them).
+    pub fibers: Option<super::MuscleFibers>,
 }
 
 /// The static hand model: never changed by simulation.
@@ -65,6 +68,9 @@ pub enum GenerateError {
     /// The mesher failed on an organ.
     #[error("meshing organ '{0}': {1}")]
     Mesh(String, crate::mesher::MesherError),
+    /// A muscle's fiber field or handles could not be built.
+    #[error("fiber field of muscle '{0}': {1}")]
+    Fibers(String, crate::fit::SetupFailure),
     /// The ground truth for the pose-space assets could not be built.
     #[error("ground truth: {0}")]
     GroundTruth(#[from] crate::groundtruth::GroundTruthError),
@@ -86,7 +92,7 @@ impl HandModel {
         let skeleton = HandSkeleton::procedural_right_hand();
         let specs = hand_organs(&skeleton);
         let meshes = mesh_organs(&specs, &lod).map_err(|(name, e)| GenerateError::Mesh(name, e))?;
-        let organs = specs
+        let mut organs: Vec<Organ> = specs
             .into_iter()
             .zip(meshes)
             .map(|(spec, m)| Organ {
@@ -98,8 +104,14 @@ impl HandModel {
                 origin: spec.origin,
                 insertion: spec.insertion,
                 tendon: spec.tendon,
+                fibers: None,
             })
             .collect();
+        for organ in organs.iter_mut().filter(|o| o.kind == OrganKind::Muscle) {
+            let fibers =
+                super::MuscleFibers::compute(organ).map_err(|e| GenerateError::Fibers(organ.name.clone(), e))?;
+            organ.fibers = Some(fibers);
+        }
         Ok(Self {
             skeleton,
             organs,
@@ -191,6 +203,11 @@ impl HandModel {
             let idx: Vec<u32> = o.mesh.tets.iter().flatten().copied().collect();
             write_npy(&dir.join(&tets), &[o.mesh.n_tets(), 4], &idx)?;
             write_obj(&dir.join(&surface), &compact_surface(&o.mesh.vertices, &o.surface))?;
+            let fibers = o
+                .fibers
+                .as_ref()
+                .map(|f| super::fibers::save(dir, &folder, f))
+                .transpose()?;
             organs.push(OrganEntry {
                 name: o.name.clone(),
                 kind: kind_name(o.kind).into(),
@@ -220,6 +237,7 @@ impl HandModel {
                     centreline: t.centreline.iter().map(|p| p.0.into()).collect(),
                     centreline_bones: t.centreline.iter().map(|p| p.1.map(bone_name)).collect(),
                 }),
+                fibers,
             });
         }
         let m = Manifest {
@@ -300,6 +318,20 @@ impl HandModel {
                 found: m.version.to_string(),
                 supported: manifest::SUPPORTED_VERSIONS.map(|v| v.to_string()).join(", "),
             });
+        }
+        if let Some(e) = m
+            .organs
+            .iter()
+            .find(|o| o.fibers.is_some() && (m.version < 3 || o.kind != "muscle"))
+        {
+            return Err(invalid(
+                &path,
+                &format!("organs ({}).fibers", e.name),
+                format!(
+                    "fiber fields need version 3 and a muscle (the manifest says version {}, the organ is a {})",
+                    m.version, e.kind
+                ),
+            ));
         }
         if m.version < 2 && m.pose_space.is_some() {
             return Err(invalid(
@@ -543,6 +575,11 @@ fn organ_from_entry(dir: &Path, path: &Path, i: usize, e: &OrganEntry, sk: &Hand
             })
         }
     };
+    let fibers = e
+        .fibers
+        .as_ref()
+        .map(|f| super::fibers::load(dir, path, &item, f, &mesh))
+        .transpose()?;
     Ok(Organ {
         surface: boundary_faces(&mesh.tets),
         name: e.name.clone(),
@@ -552,6 +589,7 @@ fn organ_from_entry(dir: &Path, path: &Path, i: usize, e: &OrganEntry, sk: &Hand
         origin,
         insertion,
         tendon,
+        fibers,
     })
 }
 

@@ -2,13 +2,15 @@
 //! in plain, documented JSON that a numpy user can read next to the `.npy`
 //! arrays and OBJ surfaces it names.
 //!
-//! Layout of an asset folder (version 2):
+//! Layout of an asset folder (version 3):
 //! ```text
 //! manifest.json                 this file
 //! bones/<bone>.obj              bone surface in the bone's local frame (m)
 //! organs/<organ>/vertices.npy   (n, 3) float64 rest positions, m
 //! organs/<organ>/tets.npy       (m, 4) uint32 vertex indices, positively oriented
 //! organs/<organ>/surface.obj    boundary surface (for viewing; the loader derives it from the tets)
+//! organs/<muscle>/fiber_coordinate.npy, fibers.npy
+//!                               the muscle's fiber field (version 3, see [`super::fibers`])
 //! pose_space/<organ>/<pose>.npy (m, 6) float32 or float64 plastic strain of every tet of the
 //!                               organ at example pose <pose>: [xx, yy, zz, xy, xz, yz] of the
 //!                               symmetric positive definite F_p (optional section `pose_space`)
@@ -21,7 +23,8 @@
 //! evaluated on this mesh, [`crate::groundtruth`]) or `"fitted"` (`handsim
 //! fit`, [`crate::fit::jobs`]); a strain file whose strains come from
 //! elsewhere than the section's `source` says so in its own `source`. Version 1
-//! folders (no pose space) still load.
+//! folders (no pose space) and version 2 folders (no fiber fields: the
+//! fitter computes them) still load.
 //! Units are SI (metres, kilograms, seconds, pascals); angles are radians.
 //! The frame is the hand frame of [`crate::skeleton::anatomy`]: x radial,
 //! y distal, z palmar.
@@ -31,9 +34,10 @@ use serde::{Deserialize, Serialize};
 /// Format name written in every manifest.
 pub const FORMAT: &str = "handsim-hand";
 /// The manifest version this build writes.
-pub const VERSION: u32 = 2;
-/// The manifest versions this build reads (1: without the pose-space section).
-pub const SUPPORTED_VERSIONS: [u32; 2] = [1, 2];
+pub const VERSION: u32 = 3;
+/// The manifest versions this build reads (1: without the pose-space
+/// section; 2: without the muscles' fiber fields).
+pub const SUPPORTED_VERSIONS: [u32; 3] = [1, 2, 3];
 
 /// The whole manifest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -219,4 +223,19 @@ pub struct OrganEntry {
     pub insertion: Vec<RegionEntry>,
     /// Tendon anatomy, for tendon groups.
     pub tendon: Option<TendonEntry>,
+    /// Fiber field and handle tets, for muscles (version 3; absent: the
+    /// fitter computes them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fibers: Option<FiberEntry>,
+}
+
+/// A muscle's fiber field ([`super::fibers`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FiberEntry {
+    /// `(n_vertices,)` float64 Laplace value file.
+    pub coordinate: String,
+    /// `(n_tets, 3)` float64 unit fiber file.
+    pub directions: String,
+    /// Handle tets of the contraction subspace (the automatic choice; edit to override).
+    pub handles: Vec<usize>,
 }

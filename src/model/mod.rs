@@ -14,9 +14,11 @@
 //! - [`manifest`] and [`hand`]: the hand model's asset folder (manifest + arrays +
 //!   surfaces), [`HandModel::generate`], [`HandModel::save`] and the validating
 //!   [`HandModel::load`];
-//! - [`pose_space`]: the per-pose strain assets ([`PoseSpaceAssets`]).
+//! - [`pose_space`]: the per-pose strain assets ([`PoseSpaceAssets`]);
+//! - [`fibers`]: the muscles' fiber fields and handle tets ([`MuscleFibers`]).
 
 pub mod error;
+pub mod fibers;
 mod file;
 pub mod hand;
 pub mod json;
@@ -27,6 +29,7 @@ pub mod obj;
 pub mod pose_space;
 
 pub use error::AssetError;
+pub use fibers::MuscleFibers;
 pub use hand::{GenerateError, HandModel, Organ};
 pub use json::{read_json, write_json};
 pub use npy::{NpyArray, NpyElement, read_index_rows, read_npy, read_npy_matrix, read_points, write_npy};

@@ -23,6 +23,9 @@ pub const BONE: Rgba = [235, 224, 194, 255];
 /// Centreline colour of the tendon groups.
 pub const CENTRELINE: Rgba = [20, 90, 220, 255];
 
+/// Colour of the muscle fiber arrows (pale, to stand out on the muscle red).
+pub const FIBER: Rgba = [245, 238, 220, 255];
+
 /// `(unstrained, strained)` colours of a tissue.
 pub fn tissue_colours(kind: OrganKind) -> (Rgba, Rgba) {
     match kind {

@@ -13,9 +13,12 @@
 //!   ([`HandFrameBuilder::CENTRELINE_STEP`] per bin); per frame the polyline
 //!   is the mean deformed position of each bin, from the insertion to the
 //!   wrist end. It follows the tendon as it slides through its sheaths.
+//! - Muscle fibers: arrows of the deformed fiber on a thinned sample of each
+//!   muscle's tets ([`FiberSamples`]), for muscles whose model stores fibers.
 
 use nalgebra::{Isometry3, Vector3};
 
+use super::fibers::FiberSamples;
 use super::surface::SurfaceMap;
 use super::{BoneMesh, Camera, Frame, OrganKind, SceneDescription, StepStats};
 use crate::body::HandBody;
@@ -37,6 +40,7 @@ pub struct HandFrameBuilder {
     scene: SceneDescription,
     surfaces: Vec<SurfaceMap>,
     tendons: Vec<TendonBins>,
+    fibers: Vec<FiberSamples>,
 }
 
 fn f32s(v: &Vector3<f64>) -> [f32; 3] {
@@ -82,10 +86,18 @@ impl HandFrameBuilder {
             .collect();
         let mut surfaces = Vec::new();
         let mut tendons = Vec::new();
+        let mut fibers = Vec::new();
         for slice in &body.organs {
             let Some(organ) = model.organ(&slice.name) else {
                 continue;
             };
+            if let Some(f) = organ.fibers.as_ref().filter(|f| f.directions.len() == slice.tets.len()) {
+                let samples = FiberSamples::new(&slice.name, &body.problem.mesh, slice.tets.start, &f.directions);
+                if !samples.is_empty() {
+                    scene.fibers.push(slice.name.clone());
+                    fibers.push(samples);
+                }
+            }
             let v0 = slice.vertices.start as u32;
             surfaces.push(SurfaceMap::new(
                 &slice.name,
@@ -149,6 +161,7 @@ impl HandFrameBuilder {
             scene,
             surfaces,
             tendons,
+            fibers,
         }
     }
 
@@ -187,12 +200,14 @@ impl HandFrameBuilder {
                     .collect()
             })
             .collect();
+        let fibers = self.fibers.iter().map(|f| f.arrows(&body.problem.mesh, x)).collect();
         Frame {
             index,
             sim_time,
             bones: bones.to_vec(),
             organs,
             tendons,
+            fibers,
             stats: vec![StepStats::from_report(report)],
         }
     }

@@ -9,6 +9,9 @@
 //!   (id = its rerun entity path, e.g. `muscles/fdi`), an indexed triangle list
 //!   with per-vertex strain colours in frame `ROOT`;
 //! - `/ROOT/tendons`, `foxglove.SceneUpdate`: per frame, a line strip per tendon group;
+//! - `/ROOT/fibers`, `foxglove.SceneUpdate` (when the scene has fibers): per
+//!   frame, a line list per muscle (id `muscles/<organ>/fibers`), one segment
+//!   per fiber arrow, tail to head ([`super::fibers`]);
 //! - `/stats`, JSON (`handsim.StepStats`, JSON schema): per frame
 //!   `{"frame", "sim_time", "solves": {<solve>: {<quantity>: value}}}`.
 //!
@@ -34,7 +37,7 @@ use foxglove::messages::{
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{WriteOptions, Writer};
 
-use super::colormap::{self, BONE, CENTRELINE};
+use super::colormap::{self, BONE, CENTRELINE, FIBER};
 use super::{Frame, RecordError, SceneDescription, Sink};
 
 /// Target uncompressed chunk size, bytes (a frame also closes its chunk). 4 MiB.
@@ -49,6 +52,7 @@ struct Channels {
     bones: u16,
     organs: u16,
     tendons: u16,
+    fibers: Option<u16>,
     stats: u16,
 }
 
@@ -172,6 +176,9 @@ impl Sink for McapSink {
         self.channels.bones = self.foxglove_channel::<SceneUpdate>(&format!("/{root}/bones"))?;
         self.channels.organs = self.foxglove_channel::<SceneUpdate>(&format!("/{root}/organs"))?;
         self.channels.tendons = self.foxglove_channel::<SceneUpdate>(&format!("/{root}/tendons"))?;
+        if !scene.fibers.is_empty() {
+            self.channels.fibers = Some(self.foxglove_channel::<SceneUpdate>(&format!("/{root}/fibers"))?);
+        }
         let w = self.writer()?;
         let stats_schema = w.add_schema("handsim.StepStats", "jsonschema", STATS_SCHEMA.as_bytes())?;
         let stats = w.add_channel(stats_schema, "/stats", "json", &BTreeMap::new())?;
@@ -195,6 +202,7 @@ impl Sink for McapSink {
                 .join(","),
         );
         metadata.insert("tendon_groups".into(), scene.tendons.join(","));
+        metadata.insert("fiber_muscles".into(), scene.fibers.join(","));
         metadata.insert("solves".into(), scene.solves.join(","));
         metadata.insert(
             "colour".into(),
@@ -322,6 +330,40 @@ impl Sink for McapSink {
             };
             let data = encode(&tendons, "tendon scene update")?;
             self.write(self.channels.tendons, t, &data)?;
+        }
+        if let Some(channel) = self.channels.fibers {
+            let fibers = SceneUpdate {
+                deletions: Vec::new(),
+                entities: scene
+                    .fibers
+                    .iter()
+                    .zip(&frame.fibers)
+                    .map(|(name, arrows)| SceneEntity {
+                        timestamp: timestamp(t),
+                        frame_id: root.clone(),
+                        id: format!("muscles/{name}/fibers"),
+                        lines: vec![LinePrimitive {
+                            r#type: foxglove::messages::line_primitive::Type::LineList as i32,
+                            pose: identity_pose(),
+                            thickness: 0.0004,
+                            scale_invariant: false,
+                            points: arrows
+                                .origins
+                                .iter()
+                                .zip(&arrows.vectors)
+                                .flat_map(|(o, v)| [*o, [o[0] + v[0], o[1] + v[1], o[2] + v[2]]])
+                                .map(|p| point(&p))
+                                .collect(),
+                            color: Some(colour(FIBER)),
+                            colors: Vec::new(),
+                            indices: Vec::new(),
+                        }],
+                        ..Default::default()
+                    })
+                    .collect(),
+            };
+            let data = encode(&fibers, "fiber scene update")?;
+            self.write(channel, t, &data)?;
         }
         let solves: serde_json::Map<String, serde_json::Value> = scene
             .solves

@@ -25,12 +25,13 @@
 //! ## Where things go
 //! - rerun ([`rerun_sink`], feature `rerun`): entities `ROOT/bones/<bone>`
 //!   (static mesh + per-frame `Transform3D`), `ROOT/muscles/<organ>`,
-//!   `ROOT/tendons/<group>` (+ `/centreline`), `ROOT/skin` (static triangle
+//!   `ROOT/tendons/<group>` (+ `/centreline`), `ROOT/muscles/<organ>/fibers`
+//!   (arrows, [`fibers`]), `ROOT/skin` (static triangle
 //!   indices, per-frame positions, normals, colours), `stats/<quantity>/<solve>`
 //!   scalars; timelines `frame` and `sim_time`; a blueprint with 3D views and
 //!   solver plots. `ROOT` is [`SceneDescription::root`] (`hand`).
 //! - MCAP ([`mcap_sink`], feature `mcap`): `/tf` (`foxglove.FrameTransforms`),
-//!   `/ROOT/bones` (once) and `/ROOT/organs`, `/ROOT/tendons` per frame
+//!   `/ROOT/bones` (once) and `/ROOT/organs`, `/ROOT/tendons`, `/ROOT/fibers` per frame
 //!   (`foxglove.SceneUpdate`), `/stats` (JSON), and a `model` metadata record;
 //!   chunked, indexed, each frame closing a chunk.
 //!
@@ -38,6 +39,7 @@
 //! [`crate::solver::QuasistaticProblem`], from [`surface::SurfaceMap`]s.
 
 pub mod colormap;
+pub mod fibers;
 pub mod hand;
 #[cfg(feature = "mcap")]
 pub mod mcap_sink;
@@ -103,6 +105,8 @@ pub struct SceneDescription {
     pub organs: Vec<OrganSurface>,
     /// Tendon groups that carry a centreline polyline per frame.
     pub tendons: Vec<String>,
+    /// Muscles that carry fiber arrows per frame ([`fibers`]).
+    pub fibers: Vec<String>,
     /// Names of the solves each frame reports statistics for (one line each in the plots).
     pub solves: Vec<String>,
     /// Colour scalar value that maps to full highlight (see [`colormap`]). Default 0.3.
@@ -122,6 +126,7 @@ impl SceneDescription {
             bones: Vec::new(),
             organs: Vec::new(),
             tendons: Vec::new(),
+            fibers: Vec::new(),
             solves: Vec::new(),
             strain_range: 0.3,
             metadata: BTreeMap::new(),
@@ -157,6 +162,15 @@ pub struct OrganFrame {
     pub normals: Vec<[f32; 3]>,
     /// Colour scalar per surface vertex: the elastic strain magnitude (module docs).
     pub strain: Vec<f32>,
+}
+
+/// One muscle's fiber arrows in one frame ([`fibers`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FiberArrows {
+    /// Arrow tails, m.
+    pub origins: Vec<[f32; 3]>,
+    /// Arrow vectors (tail to head), m.
+    pub vectors: Vec<[f32; 3]>,
 }
 
 /// What one solve of a frame did.
@@ -225,6 +239,8 @@ pub struct Frame {
     pub organs: Vec<OrganFrame>,
     /// (n_tendons) centreline polyline of each tendon group, m.
     pub tendons: Vec<Vec<[f32; 3]>>,
+    /// (n_fibers) fiber arrows of each muscle in [`SceneDescription::fibers`].
+    pub fibers: Vec<FiberArrows>,
     /// (n_solves) statistics of each solve, in [`SceneDescription::solves`] order.
     pub stats: Vec<StepStats>,
 }
@@ -242,6 +258,7 @@ impl Frame {
             ("bone transforms", self.bones.len(), scene.bones.len()),
             ("organs", self.organs.len(), scene.organs.len()),
             ("tendon centrelines", self.tendons.len(), scene.tendons.len()),
+            ("fiber arrow sets", self.fibers.len(), scene.fibers.len()),
             ("solve statistics", self.stats.len(), scene.solves.len()),
         ];
         for (what, got, expected) in counts {
@@ -258,6 +275,15 @@ impl Frame {
                     o.positions.len(),
                     o.normals.len(),
                     o.strain.len()
+                ));
+            }
+        }
+        for (a, name) in self.fibers.iter().zip(&scene.fibers) {
+            if a.origins.len() != a.vectors.len() {
+                return bad(format!(
+                    "fibers of '{name}': {} origins, {} vectors",
+                    a.origins.len(),
+                    a.vectors.len()
                 ));
             }
         }

@@ -8,6 +8,8 @@
 //!   surface's `Mesh3D` — triangle indices static, vertex positions, normals
 //!   (the viewer does not compute them) and strain colours every frame;
 //! - `ROOT/tendons/<group>/centreline`: `LineStrips3D` every frame;
+//! - `ROOT/muscles/<organ>/fibers`: `Arrows3D` of the deformed fibers every
+//!   frame ([`super::fibers`]);
 //! - `stats/<quantity>/<solve>`: `Scalars` (Newton iterations, residual,
 //!   step time in ms, energy, inverted tets, line-search failures, clamped
 //!   strains, converged).
@@ -26,9 +28,9 @@ use rerun::blueprint::{
 };
 use rerun::external::re_log_types::{ApplicationId, LogMsg, StoreKind};
 use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
-use rerun::{LineStrips3D, Mesh3D, RecordingStream, RecordingStreamBuilder, Scalars, Transform3D};
+use rerun::{Arrows3D, LineStrips3D, Mesh3D, RecordingStream, RecordingStreamBuilder, Scalars, Transform3D};
 
-use super::colormap::{self, BONE, CENTRELINE};
+use super::colormap::{self, BONE, CENTRELINE, FIBER};
 use super::{Frame, OrganKind, RecordError, SceneDescription, Sink};
 
 /// Where the rerun data goes.
@@ -240,6 +242,15 @@ impl Sink for RerunSink {
                 &LineStrips3D::new([line.clone()])
                     .with_radii([0.0006f32])
                     .with_colors([CENTRELINE]),
+            )?;
+        }
+        for (name, arrows) in scene.fibers.iter().zip(&frame.fibers) {
+            rec.log(
+                format!("{root}/muscles/{name}/fibers"),
+                &Arrows3D::from_vectors(arrows.vectors.iter().copied())
+                    .with_origins(arrows.origins.iter().copied())
+                    .with_radii([0.0002f32])
+                    .with_colors([FIBER]),
             )?;
         }
         for (solve, stats) in scene.solves.iter().zip(&frame.stats) {

@@ -1,5 +1,6 @@
 //! Shared helpers of the recording tests: a small synthetic scene (two bones,
-//! a skin box around a muscle spindle, one tendon line, one solve) whose frames
+//! a skin box around a muscle spindle with fibers along it, one tendon line,
+//! one solve) whose frames
 //! stretch the tissue and turn the distal bone, and the Python tools that read
 //! recordings back (`HANDSIM_PYTHON`, set up by `.ci/run`).
 #![allow(dead_code)]
@@ -10,6 +11,7 @@ use std::process::Command;
 use handsim::fem::Material;
 use handsim::fem::topology::boundary_faces;
 use handsim::procedural::{box_grid, spindle};
+use handsim::record::fibers::FiberSamples;
 use handsim::record::surface::SurfaceMap;
 use handsim::record::{BoneMesh, Frame, OrganKind, SceneDescription, StepStats};
 use handsim::solver::QuasistaticProblem;
@@ -23,6 +25,8 @@ pub struct Synthetic {
     pub scene: SceneDescription,
     problems: Vec<QuasistaticProblem>,
     maps: Vec<SurfaceMap>,
+    /// The spindle's fibers (along y).
+    pub fibers: FiberSamples,
 }
 
 fn cube(size: f32) -> BoneMesh {
@@ -82,9 +86,17 @@ pub fn synthetic() -> Synthetic {
         .collect();
     scene.organs = maps.iter().map(SurfaceMap::description).collect();
     scene.tendons = vec!["flexor".into()];
+    let along = vec![Vector3::y(); problems[1].mesh.n_tets()];
+    let fibers = FiberSamples::new("belly", &problems[1].mesh, 0, &along);
+    scene.fibers = vec!["belly".into()];
     scene.solves = vec!["hand".into()];
     scene.metadata.insert("model".into(), "synthetic test scene".into());
-    Synthetic { scene, problems, maps }
+    Synthetic {
+        scene,
+        problems,
+        maps,
+        fibers,
+    }
 }
 
 impl Synthetic {
@@ -103,20 +115,25 @@ impl Synthetic {
     /// Frame `i`: the tissue stretched by 2·i % along y, sim time i/30 s.
     pub fn frame(&self, i: u64) -> Frame {
         let stretch = 1.0 + 0.02 * i as f64;
+        let positions: Vec<Vec<Vector3<f64>>> = self
+            .problems
+            .iter()
+            .map(|p| {
+                p.mesh
+                    .vertices
+                    .iter()
+                    .map(|v| Vector3::new(v.x, v.y * stretch, v.z))
+                    .collect()
+            })
+            .collect();
         let organs = self
             .problems
             .iter()
             .zip(&self.maps)
-            .map(|(p, m)| {
-                let x: Vec<_> = p
-                    .mesh
-                    .vertices
-                    .iter()
-                    .map(|v| Vector3::new(v.x, v.y * stretch, v.z))
-                    .collect();
-                m.frame(p, &x, Vector3::zeros())
-            })
+            .zip(&positions)
+            .map(|((p, m), x)| m.frame(p, x, Vector3::zeros()))
             .collect();
+        let fibers = vec![self.fibers.arrows(&self.problems[1].mesh, &positions[1])];
         let tendon = (0..5).map(|k| [0.0, 0.01 * k as f32 * stretch as f32, 0.012]).collect();
         Frame {
             index: i,
@@ -124,6 +141,7 @@ impl Synthetic {
             bones: Self::bones(i),
             organs,
             tendons: vec![tendon],
+            fibers,
             stats: vec![StepStats {
                 newton_iterations: 3 + i as u32,
                 converged: true,
