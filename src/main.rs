@@ -357,6 +357,20 @@ fn print_model(model: &handsim::model::HandModel) {
         );
     }
     println!("total: {} tets", model.n_tets());
+    let fibers: Vec<String> = model
+        .organs
+        .iter()
+        .filter_map(|o| {
+            o.fibers
+                .as_ref()
+                .map(|f| format!("{} ({} handles)", o.name, f.handles.len()))
+        })
+        .collect();
+    if fibers.is_empty() {
+        println!("no stored fiber fields (handsim fit computes them)");
+    } else {
+        println!("fiber fields: {}", fibers.join(", "));
+    }
     match &model.pose_space {
         None => println!("no pose space (every strain identity)"),
         Some(ps) => {

@@ -223,6 +223,7 @@ fn organ_with(mesh: Tet4Mesh, origin: BoneRegion, insertion: BoneRegion) -> Orga
         insertion: vec![insertion],
         tendon: None,
         fibers: None,
+        render_surface: None,
     }
 }
 

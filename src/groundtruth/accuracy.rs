@@ -13,7 +13,8 @@
 //! [`crate::fit::TargetSurface`]), their mean and maximum (a discrete
 //! Hausdorff distance); the surfaces need not share vertices (a runtime mesh
 //! against a finer scan). [`skin_only`] keeps of the fat/skin envelope only
-//! its outer surface, the skin.
+//! its outer surface, the skin. An organ with a render surface
+//! ([`crate::model::render_surface`]) is measured by it, as it is drawn.
 
 use super::scans::ScannedOrgan;
 use crate::fit::{SurfaceError, TargetSurface};
@@ -81,7 +82,7 @@ pub fn runtime_surfaces(
         .zip(&runtime.body().organs)
         .map(|(o, slice)| ScannedOrgan {
             name: o.name.clone(),
-            surface: crate::model::hand::compact_surface(&x[slice.vertices.clone()], &o.surface),
+            surface: o.display_surface(&x[slice.vertices.clone()]),
         })
         .collect();
     Ok((organs, run))
@@ -135,7 +136,7 @@ pub fn skin_only(organs: &mut [ScannedOrgan], model: &HandModel, margin: f64) {
         if organ.kind != OrganKind::Envelope {
             continue;
         }
-        let at_rest = crate::model::hand::compact_surface(&organ.mesh.vertices, &organ.surface);
+        let at_rest = organ.display_surface(&organ.mesh.vertices);
         let skin: Vec<bool> = at_rest
             .vertices
             .iter()

@@ -144,7 +144,7 @@ pub fn simulate_scan(
         .zip(&body.organs)
         .map(|(o, slice)| ScannedOrgan {
             name: o.name.clone(),
-            surface: crate::model::hand::compact_surface(&x[slice.vertices.clone()], &o.surface),
+            surface: o.display_surface(&x[slice.vertices.clone()]),
         })
         .collect();
     let inverted_tets = body.inverted_per_organ(&x).iter().map(|(_, n)| n).sum();
@@ -173,14 +173,15 @@ pub fn save_scan_obj(dir: &Path, organs: &[ScannedOrgan]) -> Result<(), AssetErr
     Ok(())
 }
 
-/// Every organ's boundary surface at rest (the topology of the scans).
+/// Every organ's surface at rest ([`crate::model::Organ::display_surface`]:
+/// its boundary, the topology of the scans, or its render surface).
 pub fn rest_surfaces(model: &HandModel) -> Vec<ScannedOrgan> {
     model
         .organs
         .iter()
         .map(|o| ScannedOrgan {
             name: o.name.clone(),
-            surface: crate::model::hand::compact_surface(&o.mesh.vertices, &o.surface),
+            surface: o.display_surface(&o.mesh.vertices),
         })
         .collect()
 }

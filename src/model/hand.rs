@@ -43,6 +43,26 @@ pub struct Organ {
     /// Fiber field and contraction handles (muscles; `None`: not stored,
     /// the fitter computes them).
     pub fibers: Option<super::MuscleFibers>,
+    /// A finer surface embedded in the tets, drawn and measured instead of
+    /// the boundary (the envelope; `None`: the boundary is the surface).
+    pub render_surface: Option<super::EmbeddedSurface>,
+}
+
+impl Organ {
+    /// The surface shown and measured at the organ's vertex positions `x`
+    /// (its own numbering; the rest mesh's vertices for the rest shape): the
+    /// render surface carried by the tets where the organ has one
+    /// ([`super::render_surface`]), else its boundary (only the vertices the
+    /// boundary uses).
+    pub fn display_surface(&self, x: &[Vector3<f64>]) -> TriSurface {
+        match &self.render_surface {
+            Some(r) => TriSurface {
+                vertices: r.positions(x, &self.mesh),
+                triangles: r.surface.triangles.clone(),
+            },
+            None => compact_surface(x, &self.surface),
+        }
+    }
 }
 
 /// The static hand model: never changed by simulation.
@@ -105,6 +125,7 @@ impl HandModel {
                 insertion: spec.insertion,
                 tendon: spec.tendon,
                 fibers: None,
+                render_surface: None,
             })
             .collect();
         for organ in organs.iter_mut().filter(|o| o.kind == OrganKind::Muscle) {
@@ -127,6 +148,7 @@ impl HandModel {
     pub fn generate_with_pose_space(level: u8) -> Result<Self, GenerateError> {
         use crate::groundtruth::{GroundTruthField, GroundTruthSettings, example_poses, ground_truth_transfer};
         let mut model = Self::generate(level)?;
+        model.embed_render_surface()?;
         let field = GroundTruthField::new(&model, &GroundTruthSettings::default())?;
         model.pose_space = Some(ground_truth_transfer(
             &field,
@@ -134,6 +156,28 @@ impl HandModel {
             super::StrainStorage::Float32,
         ));
         Ok(model)
+    }
+
+    /// Gives the envelope the render surface of its boundary meshed one
+    /// level finer ([`super::render_surface`]; nothing at
+    /// [`crate::procedural::hand::MAX_LEVEL`]).
+    pub fn embed_render_surface(&mut self) -> Result<(), GenerateError> {
+        let Some(finer) = LevelOfDetail::level(self.level_of_detail + 1) else {
+            return Ok(());
+        };
+        let skeleton = HandSkeleton::procedural_right_hand();
+        let specs: Vec<_> = hand_organs(&skeleton)
+            .into_iter()
+            .filter(|s| s.kind == OrganKind::Envelope)
+            .collect();
+        let meshes = mesh_organs(&specs, &finer).map_err(|(name, e)| GenerateError::Mesh(name, e))?;
+        for m in meshes {
+            if let Some(organ) = self.organs.iter_mut().find(|o| o.name == m.name) {
+                let surface = compact_surface(&m.mesh.vertices, &boundary_faces(&m.mesh.tets));
+                organ.render_surface = Some(super::EmbeddedSurface::embed(&organ.mesh, surface));
+            }
+        }
+        Ok(())
     }
 
     /// Total tets over all organs.
@@ -208,6 +252,11 @@ impl HandModel {
                 .as_ref()
                 .map(|f| super::fibers::save(dir, &folder, f))
                 .transpose()?;
+            let render_surface = o
+                .render_surface
+                .as_ref()
+                .map(|r| super::render_surface::save(dir, &folder, r))
+                .transpose()?;
             organs.push(OrganEntry {
                 name: o.name.clone(),
                 kind: kind_name(o.kind).into(),
@@ -238,6 +287,7 @@ impl HandModel {
                     centreline_bones: t.centreline.iter().map(|p| p.1.map(bone_name)).collect(),
                 }),
                 fibers,
+                render_surface,
             });
         }
         let m = Manifest {
@@ -580,6 +630,11 @@ fn organ_from_entry(dir: &Path, path: &Path, i: usize, e: &OrganEntry, sk: &Hand
         .as_ref()
         .map(|f| super::fibers::load(dir, path, &item, f, &mesh))
         .transpose()?;
+    let render_surface = e
+        .render_surface
+        .as_ref()
+        .map(|r| super::render_surface::load(dir, r, &mesh))
+        .transpose()?;
     Ok(Organ {
         surface: boundary_faces(&mesh.tets),
         name: e.name.clone(),
@@ -590,6 +645,7 @@ fn organ_from_entry(dir: &Path, path: &Path, i: usize, e: &OrganEntry, sk: &Hand
         insertion,
         tendon,
         fibers,
+        render_surface,
     })
 }
 

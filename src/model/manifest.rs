@@ -11,6 +11,9 @@
 //! organs/<organ>/surface.obj    boundary surface (for viewing; the loader derives it from the tets)
 //! organs/<muscle>/fiber_coordinate.npy, fibers.npy
 //!                               the muscle's fiber field (version 3, see [`super::fibers`])
+//! organs/<envelope>/render_surface.obj, render_tets.npy, render_weights.npy, render_offsets.npy
+//!                               the skin's finer render surface embedded in the envelope's tets
+//!                               (version 3, see [`super::render_surface`])
 //! pose_space/<organ>/<pose>.npy (m, 6) float32 or float64 plastic strain of every tet of the
 //!                               organ at example pose <pose>: [xx, yy, zz, xy, xz, yz] of the
 //!                               symmetric positive definite F_p (optional section `pose_space`)
@@ -227,6 +230,23 @@ pub struct OrganEntry {
     /// fitter computes them).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fibers: Option<FiberEntry>,
+    /// Render surface embedded in the organ's tets, for the envelope
+    /// (version 3; absent: its boundary is drawn).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub render_surface: Option<RenderSurfaceEntry>,
+}
+
+/// An embedded render surface ([`super::render_surface`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RenderSurfaceEntry {
+    /// Rest surface OBJ file.
+    pub surface: String,
+    /// `(n,)` uint32 carrying tets file.
+    pub tets: String,
+    /// `(n, 4)` float64 barycentric weights file.
+    pub weights: String,
+    /// `(n, 3)` float64 rest offsets file.
+    pub offsets: String,
 }
 
 /// A muscle's fiber field ([`super::fibers`]).

@@ -15,7 +15,8 @@
 //!   surfaces), [`HandModel::generate`], [`HandModel::save`] and the validating
 //!   [`HandModel::load`];
 //! - [`pose_space`]: the per-pose strain assets ([`PoseSpaceAssets`]);
-//! - [`fibers`]: the muscles' fiber fields and handle tets ([`MuscleFibers`]).
+//! - [`fibers`]: the muscles' fiber fields and handle tets ([`MuscleFibers`]);
+//! - [`render_surface`]: the skin's finer render surface embedded in the envelope ([`EmbeddedSurface`]).
 
 pub mod error;
 pub mod fibers;
@@ -27,6 +28,7 @@ pub mod npy;
 mod npy_header;
 pub mod obj;
 pub mod pose_space;
+pub mod render_surface;
 
 pub use error::AssetError;
 pub use fibers::MuscleFibers;
@@ -35,3 +37,4 @@ pub use json::{read_json, write_json};
 pub use npy::{NpyArray, NpyElement, read_index_rows, read_npy, read_npy_matrix, read_points, write_npy};
 pub use obj::{TriSurface, read_obj, write_obj, write_ply_ascii};
 pub use pose_space::{PoseSpaceAssets, StrainOrigin, StrainStorage};
+pub use render_surface::EmbeddedSurface;

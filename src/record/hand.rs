@@ -6,7 +6,8 @@
 //!   transforms are the skeleton's (world from bone).
 //! - Organs: each organ's boundary triangles ([`crate::model::Organ::surface`])
 //!   re-indexed to its surface vertices ([`SurfaceMap`]), with the elastic
-//!   strain colour of [`super`].
+//!   strain colour of [`super`]; the skin by its finer render surface where
+//!   the model has one ([`crate::model::render_surface`]).
 //! - Tendon centrelines: the *material* centreline of each tendon group. At
 //!   build time every tendon vertex gets the arc length of its nearest point
 //!   on the group's rest centreline, and the vertices are binned by it
@@ -99,13 +100,18 @@ impl HandFrameBuilder {
                 }
             }
             let v0 = slice.vertices.start as u32;
-            surfaces.push(SurfaceMap::new(
-                &slice.name,
-                slice.kind,
-                &body.problem,
-                slice.tets.clone(),
-                organ.surface.iter().map(|t| t.map(|v| v + v0)),
-            ));
+            surfaces.push(match &organ.render_surface {
+                Some(r) if organ.mesh.n_tets() == slice.tets.len() => {
+                    SurfaceMap::embedded(&slice.name, slice.kind, r, slice.tets.start)
+                }
+                _ => SurfaceMap::new(
+                    &slice.name,
+                    slice.kind,
+                    &body.problem,
+                    slice.tets.clone(),
+                    organ.surface.iter().map(|t| t.map(|v| v + v0)),
+                ),
+            });
             if let (OrganKind::Tendon, Some(group)) = (slice.kind, &organ.tendon) {
                 let line: Vec<Vector3<f64>> = group.centreline.iter().map(|p| p.0).collect();
                 if line.len() < 2 {

@@ -6,6 +6,10 @@
 //!
 //! Only the tets that touch the surface are evaluated (one 3×3 SVD each, in
 //! parallel), so building a frame costs a fraction of a Newton iteration.
+//!
+//! An organ with a render surface ([`crate::model::render_surface`]) is
+//! drawn by that surface instead ([`SurfaceMap::embedded`]): its vertices
+//! follow their carrying tets and take those tets' strain.
 
 use std::ops::Range;
 
@@ -17,6 +21,7 @@ use crate::fem::element::TetElement;
 use crate::fem::mesh::Tet4;
 use crate::fem::svd3::rotation_variant_svd;
 use crate::fem::topology::surface_vertex_normals;
+use crate::model::EmbeddedSurface;
 use crate::solver::QuasistaticProblem;
 
 /// Elastic strain magnitude $\|F_e - R_e\|_F = (\sum_i (\sigma_i - 1)^2)^{1/2}$ of one tet
@@ -43,6 +48,9 @@ pub struct SurfaceMap {
     /// CSR over surface vertices: `(index into tets, rest volume)` of each vertex's tets.
     offsets: Vec<u32>,
     incident: Vec<(u32, f64)>,
+    /// A render surface instead of the boundary: the embedding and the
+    /// organ's first tet in the mesh.
+    embedding: Option<(EmbeddedSurface, usize)>,
 }
 
 impl SurfaceMap {
@@ -101,12 +109,36 @@ impl SurfaceMap {
             tets,
             offsets,
             incident,
+            embedding: None,
+        }
+    }
+
+    /// The render surface `embedded` of an organ whose tets start at
+    /// `first_tet` of the frames' mesh.
+    pub fn embedded(name: impl Into<String>, kind: OrganKind, embedded: &EmbeddedSurface, first_tet: usize) -> Self {
+        let mut tets: Vec<u32> = embedded.tets.iter().map(|&t| t + first_tet as u32).collect();
+        tets.sort_unstable();
+        tets.dedup();
+        let incident: Vec<(u32, f64)> = embedded
+            .tets
+            .iter()
+            .map(|&t| (tets.binary_search(&(t + first_tet as u32)).unwrap_or(0) as u32, 1.0))
+            .collect();
+        Self {
+            name: name.into(),
+            kind,
+            vertices: Vec::new(),
+            triangles: embedded.surface.triangles.clone(),
+            tets,
+            offsets: (0..=embedded.n_vertices() as u32).collect(),
+            incident,
+            embedding: Some((embedded.clone(), first_tet)),
         }
     }
 
     /// Number of surface vertices.
     pub fn n_vertices(&self) -> usize {
-        self.vertices.len()
+        self.offsets.len() - 1
     }
 
     /// The static description of this surface.
@@ -114,7 +146,7 @@ impl SurfaceMap {
         OrganSurface {
             name: self.name.clone(),
             kind: self.kind,
-            n_vertices: self.vertices.len(),
+            n_vertices: self.n_vertices(),
             triangles: self.triangles.clone(),
         }
     }
@@ -127,9 +159,16 @@ impl SurfaceMap {
             .par_iter()
             .map(|&e| elastic_strain(&elements[e as usize], x, &problem.mesh.tets[e as usize]))
             .collect();
-        let pos: Vec<Vector3<f64>> = self.vertices.iter().map(|&v| x[v as usize] + offset).collect();
+        let pos: Vec<Vector3<f64>> = match &self.embedding {
+            Some((e, first_tet)) => e
+                .positions_in(x, &problem.mesh, *first_tet)
+                .into_iter()
+                .map(|p| p + offset)
+                .collect(),
+            None => self.vertices.iter().map(|&v| x[v as usize] + offset).collect(),
+        };
         let normals = surface_vertex_normals(&pos, &self.triangles);
-        let strain = (0..self.vertices.len())
+        let strain = (0..self.n_vertices())
             .map(|i| {
                 let list = &self.incident[self.offsets[i] as usize..self.offsets[i + 1] as usize];
                 let (s, w) = list.iter().fold((0.0, 0.0), |(s, w), &(t, vol)| {

@@ -1,0 +1,244 @@
+//! The skin's render surface: a finer triangle surface embedded in the
+//! envelope's tet mesh (manifest: the envelope organ's `render_surface`
+//! entry, [`super::manifest::RenderSurfaceEntry`]).
+//!
+//! The simulation mesh of the fat/skin envelope is coarse (level 0: a
+//! 6.5 mm lattice), and its boundary misses features thinner than a cell:
+//! at rest it lies 0.69 mm from the level-1 surface on average and up to
+//! 13.5 mm at the fingertips. The render surface is the envelope's boundary
+//! meshed one level finer — the resolution of the scans, i.e. the skin of
+//! the neutral-pose scan — and each of its vertices $p$ is carried by one
+//! tet $t$ of the simulation mesh: with barycentric weights $w$ and a rest
+//! offset $d$,
+//! $$p(x) = \sum_{i=0}^{3} w_i\, x_{t_i} + R_t(x)\, d,\qquad \sum_i w_i = 1,\ w_i \ge 0,$$
+//! where $R_t$ is the rotation of the tet's deformation gradient
+//! $F_t = D_s D_m^{-1} = R_t S_t$ (polar decomposition, from the
+//! rotation-variant SVD). A vertex inside the mesh takes the tet it is
+//! deepest in ([`crate::fem::locate::TetLocator`]) and $d = 0$: it moves
+//! with the tet affinely. A vertex outside (where the coarse boundary cuts
+//! below the finer surface) takes the closest point $q$ of the mesh's
+//! boundary, the boundary tet of that face with $q$'s weights, and the rest
+//! offset $d = p - q$, which then turns with the tet but does not stretch
+//! with it (an affine extrapolation would amplify the tet's stretch by the
+//! distance, up to 13 mm at level 0). At rest $p(X) = p$ exactly. This is
+//! the embedding of a render mesh in a simulation cage (e.g. Sifakis and
+//! Barbič 2012, §7), with rigid offsets for the part outside the cage.
+//!
+//! ```text
+//! organs/<envelope>/render_surface.obj     rest render surface (m), outward triangles
+//! organs/<envelope>/render_tets.npy        (n,) uint32 carrying tet of each vertex (the organ's tet order)
+//! organs/<envelope>/render_weights.npy     (n, 4) float64 barycentric weights, rows sum to 1
+//! organs/<envelope>/render_offsets.npy     (n, 3) float64 rest offsets d (m; 0 inside the mesh)
+//! ```
+//!
+//! Loading checks that the four agree in length, the tets exist, the
+//! weights are finite, within [0, 1] (to 1e-9) and sum to 1 (within 1e-9),
+//! and the offsets are finite and shorter than [`MAX_OFFSET`].
+//!
+//! # References
+//! - Sifakis, E., Barbič, J. (2012). FEM simulation of 3D deformable solids: a practitioner's guide to theory, discretization and model reduction. SIGGRAPH course notes.
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+
+use super::error::AssetError;
+use super::manifest::RenderSurfaceEntry;
+use super::{TriSurface, read_npy_matrix, read_obj, write_npy, write_obj};
+use crate::fem::Tet4Mesh;
+use crate::fem::locate::TetLocator;
+use crate::fem::mesh::shape_matrix;
+use crate::fem::svd3::rotation_variant_svd;
+use crate::fem::topology::boundary_faces_with_tets;
+use crate::fit::correspondence::closest_on_triangle;
+
+/// The longest rest offset a stored embedding may have, m (one that long
+/// is a broken embedding, not a thin feature). 5 cm.
+pub const MAX_OFFSET: f64 = 0.05;
+
+/// A triangle surface carried by a tet mesh.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EmbeddedSurface {
+    /// Rest surface (vertices in the mesh's rest frame, outward triangles).
+    pub surface: TriSurface,
+    /// (n_vertices) the carrying tet of each surface vertex.
+    pub tets: Vec<u32>,
+    /// (n_vertices) its barycentric weights in that tet.
+    pub weights: Vec<[f64; 4]>,
+    /// (n_vertices) rest offsets from the weighted point, m (zero inside the mesh).
+    pub offsets: Vec<Vector3<f64>>,
+}
+
+impl EmbeddedSurface {
+    /// Embeds `surface` in `mesh` (module docs).
+    pub fn embed(mesh: &Tet4Mesh, surface: TriSurface) -> Self {
+        let locator = TetLocator::new(&mesh.vertices, &mesh.tets);
+        let faces = boundary_faces_with_tets(&mesh.tets);
+        let n = surface.vertices.len();
+        let (mut tets, mut weights, mut offsets) =
+            (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        for p in &surface.vertices {
+            let (t, w, d) = match locator.locate(&mesh.vertices, &mesh.tets, p, 1e-9) {
+                Some((t, w)) => (t, w.map(|x| x.max(0.0)), Vector3::zeros()),
+                None => {
+                    let v = |i: u32| &mesh.vertices[i as usize];
+                    let (q, f, t) = faces
+                        .iter()
+                        .map(|(f, t)| (closest_on_triangle(p, v(f[0]), v(f[1]), v(f[2])), f, *t))
+                        .min_by(|a, b| (a.0.0 - p).norm_squared().total_cmp(&(b.0.0 - p).norm_squared()))
+                        .map(|((q, b), f, t)| ((q, b), *f, t))
+                        .expect("a tet mesh has boundary faces");
+                    // the face's barycentric weights on the tet's own vertices
+                    let mut w = [0.0; 4];
+                    for (k, &fv) in f.iter().enumerate() {
+                        if let Some(i) = mesh.tets[t].iter().position(|&tv| tv == fv) {
+                            w[i] += q.1[k];
+                        }
+                    }
+                    (t, w, p - q.0)
+                }
+            };
+            // renormalized, so a row sums to 1 to rounding
+            let sum: f64 = w.iter().sum();
+            tets.push(t as u32);
+            weights.push(w.map(|x| x / sum));
+            offsets.push(d);
+        }
+        Self {
+            surface,
+            tets,
+            weights,
+            offsets,
+        }
+    }
+
+    /// Number of surface vertices.
+    pub fn n_vertices(&self) -> usize {
+        self.tets.len()
+    }
+
+    /// The surface vertices at positions `x` of the carrying mesh (the
+    /// organ's own vertex numbering).
+    pub fn positions(&self, x: &[Vector3<f64>], mesh: &Tet4Mesh) -> Vec<Vector3<f64>> {
+        self.positions_in(x, mesh, 0)
+    }
+
+    /// The surface vertices at positions `x` of a mesh that holds the
+    /// carrying mesh's tets from tet `first_tet` on (e.g. a body that
+    /// combines several organs).
+    pub fn positions_in(&self, x: &[Vector3<f64>], mesh: &Tet4Mesh, first_tet: usize) -> Vec<Vector3<f64>> {
+        self.tets
+            .iter()
+            .zip(&self.weights)
+            .zip(&self.offsets)
+            .map(|((&t, w), d)| {
+                let t = first_tet + t as usize;
+                let tet = &mesh.tets[t];
+                let q: Vector3<f64> = (0..4).map(|i| x[tet[i] as usize] * w[i]).sum();
+                if *d == Vector3::zeros() {
+                    return q;
+                }
+                let f = shape_matrix(x, tet) * mesh.dm_inv[t];
+                let (u, _, v) = rotation_variant_svd(&f);
+                q + u * v.transpose() * d
+            })
+            .collect()
+    }
+}
+
+/// Writes the render surface files into `dir/folder` and returns the entry.
+pub(crate) fn save(dir: &Path, folder: &str, s: &EmbeddedSurface) -> Result<RenderSurfaceEntry, AssetError> {
+    let entry = RenderSurfaceEntry {
+        surface: format!("{folder}/render_surface.obj"),
+        tets: format!("{folder}/render_tets.npy"),
+        weights: format!("{folder}/render_weights.npy"),
+        offsets: format!("{folder}/render_offsets.npy"),
+    };
+    write_obj(&dir.join(&entry.surface), &s.surface)?;
+    write_npy(&dir.join(&entry.tets), &[s.tets.len()], &s.tets)?;
+    let flat: Vec<f64> = s.weights.iter().flatten().copied().collect();
+    write_npy(&dir.join(&entry.weights), &[s.weights.len(), 4], &flat)?;
+    let flat: Vec<f64> = s.offsets.iter().flat_map(|d| [d.x, d.y, d.z]).collect();
+    write_npy(&dir.join(&entry.offsets), &[s.offsets.len(), 3], &flat)?;
+    Ok(entry)
+}
+
+/// Reads and validates the render surface of the organ with mesh `mesh`.
+pub(crate) fn load(dir: &Path, entry: &RenderSurfaceEntry, mesh: &Tet4Mesh) -> Result<EmbeddedSurface, AssetError> {
+    let invalid = |path: &Path, item: String, problem: String| AssetError::Invalid {
+        path: path.to_path_buf(),
+        item,
+        problem,
+    };
+    let spath = dir.join(&entry.surface);
+    let surface = read_obj(&spath)?;
+    let n = surface.vertices.len();
+    let tpath = dir.join(&entry.tets);
+    let (rows, tets) = read_npy_matrix::<u32>(&tpath, None)?;
+    if rows != n {
+        return Err(invalid(
+            &tpath,
+            "render_tets".into(),
+            format!("{rows} tets for the {n} vertices of {}", entry.surface),
+        ));
+    }
+    if let Some(v) = tets.iter().position(|&t| t as usize >= mesh.n_tets()) {
+        return Err(invalid(
+            &tpath,
+            format!("vertex {v}"),
+            format!("tet {} is past the organ's {} tets", tets[v], mesh.n_tets()),
+        ));
+    }
+    let wpath = dir.join(&entry.weights);
+    let (rows, flat) = read_npy_matrix::<f64>(&wpath, Some(4))?;
+    if rows != n {
+        return Err(invalid(
+            &wpath,
+            "render_weights".into(),
+            format!("{rows} rows for the {n} vertices of {}", entry.surface),
+        ));
+    }
+    let mut weights = Vec::with_capacity(n);
+    for (v, w) in flat.chunks_exact(4).enumerate() {
+        let w = [w[0], w[1], w[2], w[3]];
+        let sum: f64 = w.iter().sum();
+        if w.iter().any(|x| !(-1e-9..=1.0 + 1e-9).contains(x)) || (sum - 1.0).abs() > 1e-9 {
+            return Err(invalid(
+                &wpath,
+                format!("vertex {v}"),
+                format!("weights {w:?} are not within [0, 1] or do not sum to 1"),
+            ));
+        }
+        weights.push(w);
+    }
+    let opath = dir.join(&entry.offsets);
+    let (rows, flat) = read_npy_matrix::<f64>(&opath, Some(3))?;
+    if rows != n {
+        return Err(invalid(
+            &opath,
+            "render_offsets".into(),
+            format!("{rows} rows for the {n} vertices of {}", entry.surface),
+        ));
+    }
+    let mut offsets = Vec::with_capacity(n);
+    for (v, d) in flat.chunks_exact(3).enumerate() {
+        let d = Vector3::new(d[0], d[1], d[2]);
+        if !(d.norm() < MAX_OFFSET) {
+            return Err(invalid(
+                &opath,
+                format!("vertex {v}"),
+                format!(
+                    "offset {:?} m is not finite or longer than {MAX_OFFSET} m",
+                    d.as_slice()
+                ),
+            ));
+        }
+        offsets.push(d);
+    }
+    Ok(EmbeddedSurface {
+        surface,
+        tets,
+        weights,
+        offsets,
+    })
+}

@@ -1,0 +1,146 @@
+//! The skin's render surface embedded in the envelope (`handsim::model::render_surface`):
+//! exact at rest, rigid motions carried exactly (offsets turn with their
+//! tets), the recording draws it, and bad embedding files are typed errors.
+
+mod common;
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use handsim::body::{BodySettings, HandBody};
+use handsim::model::{AssetError, HandModel, write_npy};
+use handsim::procedural::organs::OrganKind;
+use handsim::record::hand::HandFrameBuilder;
+use handsim::solver::NewtonReport;
+use nalgebra::{Rotation3, Vector3};
+
+fn shipped() -> &'static HandModel {
+    static M: OnceLock<HandModel> = OnceLock::new();
+    M.get_or_init(|| HandModel::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hand")).unwrap())
+}
+
+fn skin() -> &'static handsim::model::Organ {
+    shipped().organs.iter().find(|o| o.kind == OrganKind::Envelope).unwrap()
+}
+
+#[test]
+fn the_render_surface_is_exact_at_rest_and_follows_rigid_motions() {
+    let organ = skin();
+    let r = organ
+        .render_surface
+        .as_ref()
+        .expect("the shipped skin has a render surface");
+    // finer than the simulation boundary, and partly outside the coarse mesh
+    let boundary = organ.display_surface(&organ.mesh.vertices);
+    assert_eq!(boundary.vertices.len(), r.n_vertices());
+    let mut used: Vec<u32> = organ.surface.iter().flatten().copied().collect();
+    used.sort_unstable();
+    used.dedup();
+    let n_boundary = used.len();
+    assert!(r.n_vertices() > n_boundary, "{} vs {n_boundary}", r.n_vertices());
+    let outside = r.offsets.iter().filter(|d| d.norm() > 0.0).count();
+    assert!(outside > 0 && outside < r.n_vertices());
+    // exact but for the OBJ file's decimal rounding of the rest vertices
+    for (p, q) in boundary.vertices.iter().zip(&r.surface.vertices) {
+        assert!((p - q).norm() < 1e-10, "rest: {p} vs {q}");
+    }
+    for w in &r.weights {
+        assert!(w.iter().all(|&x| (0.0..=1.0).contains(&x)));
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+    // a rigid motion of the tissue moves the surface rigidly, offsets included
+    let rot = Rotation3::from_euler_angles(0.3, -0.7, 1.1);
+    let shift = Vector3::new(0.01, -0.02, 0.03);
+    let x: Vec<_> = organ.mesh.vertices.iter().map(|v| rot * v + shift).collect();
+    let moved = r.positions(&x, &organ.mesh);
+    for (m, p) in moved.iter().zip(&boundary.vertices) {
+        assert!((m - (rot * p + shift)).norm() < 1e-12, "{m} vs {}", rot * p + shift);
+    }
+    // a uniform stretch stretches the inside vertices with it
+    let y: Vec<_> = organ.mesh.vertices.iter().map(|v| v * 1.1).collect();
+    let stretched = r.positions(&y, &organ.mesh);
+    for ((s, p), d) in stretched.iter().zip(&boundary.vertices).zip(&r.offsets) {
+        if *d == Vector3::zeros() {
+            assert!((s - p * 1.1).norm() < 1e-12);
+        } else {
+            // the offset turns (here: not at all) but does not stretch
+            assert!((s - (p - d) * 1.1 - d).norm() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn the_recording_draws_the_skin_by_its_render_surface() {
+    let model = shipped();
+    let body = HandBody::new(model, &BodySettings::default()).unwrap();
+    let builder = HandFrameBuilder::new(model, &body);
+    let scene = builder.scene();
+    let i = scene.organs.iter().position(|o| o.kind == OrganKind::Envelope).unwrap();
+    let r = skin().render_surface.as_ref().unwrap();
+    assert_eq!(scene.organs[i].n_vertices, r.n_vertices());
+    assert_eq!(scene.organs[i].triangles, r.surface.triangles);
+    let x = body.problem.mesh.vertices.clone();
+    let frame = builder.frame(0, 0.0, &[], &body, &x, &NewtonReport::default());
+    assert_eq!(frame.organs[i].positions.len(), r.n_vertices());
+    for (p, q) in frame.organs[i].positions.iter().zip(&r.surface.vertices) {
+        let d = Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64) - q;
+        assert!(d.norm() < 1e-6, "{d}");
+    }
+    assert!(frame.organs[i].strain.iter().all(|&s| s.abs() < 1e-6));
+}
+
+/// The shipped model saved to a fresh folder, edited, then loaded.
+fn edited(name: &str, edit: impl FnOnce(&Path)) -> Result<HandModel, AssetError> {
+    let dir = common::TempDir::new(name);
+    shipped().save(&dir.0).unwrap();
+    edit(&dir.0);
+    HandModel::load(&dir.0)
+}
+
+#[test]
+fn bad_render_surface_files_are_typed_errors() {
+    let n = skin().render_surface.as_ref().unwrap().n_vertices();
+    let n_tets = skin().mesh.n_tets();
+    let folder = format!("organs/{}", skin().name);
+    let cases: Vec<(&str, Box<dyn Fn(&Path)>, &str, &str)> = vec![
+        (
+            "weights",
+            Box::new(|d: &Path| {
+                let w: Vec<f64> = (0..n).flat_map(|_| [0.5, 0.5, 0.5, 0.0]).collect();
+                write_npy(&d.join(format!("{folder}/render_weights.npy")), &[n, 4], &w).unwrap()
+            }),
+            "render_weights.npy",
+            "do not sum to 1",
+        ),
+        (
+            "tets",
+            Box::new(|d: &Path| {
+                let t: Vec<u32> = (0..n).map(|i| if i == 5 { n_tets as u32 } else { 0 }).collect();
+                write_npy(&d.join(format!("{folder}/render_tets.npy")), &[n], &t).unwrap()
+            }),
+            "render_tets.npy",
+            "vertex 5",
+        ),
+        (
+            "offsets",
+            Box::new(|d: &Path| {
+                let o: Vec<f64> = (0..n).flat_map(|_| [0.0, 0.1, 0.0]).collect();
+                write_npy(&d.join(format!("{folder}/render_offsets.npy")), &[n, 3], &o).unwrap()
+            }),
+            "render_offsets.npy",
+            "longer than",
+        ),
+        (
+            "count",
+            Box::new(|d: &Path| {
+                write_npy(&d.join(format!("{folder}/render_offsets.npy")), &[2, 3], &[0.0f64; 6]).unwrap()
+            }),
+            "render_offsets.npy",
+            "2 rows",
+        ),
+    ];
+    for (name, edit, file, words) in cases {
+        let err = edited(name, edit).expect_err(name).to_string();
+        assert!(err.contains(file) && err.contains(words), "{name}: {err}");
+    }
+}
