@@ -102,7 +102,9 @@ fn bad_render_surface_files_are_typed_errors() {
     let n = skin().render_surface.as_ref().unwrap().n_vertices();
     let n_tets = skin().mesh.n_tets();
     let folder = format!("organs/{}", skin().name);
-    let cases: Vec<(&str, Box<dyn Fn(&Path)>, &str, &str)> = vec![
+    // (name, edit, the file the error names, what it says)
+    type Case<'a> = (&'a str, Box<dyn Fn(&Path) + 'a>, &'a str, &'a str);
+    let cases: Vec<Case> = vec![
         (
             "weights",
             Box::new(|d: &Path| {

@@ -223,7 +223,7 @@ pub(crate) fn load(dir: &Path, entry: &RenderSurfaceEntry, mesh: &Tet4Mesh) -> R
     let mut offsets = Vec::with_capacity(n);
     for (v, d) in flat.chunks_exact(3).enumerate() {
         let d = Vector3::new(d[0], d[1], d[2]);
-        if !(d.norm() < MAX_OFFSET) {
+        if !d.norm().is_finite() || d.norm() >= MAX_OFFSET {
             return Err(invalid(
                 &opath,
                 format!("vertex {v}"),
