@@ -7,7 +7,8 @@
 //!
 //! - **straight muscle** (`scenes::straight_muscle`): insertions 20 % closer;
 //!   $F_p = I$ against the seed's Eq. 2 contraction fit.
-//! - **extrapolation** (`scenes::extrapolation`, the shipped `assets/hand`):
+//! - **extrapolation** (`scenes::extrapolation`, the level-0 hand with the
+//!   ground-truth-transfer pose space, whose examples are volume-preserving):
 //!   linear against log-Euclidean blending at the limit poses and at
 //!   SOAK_POSES (default 10,000) seeded random poses up to half a range past
 //!   the limits (strain level); under affine weights 10× past the fist, with
@@ -27,7 +28,6 @@
 //! The strain ratio is $\lambda_{max}/\lambda_{min}$ of the plastic strains
 //! used (before the clamp where one acts: then "before → after").
 
-use std::path::Path;
 use std::time::Instant;
 
 use handsim::fem::{MaterialKind, PlasticStrain};
@@ -167,7 +167,7 @@ fn straight_muscle(rows: &mut Vec<Row>) -> Result<(), Box<dyn std::error::Error>
 }
 
 fn extrapolation(rows: &mut Vec<Row>, soak: usize, hand: bool) -> Result<(), Box<dyn std::error::Error>> {
-    let model = HandModel::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hand"))?;
+    let model = HandModel::generate_with_pose_space(0)?;
     let audit = StrainAudit::new(&model)?;
     let mut out = vec![PlasticStrain::IDENTITY; model.n_tets()];
     let limits = limit_poses();
@@ -371,7 +371,7 @@ fn jumps(rows: &mut Vec<Row>, hand: bool) -> Result<(), Box<dyn std::error::Erro
         });
     }
     if hand {
-        let model = HandModel::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hand"))?;
+        let model = HandModel::generate_with_pose_space(0)?;
         let mcp = |degrees: f64, fingers: &[Digit]| {
             let mut p = Pose::default();
             for &d in fingers {

@@ -168,7 +168,7 @@ fn each_corruption_gives_its_typed_error() {
         "{e}"
     );
     // wrong version
-    let e = corrupted("version", |d| edit_manifest(d, "\"version\": 2", "\"version\": 99"));
+    let e = corrupted("version", |d| edit_manifest(d, "\"version\": 3", "\"version\": 99"));
     assert!(matches!(&e, AssetError::Version { found, .. } if found == "99"), "{e}");
     // missing file
     let e = corrupted("missing", |d| std::fs::remove_file(skin(d, "tets.npy")).unwrap());

@@ -190,14 +190,24 @@ fn transferred_assets_are_the_ground_truth_and_round_trip_exactly() {
 fn version_1_folders_without_a_pose_space_still_load() {
     let (m, _) = model();
     let dir = temp("v1");
-    let mut plain = m.clone();
+    let mut plain = without_version_3_parts(m);
     plain.pose_space = None;
     plain.save(&dir).unwrap();
-    edit_manifest(&dir, "\"version\": 2", "\"version\": 1");
+    edit_manifest(&dir, "\"version\": 3", "\"version\": 1");
     let back = HandModel::load(&dir).unwrap();
     assert!(back.pose_space.is_none());
     assert_eq!(back.n_tets(), m.n_tets());
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `m` without what needs manifest version 3 (fiber fields, render surfaces).
+fn without_version_3_parts(m: &HandModel) -> HandModel {
+    let mut plain = m.clone();
+    for o in &mut plain.organs {
+        o.fibers = None;
+        o.render_surface = None;
+    }
+    plain
 }
 
 // ---- corruption cases ----
@@ -438,16 +448,21 @@ fn bad_section_fields_and_versions_are_named() {
         matches!(&e, AssetError::Invalid { item, .. } if item == "pose_space.unlisted_organs"),
         "{e}"
     );
-    let e = corrupted("v1-with-pose-space", |d| {
-        edit_manifest(d, "\"version\": 2", "\"version\": 1")
-    });
+    let e = {
+        let dir = temp("v1-with-pose-space");
+        without_version_3_parts(&model().0).save(&dir).unwrap();
+        edit_manifest(&dir, "\"version\": 3", "\"version\": 1");
+        let e = HandModel::load(&dir).expect_err("a version-1 manifest with a pose space");
+        std::fs::remove_dir_all(&dir).ok();
+        e
+    };
     assert!(
         matches!(&e, AssetError::Invalid { item, problem, .. } if item == "pose_space" && problem.contains("version 2")),
         "{e}"
     );
-    let e = corrupted("v3", |d| edit_manifest(d, "\"version\": 2", "\"version\": 3"));
+    let e = corrupted("v4", |d| edit_manifest(d, "\"version\": 3", "\"version\": 4"));
     assert!(
-        matches!(&e, AssetError::Version { found, supported, .. } if found == "3" && supported == "1, 2"),
+        matches!(&e, AssetError::Version { found, supported, .. } if found == "4" && supported == "1, 2, 3"),
         "{e}"
     );
 }

@@ -14,8 +14,6 @@
 //! - to the solve: one runtime step of the level-0 hand at a pose past the
 //!   limits and opposite to every example, then one with the linear blend.
 
-use std::path::Path;
-
 use handsim::fem::PlasticStrain;
 use handsim::model::HandModel;
 use handsim::posespace::{
@@ -29,8 +27,12 @@ use handsim::scenes::extrapolation::{
 use handsim::skeleton::Pose;
 use handsim::solver::NewtonSettings;
 
-fn shipped() -> HandModel {
-    HandModel::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hand")).unwrap()
+/// The level-0 hand with the ground-truth-transfer pose space: its example
+/// strains are volume-preserving contractions, whose volume the tests follow
+/// through the blends (the shipped hand's fitted strains are general SPD
+/// fields with larger ratios).
+fn transfer_hand() -> HandModel {
+    HandModel::generate_with_pose_space(0).unwrap()
 }
 
 fn space(model: &HandModel, blend: Blend, clamp: ClampRange) -> HandPoseSpace {
@@ -57,7 +59,7 @@ fn show(what: &str, s: &FieldStats) {
 
 #[test]
 fn at_and_beyond_the_joint_limits_both_blends_stay_bounded_and_log_euclidean_keeps_volume() {
-    let model = shipped();
+    let model = transfer_hand();
     let audit = StrainAudit::new(&model).unwrap();
     let mut poses: Vec<(String, Pose)> = limit_poses().into_iter().map(|p| (p.name, p.pose)).collect();
     poses.extend(
@@ -102,7 +104,7 @@ fn at_and_beyond_the_joint_limits_both_blends_stay_bounded_and_log_euclidean_kee
 
 #[test]
 fn extrapolating_weights_take_linear_blending_out_of_the_spd_cone_not_log_euclidean() {
-    let model = shipped();
+    let model = transfer_hand();
     let audit = StrainAudit::new(&model).unwrap();
     let examples = &model.pose_space.as_ref().unwrap().examples;
     assert_eq!(
@@ -192,7 +194,7 @@ fn extrapolating_weights_take_linear_blending_out_of_the_spd_cone_not_log_euclid
 
 #[test]
 fn a_runtime_step_beyond_the_joint_limits_converges_with_either_blend() {
-    let model = shipped();
+    let model = transfer_hand();
     let linear = space(&model, Blend::Linear, ClampRange::PerTet);
     let example_ratio = StrainAudit::new(&model).unwrap().example_max_ratio();
     let mut runtime = Runtime::new(model, RuntimeSettings::default()).unwrap();
