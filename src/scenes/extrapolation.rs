@@ -17,7 +17,8 @@
 //! ([`crate::posespace::ClampRange::PerTet`]) bounds each eigenvalue by the
 //! range its tet has over the examples, not the determinant: under
 //! extrapolating weights it brings either blend back into that range, but
-//! not back to the examples' volume (on `assets/hand`, 10× past the fist:
+//! not back to the examples' volume (on the level-0 hand with ground-truth
+//! transfer strains, 10× past the fist:
 //! $\det F_p$ up to 1.13 where every example has 1). With the pose weights,
 //! which never extrapolate, it does not act.
 //!
