@@ -13,6 +13,11 @@
 //! - `--tolerance T`: Newton tolerance (default [`RuntimeSettings::TOLERANCE`]);
 //! - `--contact-rounds N`: contact re-placements after each converged solve
 //!   (default `BodySettings::contact_rounds`);
+//! - `--reuse off|pcg|chord|both`: keep the Cholesky factor across Newton
+//!   steps and frames, and solve by PCG with it, take chord steps with it, or
+//!   both (`NewtonSettings::reuse`; default: the solver's);
+//!   `--reuse-tolerance ETA`, `--reuse-exact-tolerance ETA`, `--reuse-cg N`:
+//!   the PCG tolerances (projected; exact and damped steps) and iteration cap; `--chord-contraction C`: the residual factor a chord step must reach;
 //! - `--per-frame`: print every frame's statistics (with `HANDSIM_HISTORY=1`,
 //!   every Newton residual).
 //!
@@ -56,9 +61,36 @@ struct Args {
     /// Contact rounds after each converged solve (default: `BodySettings::contact_rounds`).
     #[arg(long)]
     contact_rounds: Option<usize>,
+    /// Reuse the Cholesky factor (default: the solver's default).
+    #[arg(long)]
+    reuse: Option<Reuse>,
+    /// PCG relative tolerance of factor reuse (default: the solver's).
+    #[arg(long)]
+    reuse_tolerance: Option<f64>,
+    /// PCG relative tolerance of exact and damped steps (default: the solver's).
+    #[arg(long)]
+    reuse_exact_tolerance: Option<f64>,
+    /// PCG iterations before refactorizing (default: the solver's).
+    #[arg(long)]
+    reuse_cg: Option<usize>,
+    /// Residual factor a chord step must reach (with `--reuse chord|both`; default 0.5).
+    #[arg(long)]
+    chord_contraction: Option<f64>,
     /// Print every frame's statistics.
     #[arg(long)]
     per_frame: bool,
+}
+
+#[derive(Clone, Copy, PartialEq, clap::ValueEnum)]
+enum Reuse {
+    /// Factorize every Newton step.
+    Off,
+    /// PCG with the kept factor.
+    Pcg,
+    /// Chord steps with the kept factor.
+    Chord,
+    /// Both.
+    Both,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -82,6 +114,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..Default::default()
     };
     settings.newton.tolerance = args.tolerance;
+    if let Some(r) = args.reuse {
+        let reuse = &mut settings.newton.reuse;
+        reuse.pcg = matches!(r, Reuse::Pcg | Reuse::Both);
+        reuse.chord_contraction = match r {
+            Reuse::Chord | Reuse::Both => args.chord_contraction.unwrap_or(0.5),
+            _ => 0.0,
+        };
+    }
+    if let Some(t) = args.reuse_tolerance {
+        settings.newton.reuse.tolerance = t;
+    }
+    if let Some(t) = args.reuse_exact_tolerance {
+        settings.newton.reuse.exact_tolerance = t;
+    }
+    if let Some(n) = args.reuse_cg {
+        settings.newton.reuse.max_iterations = n;
+    }
     if let Some(r) = args.contact_rounds {
         settings.body.contact_rounds = r;
     }
@@ -97,7 +146,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (None, None) => motion.frames(args.fps),
     };
     println!(
-        "hand at level of detail {}: {} organs, {} tets, {} vertices (set up in {:.1} s); {frames} frames at {} fps, Newton tolerance {:.0e}, recording {}",
+        "hand at level of detail {}: {} organs, {} tets, {} vertices (set up in {:.1} s); {frames} frames at {} fps, Newton tolerance {:.0e}, factor reuse {}, recording {}",
         runtime.model().level_of_detail,
         runtime.body().organs.len(),
         runtime.body().problem.mesh.n_tets(),
@@ -105,6 +154,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         t.elapsed().as_secs_f64(),
         args.fps,
         args.tolerance,
+        match runtime.settings().newton.reuse {
+            r if !r.enabled() => "off".to_string(),
+            r => [
+                r.pcg.then(|| {
+                    format!(
+                        "PCG to {:.0e} (exact steps {:.0e}) in at most {} iterations",
+                        r.tolerance, r.exact_tolerance, r.max_iterations
+                    )
+                }),
+                (r.chord_contraction > 0.0)
+                    .then(|| format!("chord steps while they shrink the residual {}×", r.chord_contraction)),
+            ]
+            .into_iter()
+            .flatten()
+            .collect::<Vec<_>>()
+            .join(" and "),
+        },
         match &runtime.settings().record {
             Some(r) => [&r.rrd, &r.mcap]
                 .into_iter()

@@ -255,6 +255,10 @@ pub struct StepStats {
     pub line_search_stalls: usize,
     /// Tets with $\det F \le 0$ after the solve.
     pub inverted_tets: usize,
+    /// Numeric Cholesky factorizations of the solve (every attempt).
+    pub factorizations: usize,
+    /// PCG iterations of the solve ([`crate::solver::FactorReuse`]).
+    pub cg_iterations: usize,
 }
 
 /// The last step's output (read only).
@@ -545,6 +549,8 @@ impl Runtime {
             max_strain_ratio: strain_report.max_eigenvalue_ratio,
             line_search_stalls: report.line_search_stalls,
             inverted_tets: report.inverted_tets,
+            factorizations: report.factorizations,
+            cg_iterations: report.cg_iterations,
         };
         *frames += 1;
         Ok(self.last.insert(RuntimeFrame {

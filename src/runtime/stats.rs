@@ -19,6 +19,10 @@ pub struct StatsSummary {
     pub iterations: (usize, usize),
     /// Newton iterations over all frames.
     pub total_iterations: usize,
+    /// Numeric Cholesky factorizations over all frames (every attempt).
+    pub total_factorizations: usize,
+    /// PCG iterations over all frames (factor reuse).
+    pub total_cg_iterations: usize,
     /// Frames whose solve did not reach the tolerance.
     pub not_converged: usize,
     /// Largest final relative residual of a frame.
@@ -52,6 +56,8 @@ impl StatsSummary {
             solve_seconds: median_max(stats.iter().map(|s| s.seconds.solve.total).collect()),
             iterations: median_max(stats.iter().map(|s| s.newton_iterations).collect()),
             total_iterations: sum(|s| s.newton_iterations),
+            total_factorizations: sum(|s| s.factorizations),
+            total_cg_iterations: sum(|s| s.cg_iterations),
             not_converged: stats.iter().filter(|s| !s.converged).count(),
             max_residual: stats.iter().map(|s| s.residual).fold(0.0, f64::max),
             clamped_strains: (
@@ -80,6 +86,11 @@ impl fmt::Display for StatsSummary {
             f,
             "  Newton        median {} iterations, max {}, total {}; {} frames not converged (largest residual {:.2e})",
             self.iterations.0, self.iterations.1, self.total_iterations, self.not_converged, self.max_residual
+        )?;
+        writeln!(
+            f,
+            "  linear solves {} Cholesky factorizations, {} PCG iterations",
+            self.total_factorizations, self.total_cg_iterations
         )?;
         write!(
             f,

@@ -7,8 +7,9 @@ pub mod newton;
 pub mod ordering;
 pub mod pattern;
 pub mod problem;
+pub mod reuse;
 
-pub use newton::{NewtonReport, NewtonSettings, NewtonSolver, SolveSeconds, SolverError};
+pub use newton::{FactorReuse, NewtonReport, NewtonSettings, NewtonSolver, SolveSeconds, SolverError};
 pub use ordering::FillOrdering;
 pub use pattern::{HessianPattern, PatternError};
 pub use problem::{AssemblyBuffers, ProblemError, QuasistaticProblem};

@@ -22,9 +22,15 @@
 //! steps tries the exact Hessian first. The
 //! convergence is then quadratic (tested).
 //!
+//! With [`FactorReuse`] the solver keeps its last Cholesky factor, across
+//! steps and across solves, and solves a step's system by conjugate gradients
+//! preconditioned with it ([`super::reuse`]), factorizing only when that
+//! fails; the stopping test is unchanged.
+//!
 //! # References
 //! - Teran, J., Sifakis, E., Irving, G., Fedkiw, R. (2005). Robust quasistatic finite elements and flesh simulation. SCA.
 //! - Nocedal, J., Wright, S. (2006). Numerical Optimization, 2nd ed., §3.1 (backtracking line search).
+//! - Dembo, R., Eisenstat, S., Steihaug, T. (1982). Inexact Newton methods. SIAM J. Numer. Anal. 19(2).
 
 use std::time::Instant;
 
@@ -35,6 +41,7 @@ use super::cholesky::{FactorizationError, SparseCholesky, SymbolicError};
 use super::ordering::FillOrdering;
 use super::pattern::HessianPattern;
 use super::problem::{AssemblyBuffers, QuasistaticProblem};
+use super::reuse::{PcgOutcome, PcgWorkspace, Shift, pcg};
 
 /// Newton solver settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -87,6 +94,85 @@ pub struct NewtonSettings {
     /// at a rate of 0.9 per step, or drifting with a growing residual.
     /// Default 1e-3.
     pub stall_damping: f64,
+    /// Reuse of the Cholesky factor across Newton steps and solves
+    /// ([`FactorReuse`]). Default: off.
+    pub reuse: FactorReuse,
+}
+
+/// Reuse of the last Cholesky factor across Newton steps and solves (the
+/// solver keeps it; [`super::reuse`]), in two ways that may be combined:
+///
+/// - **PCG** ([`FactorReuse::pcg`]): a step assembles the Hessian as usual and
+///   solves $A d = -g$ by conjugate gradients preconditioned with the kept
+///   factor, refactorizing only when PCG misses its tolerance within
+///   `max_iterations`, meets non-positive curvature, returns a non-descent
+///   direction, or the line search finds no step along it.
+/// - **Chord steps** ([`FactorReuse::chord_contraction`]): a step assembles
+///   only the gradient and takes $d = -(L L^T)^{-1} g$ with the kept factor
+///   (Kelley 1995, §5.4: the chord method); after a chord step that
+///   backtracked or shrank the relative residual by less than the contraction
+///   factor, the next step is a full one (PCG or a factorization).
+///
+/// The convergence test is unchanged (the true gradient), so a solve converges
+/// to the same tolerance. A factor serves steps of its own kind (projected,
+/// exact, damped) and projected steps of any kind; a switch to the exact or
+/// the damped Hessian is always factorized, so that factorization still
+/// decides whether the exact Hessian is definite and how much damping it needs.
+///
+/// Kelley, C. T. (1995). Iterative Methods for Linear and Nonlinear Equations. SIAM.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FactorReuse {
+    /// Solve full Newton steps by PCG with the kept factor. Default false.
+    pub pcg: bool,
+    /// PCG relative tolerance $\eta$ of projected steps: stop at
+    /// $\|A d + g\|_2 \le \eta \|g\|_2$. Default 0.1: projected Newton
+    /// converges only linearly where the projection matters, and a tighter
+    /// solve buys nothing there.
+    pub tolerance: f64,
+    /// PCG relative tolerance of exact and damped steps, at most the relative
+    /// residual $r$ itself (a forcing term $O(\|g\|)$ keeps Newton's quadratic
+    /// convergence; Dembo et al. 1982). Default 1e-3: these steps are taken
+    /// for their fast convergence, which a loose solve loses (with 0.1 an
+    /// exact step on the hand shrank the residual only tenfold).
+    pub exact_tolerance: f64,
+    /// PCG iterations before giving up and refactorizing. Default 10.
+    pub max_iterations: usize,
+    /// Take chord steps while each shrinks the relative residual at least by
+    /// this factor (0: no chord steps). Default 0.
+    pub chord_contraction: f64,
+}
+
+impl FactorReuse {
+    /// No reuse (the default).
+    pub const OFF: Self = Self {
+        pcg: false,
+        tolerance: 0.1,
+        exact_tolerance: 1e-3,
+        max_iterations: 10,
+        chord_contraction: 0.0,
+    };
+
+    /// Whether any reuse is on.
+    pub fn enabled(&self) -> bool {
+        self.pcg || self.chord_contraction > 0.0
+    }
+}
+
+impl Default for FactorReuse {
+    fn default() -> Self {
+        Self::OFF
+    }
+}
+
+/// The Hessian a Newton step uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Mode {
+    /// PSD-projected, shifted if its factorization needed it.
+    Projected,
+    /// Exact (unprojected), definite where it factorized.
+    Exact,
+    /// Exact plus $\delta\,\mathrm{diag}(|H|)$.
+    Damped,
 }
 
 impl Default for NewtonSettings {
@@ -103,6 +189,7 @@ impl Default for NewtonSettings {
             exact_hessian_below: 1e-2,
             exact_hessian_retry: 0.1,
             stall_damping: 1e-3,
+            reuse: FactorReuse::default(),
         }
     }
 }
@@ -114,7 +201,7 @@ pub struct SolveSeconds {
     pub assembly: f64,
     /// Numeric Cholesky factorization (with retries).
     pub factorization: f64,
-    /// Triangular solves.
+    /// Triangular solves (and the PCG solves of [`FactorReuse`]).
     pub solve: f64,
     /// Energy evaluations of the line search.
     pub line_search: f64,
@@ -153,6 +240,21 @@ pub struct NewtonReport {
     pub exact_hessian_rejections: usize,
     /// Steps with the damped exact Hessian (after projected Newton stalled).
     pub damped_steps: usize,
+    /// Numeric Cholesky factorizations, every attempt counted (shifted
+    /// retries, indefinite exact Hessians, damping increases).
+    pub factorizations: usize,
+    /// Newton steps whose direction came from PCG with a kept factor
+    /// ([`FactorReuse::pcg`]).
+    pub pcg_steps: usize,
+    /// Chord steps: with the kept factor and no Hessian assembly
+    /// ([`FactorReuse::chord_contraction`]).
+    pub chord_steps: usize,
+    /// PCG iterations, of kept and of abandoned solves.
+    pub cg_iterations: usize,
+    /// PCG solves abandoned for a refactorization (no convergence within the
+    /// cap, non-positive curvature, not a descent direction, or no step
+    /// along it).
+    pub reuse_failures: usize,
 }
 
 impl NewtonReport {
@@ -179,6 +281,11 @@ impl NewtonReport {
         self.exact_hessian_steps += next.exact_hessian_steps;
         self.exact_hessian_rejections += next.exact_hessian_rejections;
         self.damped_steps += next.damped_steps;
+        self.factorizations += next.factorizations;
+        self.pcg_steps += next.pcg_steps;
+        self.chord_steps += next.chord_steps;
+        self.cg_iterations += next.cg_iterations;
+        self.reuse_failures += next.reuse_failures;
     }
 }
 
@@ -187,7 +294,7 @@ impl std::fmt::Display for NewtonReport {
         let s = &self.seconds;
         write!(
             f,
-            "{} in {} iterations, residual {:.2e}, energy {:.6e} J, {:.1} ms (assembly {:.1}, factorization {:.1}, solve {:.1}, line search {:.1}); stalls {}, shifts {}, inverted {}",
+            "{} in {} iterations, residual {:.2e}, energy {:.6e} J, {:.1} ms (assembly {:.1}, factorization {:.1}, solve {:.1}, line search {:.1}); factorizations {}, PCG steps {} (CG {}), chord steps {}, reuse failures {}; stalls {}, shifts {}, inverted {}",
             if self.converged { "converged" } else { "NOT converged" },
             self.iterations,
             self.residual,
@@ -197,6 +304,11 @@ impl std::fmt::Display for NewtonReport {
             1e3 * s.factorization,
             1e3 * s.solve,
             1e3 * s.line_search,
+            self.factorizations,
+            self.pcg_steps,
+            self.cg_iterations,
+            self.chord_steps,
+            self.reuse_failures,
             self.line_search_stalls,
             self.regularizations,
             self.inverted_tets,
@@ -250,6 +362,14 @@ pub struct NewtonSolver {
     /// Whether the last solve converged with the exact Hessian in use (warm-start
     /// hint: the next solve then tries it first).
     last_exact: bool,
+    /// The kind of Hessian whose factor `cholesky` holds (`None`: no valid factor).
+    factor: Option<Mode>,
+    /// The diagonal shift of the last projected factorization (0: none).
+    projected_shift: f64,
+    /// PCG vectors ([`FactorReuse`]).
+    pcg: PcgWorkspace,
+    /// (n_dofs) right-hand side $-g$ of PCG.
+    rhs: Vec<f64>,
 }
 
 impl NewtonSolver {
@@ -288,6 +408,10 @@ impl NewtonSolver {
             dir: vec![0.0; n],
             trial: Vec::new(),
             last_exact: false,
+            factor: None,
+            projected_shift: 0.0,
+            pcg: PcgWorkspace::default(),
+            rhs: Vec::with_capacity(n),
         })
     }
 
@@ -301,7 +425,8 @@ impl NewtonSolver {
         self.cholesky.factor_nnz()
     }
 
-    /// Last assembled Hessian values and gradient.
+    /// Last assembled Hessian values and gradient (after a chord step the
+    /// gradient is newer than the Hessian).
     pub fn buffers(&self) -> &AssemblyBuffers {
         &self.buffers
     }
@@ -358,7 +483,12 @@ impl NewtonSolver {
         let mut project = !(exact_allowed && self.last_exact);
         // Some(δ): damped exact Hessian, after projected Newton stalled
         let mut damping: Option<f64> = None;
+        let chords = s.reuse.chord_contraction > 0.0;
+        // whether the assembled Hessian is that of x (chord steps assemble only the gradient)
+        let mut hessian_current = true;
         let mut energy = self.assemble(access.problem(), x, project, &mut report)?;
+        // the last step was a chord step that shrank the residual too little
+        let mut chord_slow = false;
         loop {
             let g_inf = self.gradient_inf();
             report.residual_inf = g_inf;
@@ -382,77 +512,83 @@ impl NewtonSolver {
                 damping = Some(s.stall_damping);
                 project = false;
                 energy = self.assemble(access.problem(), x, project, &mut report)?;
+                hessian_current = true;
             }
-            // Newton direction
-            let t = Instant::now();
-            if let Some(delta) = damping.as_mut() {
-                while self
-                    .cholesky
-                    .factorize_scaled_shift(&self.pattern, self.buffers.values(), *delta)
-                    .is_err()
-                {
-                    *delta *= 10.0;
-                    report.regularizations += 1;
-                    if *delta > 1.0 {
-                        break;
-                    }
-                }
-                if *delta > 1.0 {
-                    // not even heavy damping makes it definite: back to projection
-                    damping = None;
-                    project = true;
+            // Newton direction: a chord step with the kept factor, PCG with it,
+            // or a fresh factorization (each falling back to the next)
+            // (not as a solve's first step: the problem changed since the factor)
+            let mut chord =
+                chords && !chord_slow && report.iterations > 0 && self.factor_serves(mode_of(project, damping));
+            let mut may_pcg = s.reuse.pcg;
+            let (accepted, step) = loop {
+                if !chord && !hessian_current {
                     energy = self.assemble(access.problem(), x, project, &mut report)?;
-                } else {
-                    report.damped_steps += 1;
+                    hessian_current = true;
                 }
-            } else if !project
-                && self
-                    .cholesky
-                    .factorize_unshifted(&self.pattern, self.buffers.values())
-                    .is_err()
-            {
-                // the exact Hessian is indefinite here: project from now on
-                report.seconds.factorization += t.elapsed().as_secs_f64();
-                report.exact_hessian_rejections += 1;
-                exact_below = exact_below.min(report.residual) * s.exact_hessian_retry;
-                project = true;
-                energy = self.assemble(access.problem(), x, project, &mut report)?;
-            }
-            let t = if damping.is_some() {
-                t
-            } else if project {
+                let step = if chord {
+                    Step::Chord
+                } else if may_pcg && self.pcg_direction(mode_of(project, damping), damping, &mut report) {
+                    Step::Pcg
+                } else {
+                    self.factorize(
+                        access.problem(),
+                        x,
+                        Modes {
+                            project: &mut project,
+                            damping: &mut damping,
+                            exact_below: &mut exact_below,
+                        },
+                        &mut energy,
+                        &mut report,
+                    )?;
+                    Step::Fresh
+                };
+                if step != Step::Pcg {
+                    let t = Instant::now();
+                    self.dir.iter_mut().zip(&self.grad).for_each(|(d, g)| *d = -g);
+                    self.cholesky.solve_in_place(&mut self.dir);
+                    report.seconds.solve += t.elapsed().as_secs_f64();
+                }
+                let mut slope: f64 = self.dir.iter().zip(&self.grad).map(|(d, g)| d * g).sum();
+                let descent = !(slope.is_nan() || slope >= 0.0);
+                if !descent && step != Step::Fresh {
+                    report.reuse_failures += 1;
+                    (chord, may_pcg) = (false, may_pcg && step != Step::Pcg);
+                    continue;
+                }
+                if !descent {
+                    // fall back to gradient descent scaled by the largest stiffness (N/m)
+                    report.non_descent_steps += 1;
+                    let values = self.buffers.values();
+                    let k = self
+                        .pattern
+                        .diagonal
+                        .iter()
+                        .map(|&d| values[d as usize].abs())
+                        .fold(0.0f64, f64::max)
+                        .max(f64::MIN_POSITIVE);
+                    self.dir.iter_mut().zip(&self.grad).for_each(|(d, g)| *d = -g / k);
+                    slope = -self.grad.iter().map(|g| g * g).sum::<f64>() / k;
+                }
+                // line search
                 let t = Instant::now();
-                let info = self.cholesky.factorize(&self.pattern, self.buffers.values())?;
-                report.regularizations += info.retries;
-                t
-            } else {
-                report.exact_hessian_steps += 1;
-                t
+                let accepted = self.line_search(access.problem(), x, energy, slope);
+                report.seconds.line_search += t.elapsed().as_secs_f64();
+                if accepted.is_none() && step != Step::Fresh {
+                    // the reused factor may be the trouble: retry with the next kind of step
+                    report.reuse_failures += 1;
+                    (chord, may_pcg) = (false, may_pcg && step != Step::Pcg);
+                    continue;
+                }
+                break (accepted, step);
             };
-            report.seconds.factorization += t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            self.dir.iter_mut().zip(&self.grad).for_each(|(d, g)| *d = -g);
-            self.cholesky.solve_in_place(&mut self.dir);
-            report.seconds.solve += t.elapsed().as_secs_f64();
-            let mut slope: f64 = self.dir.iter().zip(&self.grad).map(|(d, g)| d * g).sum();
-            if slope.is_nan() || slope >= 0.0 {
-                // fall back to gradient descent scaled by the largest stiffness (N/m)
-                report.non_descent_steps += 1;
-                let values = self.buffers.values();
-                let k = self
-                    .pattern
-                    .diagonal
-                    .iter()
-                    .map(|&d| values[d as usize].abs())
-                    .fold(0.0f64, f64::max)
-                    .max(f64::MIN_POSITIVE);
-                self.dir.iter_mut().zip(&self.grad).for_each(|(d, g)| *d = -g / k);
-                slope = -self.grad.iter().map(|g| g * g).sum::<f64>() / k;
+            match mode_of(project, damping) {
+                Mode::Damped => report.damped_steps += 1,
+                Mode::Exact => report.exact_hessian_steps += 1,
+                Mode::Projected => {}
             }
-            // line search
-            let t = Instant::now();
-            let accepted = self.line_search(access.problem(), x, energy, slope);
-            report.seconds.line_search += t.elapsed().as_secs_f64();
+            report.pcg_steps += usize::from(step == Step::Pcg);
+            report.chord_steps += usize::from(step == Step::Chord);
             report.iterations += 1;
             match accepted {
                 Some(alpha) => {
@@ -470,7 +606,17 @@ impl NewtonSolver {
                         };
                         project = false;
                     }
-                    energy = self.assemble(access.problem(), x, project, &mut report)?;
+                    if chords {
+                        energy = self.assemble_gradient(access.problem(), x, &mut report)?;
+                        hessian_current = false;
+                        // judged by the residual it leaves (the next one; a chord
+                        // step that backtracked is not trusted either)
+                        let before = report.residual;
+                        let after = self.gradient_inf() / f_ref;
+                        chord_slow = step == Step::Chord && (alpha < 1.0 || after > s.reuse.chord_contraction * before);
+                    } else {
+                        energy = self.assemble(access.problem(), x, project, &mut report)?;
+                    }
                 }
                 None => {
                     report.line_search_stalls += 1;
@@ -484,8 +630,146 @@ impl NewtonSolver {
         Ok(report)
     }
 
+    /// Whether the kept factor may serve a step of `mode`: one of its own
+    /// kind, or a projected step (a switch to the exact or the damped Hessian
+    /// is factorized, which decides whether it is definite).
+    fn factor_serves(&self, mode: Mode) -> bool {
+        self.factor.is_some_and(|kept| kept == mode || mode == Mode::Projected)
+    }
+
+    /// Tries the Newton direction of `mode` by PCG with the kept factor
+    /// ([`FactorReuse`]); true when `self.dir` holds it.
+    fn pcg_direction(&mut self, mode: Mode, damping: Option<f64>, report: &mut NewtonReport) -> bool {
+        if !self.factor_serves(mode) {
+            return false;
+        }
+        let shift = match (mode, damping) {
+            (Mode::Damped, Some(delta)) => Shift::Scaled(delta),
+            (Mode::Projected, _) if self.projected_shift > 0.0 => Shift::Uniform(self.projected_shift),
+            _ => Shift::None,
+        };
+        let t = Instant::now();
+        self.rhs.clear();
+        self.rhs.extend(self.grad.iter().map(|g| -g));
+        let r = self.settings.reuse;
+        let outcome = pcg(
+            &mut self.cholesky,
+            &self.pattern,
+            self.buffers.values(),
+            shift,
+            &self.rhs,
+            &mut self.dir,
+            if mode == Mode::Projected {
+                r.tolerance
+            } else {
+                r.exact_tolerance.min(report.residual)
+            },
+            r.max_iterations,
+            &mut self.pcg,
+        );
+        report.seconds.solve += t.elapsed().as_secs_f64();
+        report.cg_iterations += outcome.iterations();
+        let converged = matches!(outcome, PcgOutcome::Converged(_));
+        report.reuse_failures += usize::from(!converged);
+        converged
+    }
+
+    /// Factorizes the Hessian of the current mode, switching modes as the
+    /// solver's rules say: damping that grows past 1 and an indefinite exact
+    /// Hessian fall back to the (reassembled) projected Hessian. The factor is
+    /// kept for [`FactorReuse`].
+    fn factorize(
+        &mut self,
+        problem: &QuasistaticProblem,
+        x: &[Vector3<f64>],
+        modes: Modes<'_>,
+        energy: &mut f64,
+        report: &mut NewtonReport,
+    ) -> Result<(), SolverError> {
+        let Modes {
+            project,
+            damping,
+            exact_below,
+        } = modes;
+        // a failed attempt leaves the factor's values unusable
+        self.factor = None;
+        if let Some(delta) = damping.as_mut() {
+            let t = Instant::now();
+            loop {
+                report.factorizations += 1;
+                if self
+                    .cholesky
+                    .factorize_scaled_shift(&self.pattern, self.buffers.values(), *delta)
+                    .is_ok()
+                {
+                    break;
+                }
+                *delta *= 10.0;
+                report.regularizations += 1;
+                if *delta > 1.0 {
+                    break;
+                }
+            }
+            report.seconds.factorization += t.elapsed().as_secs_f64();
+            if *delta > 1.0 {
+                // not even heavy damping makes it definite: back to projection
+                *damping = None;
+                *project = true;
+                *energy = self.assemble(problem, x, true, report)?;
+            } else {
+                self.factor = Some(Mode::Damped);
+            }
+        } else if !*project {
+            let t = Instant::now();
+            report.factorizations += 1;
+            let definite = self
+                .cholesky
+                .factorize_unshifted(&self.pattern, self.buffers.values())
+                .is_ok();
+            report.seconds.factorization += t.elapsed().as_secs_f64();
+            if definite {
+                self.factor = Some(Mode::Exact);
+            } else {
+                // the exact Hessian is indefinite here: project from now on
+                report.exact_hessian_rejections += 1;
+                *exact_below = exact_below.min(report.residual) * self.settings.exact_hessian_retry;
+                *project = true;
+                *energy = self.assemble(problem, x, true, report)?;
+            }
+        }
+        if self.factor.is_none() {
+            let t = Instant::now();
+            let info = self.cholesky.factorize(&self.pattern, self.buffers.values());
+            report.seconds.factorization += t.elapsed().as_secs_f64();
+            let info = info?;
+            report.factorizations += 1 + info.retries;
+            report.regularizations += info.retries;
+            self.projected_shift = info.shift;
+            self.factor = Some(Mode::Projected);
+        }
+        Ok(())
+    }
+
     fn gradient_inf(&self) -> f64 {
         self.grad.iter().fold(0.0f64, |m, g| m.max(g.abs()))
+    }
+
+    /// Energy and gradient only (the Hessian values stay those of the last
+    /// [`NewtonSolver::assemble`]).
+    fn assemble_gradient(
+        &mut self,
+        problem: &QuasistaticProblem,
+        x: &[Vector3<f64>],
+        report: &mut NewtonReport,
+    ) -> Result<f64, SolverError> {
+        let t = Instant::now();
+        let energy = problem.assemble_gradient(x, &mut self.buffers);
+        self.pattern.to_permuted(self.buffers.gradient(), &mut self.grad);
+        report.seconds.assembly += t.elapsed().as_secs_f64();
+        if !energy.is_finite() {
+            return Err(SolverError::NonFinite("energy"));
+        }
+        Ok(energy)
     }
 
     fn assemble(
@@ -535,6 +819,32 @@ impl NewtonSolver {
             alpha *= s.backtrack;
         }
         None
+    }
+}
+
+/// The Newton loop's choice of Hessian, as [`NewtonSolver::factorize`] may change it.
+struct Modes<'a> {
+    project: &'a mut bool,
+    damping: &'a mut Option<f64>,
+    exact_below: &'a mut f64,
+}
+
+/// How a Newton step found its direction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Step {
+    /// The kept factor alone, without a new Hessian.
+    Chord,
+    /// PCG on the new Hessian with the kept factor.
+    Pcg,
+    /// A factorization of the new Hessian.
+    Fresh,
+}
+
+fn mode_of(project: bool, damping: Option<f64>) -> Mode {
+    match (damping, project) {
+        (Some(_), _) => Mode::Damped,
+        (None, true) => Mode::Projected,
+        (None, false) => Mode::Exact,
     }
 }
 
