@@ -63,7 +63,7 @@ struct Args {
     contact_rounds: Option<usize>,
     /// Reuse the Cholesky factor (default: the solver's default).
     #[arg(long)]
-    reuse: Option<Reuse>,
+    reuse: Option<Toggle>,
     /// PCG relative tolerance of factor reuse (default: the solver's).
     #[arg(long)]
     reuse_tolerance: Option<f64>,
@@ -73,24 +73,15 @@ struct Args {
     /// PCG iterations before refactorizing (default: the solver's).
     #[arg(long)]
     reuse_cg: Option<usize>,
-    /// Residual factor a chord step must reach (with `--reuse chord|both`; default 0.5).
-    #[arg(long)]
-    chord_contraction: Option<f64>,
     /// Print every frame's statistics.
     #[arg(long)]
     per_frame: bool,
 }
 
 #[derive(Clone, Copy, PartialEq, clap::ValueEnum)]
-enum Reuse {
-    /// Factorize every Newton step.
+enum Toggle {
+    On,
     Off,
-    /// PCG with the kept factor.
-    Pcg,
-    /// Chord steps with the kept factor.
-    Chord,
-    /// Both.
-    Both,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -115,12 +106,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     settings.newton.tolerance = args.tolerance;
     if let Some(r) = args.reuse {
-        let reuse = &mut settings.newton.reuse;
-        reuse.pcg = matches!(r, Reuse::Pcg | Reuse::Both);
-        reuse.chord_contraction = match r {
-            Reuse::Chord | Reuse::Both => args.chord_contraction.unwrap_or(0.5),
-            _ => 0.0,
-        };
+        settings.newton.reuse.enabled = r == Toggle::On;
     }
     if let Some(t) = args.reuse_tolerance {
         settings.newton.reuse.tolerance = t;
@@ -155,21 +141,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         args.fps,
         args.tolerance,
         match runtime.settings().newton.reuse {
-            r if !r.enabled() => "off".to_string(),
-            r => [
-                r.pcg.then(|| {
-                    format!(
-                        "PCG to {:.0e} (exact steps {:.0e}) in at most {} iterations",
-                        r.tolerance, r.exact_tolerance, r.max_iterations
-                    )
-                }),
-                (r.chord_contraction > 0.0)
-                    .then(|| format!("chord steps while they shrink the residual {}×", r.chord_contraction)),
-            ]
-            .into_iter()
-            .flatten()
-            .collect::<Vec<_>>()
-            .join(" and "),
+            r if r.enabled => format!(
+                "on (PCG to {:.0e}, exact steps {:.0e}, at most {} iterations)",
+                r.tolerance, r.exact_tolerance, r.max_iterations
+            ),
+            _ => "off".into(),
         },
         match &runtime.settings().record {
             Some(r) => [&r.rrd, &r.mcap]

@@ -1,6 +1,6 @@
 //! What the pieces of a Newton step of the level-0 hand cost, for judging
 //! factor reuse ([`handsim::solver::FactorReuse`]): the projected Hessian
-//! assembly, a gradient-only assembly, an energy evaluation, the numeric
+//! assembly, an energy evaluation, the numeric
 //! Cholesky factorization, one pair of triangular solves and one Hessian–vector
 //! product (a PCG iteration is one of each), plus the PCG iterations a fresh
 //! factor needs (1) and those a factor of the previous frame needs.
@@ -60,28 +60,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut v = vec![0.0; n];
     pattern.to_permuted(buffers.gradient(), &mut v);
     let mut y = vec![0.0; n];
-    let mut times = vec![Vec::new(); 6];
+    let mut times = vec![Vec::new(); 5];
     let mut lap = |i: usize, t: Instant| times[i].push(t.elapsed().as_secs_f64() * 1e3);
     for _ in 0..reps {
         let t = Instant::now();
         problem.assemble(&x, &pattern, true, &mut buffers);
         lap(0, t);
         let t = Instant::now();
-        problem.assemble_gradient(&x, &mut buffers);
+        std::hint::black_box(problem.energy(&x));
         lap(1, t);
         let t = Instant::now();
-        std::hint::black_box(problem.energy(&x));
-        lap(2, t);
-        let t = Instant::now();
         chol.factorize(&pattern, buffers.values())?;
-        lap(3, t);
+        lap(2, t);
         y.copy_from_slice(&v);
         let t = Instant::now();
         chol.solve_in_place(&mut y);
-        lap(4, t);
+        lap(3, t);
         let t = Instant::now();
         symmetric_product(&pattern, buffers.values(), Shift::None, &v, &mut y);
-        lap(5, t);
+        lap(4, t);
     }
     println!(
         "level-0 hand: {} tets, {} DOFs, {} Hessian nonzeros (upper), {} factor nonzeros; {} threads; median of {reps}, ms:",
@@ -93,7 +90,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     let names = [
         "projected Hessian assembly",
-        "gradient-only assembly",
         "energy",
         "numeric factorization",
         "triangular solves (one pair)",

@@ -12,13 +12,6 @@ use handsim::solver::reuse::{PcgOutcome, PcgWorkspace, Shift, pcg, symmetric_pro
 use handsim::solver::{AssemblyBuffers, FactorReuse, NewtonReport, NewtonSettings, NewtonSolver, QuasistaticProblem};
 use nalgebra::Vector3;
 
-fn reuse_on() -> FactorReuse {
-    FactorReuse {
-        pcg: true,
-        ..FactorReuse::OFF
-    }
-}
-
 fn settings(tolerance: f64, reuse: FactorReuse) -> NewtonSettings {
     NewtonSettings {
         tolerance,
@@ -174,7 +167,7 @@ fn bar_stretch_with_reuse_converges_to_the_same_solution() {
     let (_, problem) = small_bar([2, 2, 8], Vector3::new(0.006, 0.0, 0.008));
     let tolerance = 1e-9;
     let mut solvers =
-        [FactorReuse::OFF, reuse_on()].map(|r| NewtonSolver::new(&problem, settings(tolerance, r)).unwrap());
+        [FactorReuse::OFF, FactorReuse::ON].map(|r| NewtonSolver::new(&problem, settings(tolerance, r)).unwrap());
     let results: Vec<Solved> = solvers
         .iter_mut()
         .map(|s| {
@@ -224,7 +217,7 @@ fn frames(reuse: FactorReuse, tolerance: f64) -> (QuasistaticProblem, NewtonSolv
 fn frame_sequence_with_reuse_matches_and_factorizes_less_than_it_iterates() {
     let tolerance = 1e-8;
     let (problem, solver, off) = frames(FactorReuse::OFF, tolerance);
-    let (_, _, on) = frames(reuse_on(), tolerance);
+    let (_, _, on) = frames(FactorReuse::ON, tolerance);
     for (f, ((x_off, r_off), (x_on, r_on))) in off.iter().zip(&on).enumerate() {
         assert!(r_off.converged && r_on.converged, "frame {f}: {r_off} / {r_on}");
         assert!(r_on.residual <= tolerance, "frame {f}: {r_on}");
@@ -256,7 +249,7 @@ fn singular_hessian_with_reuse_is_regularized_and_converges() {
     let (_, mut problem) = small_bar([2, 2, 3], Vector3::zeros());
     problem.attachments.attachments.clear();
     let mut x = jitter(&problem.mesh.vertices, &mut rng(41), 0.0005);
-    let mut solver = NewtonSolver::new(&problem, settings(1e-6, reuse_on())).unwrap();
+    let mut solver = NewtonSolver::new(&problem, settings(1e-6, FactorReuse::ON)).unwrap();
     let report = solver.solve(&problem, &mut x).unwrap();
     assert!(report.converged, "{report}");
     assert!(report.regularizations > 0, "{report}");

@@ -95,35 +95,28 @@ pub struct NewtonSettings {
     /// Default 1e-3.
     pub stall_damping: f64,
     /// Reuse of the Cholesky factor across Newton steps and solves
-    /// ([`FactorReuse`]). Default: off.
+    /// ([`FactorReuse`]). Default: on ([`FactorReuse::ON`]): on the level-0
+    /// hand animation (40 frames) it cut the factorizations from 745 to 305
+    /// and the total solve time by 18 % (README, Speed).
     pub reuse: FactorReuse,
 }
 
 /// Reuse of the last Cholesky factor across Newton steps and solves (the
-/// solver keeps it; [`super::reuse`]), in two ways that may be combined:
-///
-/// - **PCG** ([`FactorReuse::pcg`]): a step assembles the Hessian as usual and
-///   solves $A d = -g$ by conjugate gradients preconditioned with the kept
-///   factor, refactorizing only when PCG misses its tolerance within
-///   `max_iterations`, meets non-positive curvature, returns a non-descent
-///   direction, or the line search finds no step along it.
-/// - **Chord steps** ([`FactorReuse::chord_contraction`]): a step assembles
-///   only the gradient and takes $d = -(L L^T)^{-1} g$ with the kept factor
-///   (Kelley 1995, §5.4: the chord method); after a chord step that
-///   backtracked or shrank the relative residual by less than the contraction
-///   factor, the next step is a full one (PCG or a factorization).
+/// solver keeps it; [`super::reuse`]): a step assembles the Hessian as usual
+/// and solves $A d = -g$ by conjugate gradients preconditioned with the kept
+/// factor, and factorizes only when PCG misses its tolerance within
+/// `max_iterations`, meets non-positive curvature, returns a non-descent
+/// direction, or the line search finds no step along it.
 ///
 /// The convergence test is unchanged (the true gradient), so a solve converges
 /// to the same tolerance. A factor serves steps of its own kind (projected,
 /// exact, damped) and projected steps of any kind; a switch to the exact or
 /// the damped Hessian is always factorized, so that factorization still
 /// decides whether the exact Hessian is definite and how much damping it needs.
-///
-/// Kelley, C. T. (1995). Iterative Methods for Linear and Nonlinear Equations. SIAM.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FactorReuse {
-    /// Solve full Newton steps by PCG with the kept factor. Default false.
-    pub pcg: bool,
+    /// Whether to reuse the factor at all. Default true.
+    pub enabled: bool,
     /// PCG relative tolerance $\eta$ of projected steps: stop at
     /// $\|A d + g\|_2 \le \eta \|g\|_2$. Default 0.1: projected Newton
     /// converges only linearly where the projection matters, and a tighter
@@ -135,32 +128,30 @@ pub struct FactorReuse {
     /// for their fast convergence, which a loose solve loses (with 0.1 an
     /// exact step on the hand shrank the residual only tenfold).
     pub exact_tolerance: f64,
-    /// PCG iterations before giving up and refactorizing. Default 10.
+    /// PCG iterations before giving up and factorizing. Default 8: on the
+    /// level-0 hand a factorization costs about 7 PCG iterations.
     pub max_iterations: usize,
-    /// Take chord steps while each shrinks the relative residual at least by
-    /// this factor (0: no chord steps). Default 0.
-    pub chord_contraction: f64,
 }
 
 impl FactorReuse {
-    /// No reuse (the default).
-    pub const OFF: Self = Self {
-        pcg: false,
+    /// Reuse on, with the default PCG settings (the default).
+    pub const ON: Self = Self {
+        enabled: true,
         tolerance: 0.1,
         exact_tolerance: 1e-3,
-        max_iterations: 10,
-        chord_contraction: 0.0,
+        max_iterations: 8,
     };
 
-    /// Whether any reuse is on.
-    pub fn enabled(&self) -> bool {
-        self.pcg || self.chord_contraction > 0.0
-    }
+    /// No reuse: a factorization every Newton step.
+    pub const OFF: Self = Self {
+        enabled: false,
+        ..Self::ON
+    };
 }
 
 impl Default for FactorReuse {
     fn default() -> Self {
-        Self::OFF
+        Self::ON
     }
 }
 
@@ -244,11 +235,8 @@ pub struct NewtonReport {
     /// retries, indefinite exact Hessians, damping increases).
     pub factorizations: usize,
     /// Newton steps whose direction came from PCG with a kept factor
-    /// ([`FactorReuse::pcg`]).
+    /// ([`FactorReuse`]).
     pub pcg_steps: usize,
-    /// Chord steps: with the kept factor and no Hessian assembly
-    /// ([`FactorReuse::chord_contraction`]).
-    pub chord_steps: usize,
     /// PCG iterations, of kept and of abandoned solves.
     pub cg_iterations: usize,
     /// PCG solves abandoned for a refactorization (no convergence within the
@@ -283,7 +271,6 @@ impl NewtonReport {
         self.damped_steps += next.damped_steps;
         self.factorizations += next.factorizations;
         self.pcg_steps += next.pcg_steps;
-        self.chord_steps += next.chord_steps;
         self.cg_iterations += next.cg_iterations;
         self.reuse_failures += next.reuse_failures;
     }
@@ -294,7 +281,7 @@ impl std::fmt::Display for NewtonReport {
         let s = &self.seconds;
         write!(
             f,
-            "{} in {} iterations, residual {:.2e}, energy {:.6e} J, {:.1} ms (assembly {:.1}, factorization {:.1}, solve {:.1}, line search {:.1}); factorizations {}, PCG steps {} (CG {}), chord steps {}, reuse failures {}; stalls {}, shifts {}, inverted {}",
+            "{} in {} iterations, residual {:.2e}, energy {:.6e} J, {:.1} ms (assembly {:.1}, factorization {:.1}, solve {:.1}, line search {:.1}); factorizations {}, PCG steps {} (CG {}), reuse failures {}; stalls {}, shifts {}, inverted {}",
             if self.converged { "converged" } else { "NOT converged" },
             self.iterations,
             self.residual,
@@ -307,7 +294,6 @@ impl std::fmt::Display for NewtonReport {
             self.factorizations,
             self.pcg_steps,
             self.cg_iterations,
-            self.chord_steps,
             self.reuse_failures,
             self.line_search_stalls,
             self.regularizations,
@@ -425,8 +411,7 @@ impl NewtonSolver {
         self.cholesky.factor_nnz()
     }
 
-    /// Last assembled Hessian values and gradient (after a chord step the
-    /// gradient is newer than the Hessian).
+    /// Last assembled Hessian values and gradient.
     pub fn buffers(&self) -> &AssemblyBuffers {
         &self.buffers
     }
@@ -483,12 +468,7 @@ impl NewtonSolver {
         let mut project = !(exact_allowed && self.last_exact);
         // Some(δ): damped exact Hessian, after projected Newton stalled
         let mut damping: Option<f64> = None;
-        let chords = s.reuse.chord_contraction > 0.0;
-        // whether the assembled Hessian is that of x (chord steps assemble only the gradient)
-        let mut hessian_current = true;
         let mut energy = self.assemble(access.problem(), x, project, &mut report)?;
-        // the last step was a chord step that shrank the residual too little
-        let mut chord_slow = false;
         loop {
             let g_inf = self.gradient_inf();
             report.residual_inf = g_inf;
@@ -512,24 +492,12 @@ impl NewtonSolver {
                 damping = Some(s.stall_damping);
                 project = false;
                 energy = self.assemble(access.problem(), x, project, &mut report)?;
-                hessian_current = true;
             }
-            // Newton direction: a chord step with the kept factor, PCG with it,
-            // or a fresh factorization (each falling back to the next)
-            // (not as a solve's first step: the problem changed since the factor)
-            let mut chord =
-                chords && !chord_slow && report.iterations > 0 && self.factor_serves(mode_of(project, damping));
-            let mut may_pcg = s.reuse.pcg;
-            let (accepted, step) = loop {
-                if !chord && !hessian_current {
-                    energy = self.assemble(access.problem(), x, project, &mut report)?;
-                    hessian_current = true;
-                }
-                let step = if chord {
-                    Step::Chord
-                } else if may_pcg && self.pcg_direction(mode_of(project, damping), damping, &mut report) {
-                    Step::Pcg
-                } else {
+            // Newton direction: PCG with the kept factor, else a fresh factorization
+            let mut may_reuse = s.reuse.enabled;
+            let (accepted, reused) = loop {
+                let reused = may_reuse && self.pcg_direction(mode_of(project, damping), damping, &mut report);
+                if !reused {
                     self.factorize(
                         access.problem(),
                         x,
@@ -541,22 +509,18 @@ impl NewtonSolver {
                         &mut energy,
                         &mut report,
                     )?;
-                    Step::Fresh
-                };
-                if step != Step::Pcg {
                     let t = Instant::now();
                     self.dir.iter_mut().zip(&self.grad).for_each(|(d, g)| *d = -g);
                     self.cholesky.solve_in_place(&mut self.dir);
                     report.seconds.solve += t.elapsed().as_secs_f64();
                 }
                 let mut slope: f64 = self.dir.iter().zip(&self.grad).map(|(d, g)| d * g).sum();
-                let descent = !(slope.is_nan() || slope >= 0.0);
-                if !descent && step != Step::Fresh {
-                    report.reuse_failures += 1;
-                    (chord, may_pcg) = (false, may_pcg && step != Step::Pcg);
-                    continue;
-                }
-                if !descent {
+                if slope.is_nan() || slope >= 0.0 {
+                    if reused {
+                        report.reuse_failures += 1;
+                        may_reuse = false;
+                        continue;
+                    }
                     // fall back to gradient descent scaled by the largest stiffness (N/m)
                     report.non_descent_steps += 1;
                     let values = self.buffers.values();
@@ -574,21 +538,20 @@ impl NewtonSolver {
                 let t = Instant::now();
                 let accepted = self.line_search(access.problem(), x, energy, slope);
                 report.seconds.line_search += t.elapsed().as_secs_f64();
-                if accepted.is_none() && step != Step::Fresh {
-                    // the reused factor may be the trouble: retry with the next kind of step
+                if accepted.is_none() && reused {
+                    // the inexact direction may be the trouble: retry with a factorization
                     report.reuse_failures += 1;
-                    (chord, may_pcg) = (false, may_pcg && step != Step::Pcg);
+                    may_reuse = false;
                     continue;
                 }
-                break (accepted, step);
+                break (accepted, reused);
             };
             match mode_of(project, damping) {
                 Mode::Damped => report.damped_steps += 1,
                 Mode::Exact => report.exact_hessian_steps += 1,
                 Mode::Projected => {}
             }
-            report.pcg_steps += usize::from(step == Step::Pcg);
-            report.chord_steps += usize::from(step == Step::Chord);
+            report.pcg_steps += usize::from(reused);
             report.iterations += 1;
             match accepted {
                 Some(alpha) => {
@@ -606,17 +569,7 @@ impl NewtonSolver {
                         };
                         project = false;
                     }
-                    if chords {
-                        energy = self.assemble_gradient(access.problem(), x, &mut report)?;
-                        hessian_current = false;
-                        // judged by the residual it leaves (the next one; a chord
-                        // step that backtracked is not trusted either)
-                        let before = report.residual;
-                        let after = self.gradient_inf() / f_ref;
-                        chord_slow = step == Step::Chord && (alpha < 1.0 || after > s.reuse.chord_contraction * before);
-                    } else {
-                        energy = self.assemble(access.problem(), x, project, &mut report)?;
-                    }
+                    energy = self.assemble(access.problem(), x, project, &mut report)?;
                 }
                 None => {
                     report.line_search_stalls += 1;
@@ -754,24 +707,6 @@ impl NewtonSolver {
         self.grad.iter().fold(0.0f64, |m, g| m.max(g.abs()))
     }
 
-    /// Energy and gradient only (the Hessian values stay those of the last
-    /// [`NewtonSolver::assemble`]).
-    fn assemble_gradient(
-        &mut self,
-        problem: &QuasistaticProblem,
-        x: &[Vector3<f64>],
-        report: &mut NewtonReport,
-    ) -> Result<f64, SolverError> {
-        let t = Instant::now();
-        let energy = problem.assemble_gradient(x, &mut self.buffers);
-        self.pattern.to_permuted(self.buffers.gradient(), &mut self.grad);
-        report.seconds.assembly += t.elapsed().as_secs_f64();
-        if !energy.is_finite() {
-            return Err(SolverError::NonFinite("energy"));
-        }
-        Ok(energy)
-    }
-
     fn assemble(
         &mut self,
         problem: &QuasistaticProblem,
@@ -827,17 +762,6 @@ struct Modes<'a> {
     project: &'a mut bool,
     damping: &'a mut Option<f64>,
     exact_below: &'a mut f64,
-}
-
-/// How a Newton step found its direction.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Step {
-    /// The kept factor alone, without a new Hessian.
-    Chord,
-    /// PCG on the new Hessian with the kept factor.
-    Pcg,
-    /// A factorization of the new Hessian.
-    Fresh,
 }
 
 fn mode_of(project: bool, damping: Option<f64>) -> Mode {
