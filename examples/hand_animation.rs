@@ -13,6 +13,11 @@
 //! - `--tolerance T`: Newton tolerance (default [`RuntimeSettings::TOLERANCE`]);
 //! - `--contact-rounds N`: contact re-placements after each converged solve
 //!   (default `BodySettings::contact_rounds`);
+//! - `--reuse off|pcg|chord|both`: keep the Cholesky factor across Newton
+//!   steps and frames, and solve by PCG with it, take chord steps with it, or
+//!   both (`NewtonSettings::reuse`; default: the solver's);
+//!   `--reuse-tolerance ETA`, `--reuse-exact-tolerance ETA`, `--reuse-cg N`:
+//!   the PCG tolerances (projected; exact and damped steps) and iteration cap; `--chord-contraction C`: the residual factor a chord step must reach;
 //! - `--per-frame`: print every frame's statistics (with `HANDSIM_HISTORY=1`,
 //!   every Newton residual).
 //!
@@ -56,9 +61,27 @@ struct Args {
     /// Contact rounds after each converged solve (default: `BodySettings::contact_rounds`).
     #[arg(long)]
     contact_rounds: Option<usize>,
+    /// Reuse the Cholesky factor (default: the solver's default).
+    #[arg(long)]
+    reuse: Option<Toggle>,
+    /// PCG relative tolerance of factor reuse (default: the solver's).
+    #[arg(long)]
+    reuse_tolerance: Option<f64>,
+    /// PCG relative tolerance of exact and damped steps (default: the solver's).
+    #[arg(long)]
+    reuse_exact_tolerance: Option<f64>,
+    /// PCG iterations before refactorizing (default: the solver's).
+    #[arg(long)]
+    reuse_cg: Option<usize>,
     /// Print every frame's statistics.
     #[arg(long)]
     per_frame: bool,
+}
+
+#[derive(Clone, Copy, PartialEq, clap::ValueEnum)]
+enum Toggle {
+    On,
+    Off,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -82,6 +105,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..Default::default()
     };
     settings.newton.tolerance = args.tolerance;
+    if let Some(r) = args.reuse {
+        settings.newton.reuse.enabled = r == Toggle::On;
+    }
+    if let Some(t) = args.reuse_tolerance {
+        settings.newton.reuse.tolerance = t;
+    }
+    if let Some(t) = args.reuse_exact_tolerance {
+        settings.newton.reuse.exact_tolerance = t;
+    }
+    if let Some(n) = args.reuse_cg {
+        settings.newton.reuse.max_iterations = n;
+    }
     if let Some(r) = args.contact_rounds {
         settings.body.contact_rounds = r;
     }
@@ -97,7 +132,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (None, None) => motion.frames(args.fps),
     };
     println!(
-        "hand at level of detail {}: {} organs, {} tets, {} vertices (set up in {:.1} s); {frames} frames at {} fps, Newton tolerance {:.0e}, recording {}",
+        "hand at level of detail {}: {} organs, {} tets, {} vertices (set up in {:.1} s); {frames} frames at {} fps, Newton tolerance {:.0e}, factor reuse {}, recording {}",
         runtime.model().level_of_detail,
         runtime.body().organs.len(),
         runtime.body().problem.mesh.n_tets(),
@@ -105,6 +140,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         t.elapsed().as_secs_f64(),
         args.fps,
         args.tolerance,
+        match runtime.settings().newton.reuse {
+            r if r.enabled => format!(
+                "on (PCG to {:.0e}, exact steps {:.0e}, at most {} iterations)",
+                r.tolerance, r.exact_tolerance, r.max_iterations
+            ),
+            _ => "off".into(),
+        },
         match &runtime.settings().record {
             Some(r) => [&r.rrd, &r.mcap]
                 .into_iter()

@@ -123,7 +123,8 @@ pub struct RuntimeSettings {
     /// tolerance 1e-4 (not the solver's 1e-6) and at most 100 iterations. On
     /// the built-in motion at level 0, 1e-4 moved no vertex more than a few
     /// micrometres from the 1e-6 solution and saved about a third of the
-    /// iterations (`examples/runtime_tolerance.rs`, README).
+    /// iterations (`examples/runtime_tolerance.rs`, README); with the
+    /// factorization reused across steps and frames ([`crate::solver::FactorReuse::ON`]).
     pub newton: NewtonSettings,
     /// Frames per second of the clock (a step advances it by 1/fps), > 0. Default 30.
     pub fps: f64,
@@ -143,6 +144,7 @@ impl Default for RuntimeSettings {
             newton: NewtonSettings {
                 tolerance: Self::TOLERANCE,
                 max_iterations: 100,
+                reuse: crate::solver::FactorReuse::ON,
                 ..Default::default()
             },
             fps: 30.0,
@@ -255,6 +257,10 @@ pub struct StepStats {
     pub line_search_stalls: usize,
     /// Tets with $\det F \le 0$ after the solve.
     pub inverted_tets: usize,
+    /// Numeric Cholesky factorizations of the solve (every attempt).
+    pub factorizations: usize,
+    /// PCG iterations of the solve ([`crate::solver::FactorReuse`]).
+    pub cg_iterations: usize,
 }
 
 /// The last step's output (read only).
@@ -545,6 +551,8 @@ impl Runtime {
             max_strain_ratio: strain_report.max_eigenvalue_ratio,
             line_search_stalls: report.line_search_stalls,
             inverted_tets: report.inverted_tets,
+            factorizations: report.factorizations,
+            cg_iterations: report.cg_iterations,
         };
         *frames += 1;
         Ok(self.last.insert(RuntimeFrame {
