@@ -30,6 +30,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use foxglove::Encode;
+use foxglove::messages::line_primitive::Type as LineType;
 use foxglove::messages::{
     Color, FrameTransform, FrameTransforms, KeyValuePair, LinePrimitive, Point3, Pose, Quaternion, SceneEntity,
     SceneUpdate, Timestamp, TriangleListPrimitive, Vector3,
@@ -303,6 +304,23 @@ impl Sink for McapSink {
         };
         let data = encode(&organs, "organ scene update")?;
         self.write(self.channels.organs, t, &data)?;
+        // one entity of one line primitive per item, in frame ROOT
+        let lines = |id: String, kind: LineType, thickness: f64, points: Vec<Point3>, rgba| SceneEntity {
+            timestamp: timestamp(t),
+            frame_id: root.clone(),
+            id,
+            lines: vec![LinePrimitive {
+                r#type: kind as i32,
+                pose: identity_pose(),
+                thickness,
+                scale_invariant: false,
+                points,
+                color: Some(colour(rgba)),
+                colors: Vec::new(),
+                indices: Vec::new(),
+            }],
+            ..Default::default()
+        };
         if !scene.tendons.is_empty() {
             let tendons = SceneUpdate {
                 deletions: Vec::new(),
@@ -310,21 +328,14 @@ impl Sink for McapSink {
                     .tendons
                     .iter()
                     .zip(&frame.tendons)
-                    .map(|(name, line)| SceneEntity {
-                        timestamp: timestamp(t),
-                        frame_id: root.clone(),
-                        id: format!("tendons/{name}/centreline"),
-                        lines: vec![LinePrimitive {
-                            r#type: foxglove::messages::line_primitive::Type::LineStrip as i32,
-                            pose: identity_pose(),
-                            thickness: 0.0012,
-                            scale_invariant: false,
-                            points: line.iter().map(point).collect(),
-                            color: Some(colour(CENTRELINE)),
-                            colors: Vec::new(),
-                            indices: Vec::new(),
-                        }],
-                        ..Default::default()
+                    .map(|(name, line)| {
+                        lines(
+                            format!("tendons/{name}/centreline"),
+                            LineType::LineStrip,
+                            0.0012,
+                            line.iter().map(point).collect(),
+                            CENTRELINE,
+                        )
                     })
                     .collect(),
             };
@@ -338,27 +349,21 @@ impl Sink for McapSink {
                     .fibers
                     .iter()
                     .zip(&frame.fibers)
-                    .map(|(name, arrows)| SceneEntity {
-                        timestamp: timestamp(t),
-                        frame_id: root.clone(),
-                        id: format!("muscles/{name}/fibers"),
-                        lines: vec![LinePrimitive {
-                            r#type: foxglove::messages::line_primitive::Type::LineList as i32,
-                            pose: identity_pose(),
-                            thickness: 0.0004,
-                            scale_invariant: false,
-                            points: arrows
-                                .origins
-                                .iter()
-                                .zip(&arrows.vectors)
-                                .flat_map(|(o, v)| [*o, [o[0] + v[0], o[1] + v[1], o[2] + v[2]]])
-                                .map(|p| point(&p))
-                                .collect(),
-                            color: Some(colour(FIBER)),
-                            colors: Vec::new(),
-                            indices: Vec::new(),
-                        }],
-                        ..Default::default()
+                    .map(|(name, arrows)| {
+                        let segments = arrows
+                            .origins
+                            .iter()
+                            .zip(&arrows.vectors)
+                            .flat_map(|(o, v)| [*o, [o[0] + v[0], o[1] + v[1], o[2] + v[2]]])
+                            .map(|p| point(&p))
+                            .collect();
+                        lines(
+                            format!("muscles/{name}/fibers"),
+                            LineType::LineList,
+                            0.0004,
+                            segments,
+                            FIBER,
+                        )
                     })
                     .collect(),
             };
