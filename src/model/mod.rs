@@ -22,6 +22,7 @@ pub mod error;
 pub mod fibers;
 mod file;
 pub mod hand;
+mod hand_entries;
 pub mod json;
 pub mod manifest;
 pub mod npy;
