@@ -195,6 +195,15 @@ impl Tet4Mesh {
         self.vertices.iter().flat_map(|v| [v.x, v.y, v.z]).collect()
     }
 
+    /// Rest centroid of tet `t`, m.
+    pub fn centroid(&self, t: usize) -> Vector3<f64> {
+        self.tets[t]
+            .iter()
+            .map(|&v| self.vertices[v as usize])
+            .sum::<Vector3<f64>>()
+            / 4.0
+    }
+
     /// Axis-aligned bounding box (min, max).
     pub fn bounding_box(&self) -> (Vector3<f64>, Vector3<f64>) {
         bounding_box(&self.vertices)

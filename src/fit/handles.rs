@@ -47,13 +47,6 @@ pub fn automatic_handles(mesh: &Tet4Mesh, field: &FiberField, n: usize) -> Resul
         quantile[t] = (below + 0.5 * mesh.volumes[t]) / total;
         below += mesh.volumes[t];
     }
-    let centroid = |t: usize| {
-        mesh.tets[t]
-            .iter()
-            .map(|&v| mesh.vertices[v as usize])
-            .sum::<Vector3<f64>>()
-            / 4.0
-    };
     let half = SLAB_HALF_WIDTH / n as f64;
     let mut handles: Vec<usize> = Vec::with_capacity(n);
     for k in 0..n {
@@ -75,7 +68,7 @@ pub fn automatic_handles(mesh: &Tet4Mesh, field: &FiberField, n: usize) -> Resul
         let volume: f64 = slab.iter().map(|&t| mesh.volumes[t]).sum();
         let centre = slab
             .iter()
-            .fold(Vector3::zeros(), |acc, &t| acc + centroid(t) * mesh.volumes[t])
+            .fold(Vector3::zeros(), |acc, &t| acc + mesh.centroid(t) * mesh.volumes[t])
             / volume;
         let shares_vertex = |t: usize| {
             handles
@@ -87,9 +80,9 @@ pub fn automatic_handles(mesh: &Tet4Mesh, field: &FiberField, n: usize) -> Resul
             .copied()
             .filter(|&t| !shares_vertex(t))
             .min_by(|&a, &b| {
-                (centroid(a) - centre)
+                (mesh.centroid(a) - centre)
                     .norm_squared()
-                    .total_cmp(&(centroid(b) - centre).norm_squared())
+                    .total_cmp(&(mesh.centroid(b) - centre).norm_squared())
                     .then(a.cmp(&b))
             })
             .ok_or(HandleError::NoCandidate { quantile: q })?;

@@ -36,13 +36,6 @@ impl FiberSamples {
     /// Samples muscle `name` whose tets start at `first_tet` of `mesh` (the
     /// combined mesh) and whose rest fibers per tet are `fibers`.
     pub fn new(name: &str, mesh: &Tet4Mesh, first_tet: usize, fibers: &[Vector3<f64>]) -> Self {
-        let centroid = |t: usize| {
-            mesh.tets[t]
-                .iter()
-                .map(|&v| mesh.vertices[v as usize])
-                .sum::<Vector3<f64>>()
-                / 4.0
-        };
         let mut kept: Vec<Vector3<f64>> = Vec::new();
         let mut out = Self {
             name: name.to_string(),
@@ -51,7 +44,7 @@ impl FiberSamples {
         };
         for (local, f) in fibers.iter().enumerate() {
             let t = first_tet + local;
-            let c = centroid(t);
+            let c = mesh.centroid(t);
             if kept.iter().all(|k| (k - c).norm() >= Self::SPACING) {
                 kept.push(c);
                 out.tets.push(t as u32);
