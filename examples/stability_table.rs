@@ -22,6 +22,12 @@
 //! - **inversion** (`scenes::inversion`): St. Venant–Kirchhoff against
 //!   stable neo-Hookean from a mirrored block, a muscle with five layers
 //!   flipped, and a block compressed to half its height.
+//! - **target needs rotation** (`scenes::bent_bar`): a bar fitted to its
+//!   own shape bent 90° and 180°; the seed's geometric shape-modeling
+//!   method (supplementary §2.2, Eq. 7) against the plastic-strain fit.
+//! - **sparse markers** (`scenes::sparse_markers`): the seed's Eq. 5 for
+//!   one pose (sparse markers, a dense pull γ toward the neighbours' blend)
+//!   with α > γ and α < γ, against our dense per-pose fit.
 //!
 //! "inverted" is start → end for the inversion cases and the most during a
 //! solve / at the end for the jumps; "—" where a row is strain-level only.
@@ -40,7 +46,9 @@ use handsim::scenes::extrapolation::{
     FieldStats, StrainAudit, adducted_beyond_limits, blend_with_weights, extrapolating_weights, far_poses, limit_poses,
     solve_muscle,
 };
-use handsim::scenes::{HingeJoint, InversionScene, InvertedStart, JumpMethod, StraightMuscle};
+use handsim::scenes::{
+    BentBar, HingeJoint, InversionScene, InvertedStart, JumpMethod, MarkerOutcome, SparseMarkers, StraightMuscle,
+};
 use handsim::skeleton::{Digit, Dof, Pose};
 use handsim::solver::{NewtonReport, NewtonSettings};
 
@@ -108,6 +116,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     extrapolation(&mut rows, soak, hand)?;
     jumps(&mut rows, hand)?;
     inversion(&mut rows)?;
+    bent_bar(&mut rows)?;
+    sparse_markers(&mut rows)?;
     println!("| case | method | inverted tets | max strain eigenvalue ratio | converged? | measure | time |");
     println!("|---|---|---|---|---|---|---|");
     for r in &rows {
@@ -436,5 +446,110 @@ fn inversion(rows: &mut Vec<Row>) -> Result<(), Box<dyn std::error::Error>> {
             });
         }
     }
+    Ok(())
+}
+
+fn fit_converged(c: Option<(bool, usize)>, unit: &str) -> String {
+    match c {
+        Some((ok, n)) => format!("{} ({n} {unit})", if ok { "yes" } else { "**no**" }),
+        None => "—".into(),
+    }
+}
+
+fn ratio(r: f64) -> String {
+    if r.is_finite() {
+        format!("{r:.3}")
+    } else {
+        "**∞** (not SPD)".into()
+    }
+}
+
+fn bent_bar(rows: &mut Vec<Row>) -> Result<(), Box<dyn std::error::Error>> {
+    for degrees in [90.0f64, 180.0] {
+        let scene = BentBar {
+            angle: degrees.to_radians(),
+            ..BentBar::default()
+        };
+        let t = Instant::now();
+        let setup = scene.setup()?;
+        let setup_seconds = t.elapsed().as_secs_f64();
+        let n = setup.grid.mesh.n_tets();
+        let case = format!("fit to the bar bent {degrees}° ({n} tets; stretches 0.7–1.3 needed)");
+        for geometric in [true, false] {
+            let o = if geometric {
+                scene.geometric(&setup)?
+            } else {
+                scene.ours(&setup)?
+            };
+            rows.push(Row {
+                case: case.clone(),
+                method: if geometric {
+                    format!(
+                        "geometric, Eq. 7 (‖L F‖² + α E_MI, α = {:.0e}/m², polar strains)",
+                        scene.geometric.alpha
+                    )
+                } else {
+                    "plastic-strain fit (ours)".into()
+                },
+                inverted: format!("{} of {n}", o.inverted_tets),
+                ratio: ratio(o.range.max_ratio),
+                converged: if geometric {
+                    format!("— ({} linear solves)", scene.geometric.iterations)
+                } else {
+                    fit_converged(o.converged, "correspondence updates")
+                },
+                measure: format!(
+                    "strain eigenvalues in [{:.3}, {:.3}], {} tets outside [1/2, 2]; surface error mean {:.3} mm",
+                    o.range.min,
+                    o.range.max,
+                    o.range.outside_half_to_two,
+                    1e3 * o.error.0.mean
+                ),
+                seconds: o.seconds + setup_seconds,
+            });
+        }
+    }
+    Ok(())
+}
+
+fn sparse_markers(rows: &mut Vec<Row>) -> Result<(), Box<dyn std::error::Error>> {
+    let scene = SparseMarkers::default();
+    let t = Instant::now();
+    let setup = scene.setup()?;
+    let setup_seconds = t.elapsed().as_secs_f64();
+    let case = format!(
+        "spindle muscle, {} sparse markers on its scan ({} tets)",
+        setup.markers.len(),
+        setup.grid.mesh.n_tets()
+    );
+    let mut row = |method: String, o: &MarkerOutcome, unit: &str| {
+        rows.push(Row {
+            case: case.clone(),
+            method,
+            inverted: format!("{}", o.inverted_tets),
+            ratio: format!("{:.3}", o.max_ratio),
+            converged: fit_converged(o.converged, unit),
+            measure: format!(
+                "markers missed by up to {:.3} mm; roughness {:.3} mm near them, {:.3} mm elsewhere; scan error away from them up to {:.3} mm (mean {:.3} mm)",
+                1e3 * o.marker_miss,
+                1e3 * o.roughness.0,
+                1e3 * o.roughness.1,
+                1e3 * o.far_error,
+                1e3 * o.error.mean
+            ),
+            seconds: o.seconds + setup_seconds,
+        });
+    };
+    row("neighbours' blend s̄ alone (the start)".into(), &scene.blend(&setup), "");
+    for (alpha, gamma) in [(100.0, 1.0), (0.01, 1.0)] {
+        let o = scene.eq5(&setup, alpha, gamma)?;
+        let sign = if alpha > gamma { ">" } else { "<" };
+        row(format!("Eq. 5, α = {alpha} {sign} γ = {gamma}"), &o, "steps");
+    }
+    row(
+        "dense per-pose fit (ours; interpolated in pose space)".into(),
+        &scene.ours(&setup)?,
+        "correspondence updates",
+    );
     Ok(())
 }

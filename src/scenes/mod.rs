@@ -14,22 +14,36 @@
 //! - [`hinge`]: a joint flexed 90° in one frame; undamped Newton against
 //!   projected Newton with a line search and the carried warm start;
 //! - [`inversion`]: inverted and collapsing starts; St. Venant–Kirchhoff
-//!   against stable neo-Hookean.
+//!   against stable neo-Hookean;
+//! - [`bent_bar`]: a fit whose target is bent 90°; the seed's geometric
+//!   shape-modeling method ([`geometric_fit`], supplementary §2.2, Eq. 7)
+//!   against the plastic-strain fit;
+//! - [`sparse_markers`]: the seed's pose-space fit with sparse markers and a
+//!   dense pull toward the neighbours' blend ([`marker_fit`],
+//!   supplementary §2.1, Eq. 5) against our dense per-pose fit.
 //!
 //! # References
 //! - Zheng, M., Wang, B., Huang, J., Barbič, J. (2022). Simulation of hand anatomy using medical imaging. ACM TOG 41(6), supplementary material.
 
+pub mod bent_bar;
 pub mod extrapolation;
+pub mod geometric_fit;
 pub mod hinge;
 pub mod inversion;
+pub mod marker_fit;
+pub mod sparse_markers;
 pub mod straight_muscle;
 
+pub use bent_bar::{BentBar, BentBarOutcome, BentBarSetup};
 pub use extrapolation::{FieldStats, StrainAudit};
+pub use geometric_fit::{GeometricFit, GeometricSettings, StrainRange, geometric_shape_fit, polar_strains};
 pub use hinge::{HingeJoint, HingeOutcome, JumpMethod};
 pub use inversion::{InversionOutcome, InversionScene, InvertedStart};
+pub use marker_fit::{Marker, MarkerFit, MarkerFitSettings, fit_to_markers};
+pub use sparse_markers::{MarkerOutcome, MarkerScene, SparseMarkers};
 pub use straight_muscle::{StraightMuscle, StraightMuscleFit, StraightMuscleOutcome, StraightMuscleRun};
 
-use crate::fit::{BbwError, ContractionError, FiberError, HandleError};
+use crate::fit::{BbwError, ContractionError, FiberError, HandleError, LinearSolveError, StrainFitError};
 use crate::posespace::PoseSpaceError;
 use crate::solver::{ProblemError, SolverError};
 
@@ -54,6 +68,12 @@ pub enum SceneError {
     /// The Eq. 2 contraction fit failed.
     #[error("contraction fit: {0}")]
     Contraction(#[from] ContractionError),
+    /// The plastic-strain fit failed.
+    #[error("strain fit: {0}")]
+    StrainFit(#[from] StrainFitError),
+    /// A sparse linear solve of a geometric fit failed.
+    #[error("linear solve: {0}")]
+    LinearSolve(#[from] LinearSolveError),
     /// The pose space failed.
     #[error("pose space: {0}")]
     PoseSpace(#[from] PoseSpaceError),
