@@ -75,7 +75,7 @@ pub struct BodySettings {
     /// [`HandBody::solve`] re-seats the sheaths and re-places the contact planes
     /// after each of the first this many Newton steps, then keeps them for the
     /// rest of the solve, so that the tail of the solve converges as fast as
-    /// Newton on a fixed problem. Default 3. Re-seating after every step
+    /// Newton on a fixed problem. Default 1. Re-seating after every step
     /// converges only linearly (the Newton Hessian does not see the seat move)
     /// and, on the level-0 fist, cycled between neighbouring seats.
     pub refresh_steps: usize,

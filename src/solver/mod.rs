@@ -3,12 +3,14 @@
 //! projected Newton with a backtracking line search.
 
 pub mod cholesky;
+pub mod frozen;
 pub mod newton;
 pub mod ordering;
 pub mod pattern;
 pub mod problem;
 pub mod reuse;
 
+pub use frozen::FrozenVertices;
 pub use newton::{FactorReuse, NewtonReport, NewtonSettings, NewtonSolver, SolveSeconds, SolverError};
 pub use ordering::FillOrdering;
 pub use pattern::{HessianPattern, PatternError};

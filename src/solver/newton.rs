@@ -370,7 +370,8 @@ impl NewtonSolver {
             Par::rayon(settings.factorization_threads)
         };
         let build = |ordering| -> Result<(HessianPattern, SparseCholesky), SolverError> {
-            let pattern = HessianPattern::new(&problem.mesh, &problem.attachments, ordering)?;
+            let frozen = problem.frozen().map(|f| f.mask());
+            let pattern = HessianPattern::with_frozen(&problem.mesh, &problem.attachments, frozen, ordering)?;
             let cholesky = SparseCholesky::new(&pattern, par)?;
             Ok((pattern, cholesky))
         };
@@ -458,7 +459,11 @@ impl NewtonSolver {
             });
         }
         self.pattern
-            .check_topology(&access.problem().mesh, &access.problem().attachments)
+            .check_topology(
+                &access.problem().mesh,
+                &access.problem().attachments,
+                access.problem().frozen(),
+            )
             .map_err(SolverError::Topology)?;
         let s = self.settings;
         let f_ref = access.problem().force_scale();

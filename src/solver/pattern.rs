@@ -11,6 +11,7 @@
 
 use nalgebra::Vector3;
 
+use super::frozen::FrozenVertices;
 use super::ordering::{FillOrdering, VertexGraph, vertex_permutation};
 use crate::fem::attachment::MAX_ATTACHMENT_VERTICES;
 use crate::fem::{AttachmentSet, Tet4Mesh};
@@ -51,6 +52,9 @@ pub struct HessianPattern {
     pub diagonal: Vec<u32>,
     /// (n_attachments) the vertices each attachment spans (topology check).
     attachment_vertices: Vec<Vec<u32>>,
+    /// The frozen vertices it was built for ([`super::frozen`]): they couple
+    /// to nothing (topology check).
+    frozen: Option<Vec<bool>>,
 }
 
 /// An attachment that cannot enter the Hessian pattern.
@@ -70,6 +74,19 @@ impl HessianPattern {
     /// Builds the pattern for a mesh and the topology of its attachments;
     /// fails on an attachment with a bad vertex index or length.
     pub fn new(mesh: &Tet4Mesh, attachments: &AttachmentSet, ordering: FillOrdering) -> Result<Self, PatternError> {
+        Self::with_frozen(mesh, attachments, None, ordering)
+    }
+
+    /// The pattern of the free vertices only ([`super::frozen`]): a vertex
+    /// flagged in `frozen` keeps its diagonal block and couples to nothing, so
+    /// the factorization does not see it. `frozen` has one flag per vertex
+    /// (the caller checks; [`crate::solver::QuasistaticProblem::set_frozen`]).
+    pub fn with_frozen(
+        mesh: &Tet4Mesh,
+        attachments: &AttachmentSet,
+        frozen: Option<&[bool]>,
+        ordering: FillOrdering,
+    ) -> Result<Self, PatternError> {
         let n = mesh.n_vertices();
         for (index, att) in attachments.attachments.iter().enumerate() {
             let len = att.len as usize;
@@ -82,16 +99,32 @@ impl HessianPattern {
             .iter()
             .map(|t| &t[..])
             .chain(attachments.attachments.iter().map(|a| &a.vertices[..a.len as usize]));
-        let graph = VertexGraph::from_groups(n, groups);
+        let graph = match frozen {
+            None => VertexGraph::from_groups(n, groups),
+            Some(f) => {
+                let free: Vec<Vec<u32>> = groups
+                    .map(|g| g.iter().copied().filter(|&v| !f[v as usize]).collect())
+                    .collect();
+                VertexGraph::from_groups(n, free.iter().map(|g| &g[..]))
+            }
+        };
         let perm = vertex_permutation(ordering, &graph, &mesh.vertices);
         let faer_amd = perm.is_none();
         let vertex_perm = perm.unwrap_or_else(|| (0..n as u32).collect());
-        Ok(Self::from_graph(&graph, vertex_perm, faer_amd, mesh, attachments))
+        let mut pattern = Self::from_graph(&graph, vertex_perm, faer_amd, mesh, attachments);
+        pattern.frozen = frozen.map(<[bool]>::to_vec);
+        Ok(pattern)
     }
 
-    /// Checks that `mesh` and `attachments` have the topology this pattern was
-    /// built for (tet and vertex counts, attachment vertices).
-    pub fn check_topology(&self, mesh: &Tet4Mesh, attachments: &AttachmentSet) -> Result<(), String> {
+    /// Checks that `mesh`, `attachments` and `frozen` have the topology this
+    /// pattern was built for (tet and vertex counts, attachment vertices, the
+    /// frozen vertices).
+    pub fn check_topology(
+        &self,
+        mesh: &Tet4Mesh,
+        attachments: &AttachmentSet,
+        frozen: Option<&FrozenVertices>,
+    ) -> Result<(), String> {
         if mesh.n_vertices() != self.vertex_perm.len() || mesh.n_tets() != self.tet_ranks.len() {
             return Err(format!(
                 "mesh has {} vertices and {} tets, the solver was built for {} and {}",
@@ -100,6 +133,9 @@ impl HessianPattern {
                 self.vertex_perm.len(),
                 self.tet_ranks.len()
             ));
+        }
+        if frozen.map(FrozenVertices::mask) != self.frozen.as_deref() {
+            return Err("the frozen vertices changed since the solver was built".into());
         }
         if attachments.len() != self.attachment_vertices.len() {
             return Err(format!(
@@ -207,6 +243,7 @@ impl HessianPattern {
                 .iter()
                 .map(|a| a.vertices[..a.len as usize].to_vec())
                 .collect(),
+            frozen: None,
         }
     }
 

@@ -12,6 +12,7 @@
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
+use super::frozen::FrozenVertices;
 use super::pattern::{HessianPattern, TET_PAIRS, attachment_pair};
 use crate::fem::element::{Mat12, TetElement};
 use crate::fem::mesh::signed_volume;
@@ -78,6 +79,8 @@ pub struct QuasistaticProblem {
     masses: Vec<f64>,
     /// Characteristic force $\overline{\mu_e V_e^{2/3}}$, N: the gradient norm is measured against it.
     force_scale: f64,
+    /// Vertices held where they are ([`super::frozen`]); `None`: all free.
+    frozen: Option<FrozenVertices>,
 }
 
 impl QuasistaticProblem {
@@ -134,7 +137,54 @@ impl QuasistaticProblem {
             gravity: None,
             masses,
             force_scale,
+            frozen: None,
         })
+    }
+
+    /// Freezes the vertices flagged in `mask` (one flag per vertex) where they
+    /// are in the positions each solve starts from ([`super::frozen`]), or
+    /// frees them all (`None`). A solver built before the change refuses
+    /// this problem: build a new one ([`super::NewtonSolver::new`]).
+    pub fn set_frozen(&mut self, mask: Option<Vec<bool>>) -> Result<(), ProblemError> {
+        self.frozen = match mask {
+            None => None,
+            Some(m) if m.len() != self.mesh.n_vertices() => {
+                return Err(ProblemError::Count {
+                    what: "frozen flags (one per vertex)",
+                    expected: self.mesh.n_vertices(),
+                    got: m.len(),
+                });
+            }
+            Some(m) => Some(FrozenVertices::new(m, &self.mesh.tets)),
+        };
+        Ok(())
+    }
+
+    /// The frozen vertices, if any.
+    pub fn frozen(&self) -> Option<&FrozenVertices> {
+        self.frozen.as_ref()
+    }
+
+    /// Number of tets evaluated by the energy and the assembly.
+    fn n_active(&self) -> usize {
+        self.frozen
+            .as_ref()
+            .map_or(self.mesh.n_tets(), |f| f.active_tets().len())
+    }
+
+    /// The `i`-th evaluated tet.
+    #[inline]
+    fn active(&self, i: usize) -> usize {
+        self.frozen.as_ref().map_or(i, |f| f.active_tets()[i] as usize)
+    }
+
+    /// Zeroes the gradient of the frozen vertices.
+    fn zero_frozen(&self, grad: &mut [Vector3<f64>]) {
+        if let Some(f) = &self.frozen {
+            for (g, _) in grad.iter_mut().zip(f.mask()).filter(|(_, m)| **m) {
+                *g = Vector3::zeros();
+            }
+        }
     }
 
     /// Sets every tet's plastic strain; each must be SPD.
@@ -189,17 +239,14 @@ impl QuasistaticProblem {
 
     /// Total energy, J.
     pub fn energy(&self, x: &[Vector3<f64>]) -> f64 {
-        let elastic: f64 = self
-            .mesh
-            .tets
-            .par_chunks(CHUNK)
-            .enumerate()
-            .map(|(c, tets)| {
-                tets.iter()
-                    .enumerate()
-                    .map(|(i, t)| {
-                        let e = c * CHUNK + i;
-                        self.elements[e].energy(self.material(e), x, t)
+        let n = self.n_active();
+        let elastic: f64 = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                (c * CHUNK..((c + 1) * CHUNK).min(n))
+                    .map(|i| {
+                        let e = self.active(i);
+                        self.elements[e].energy(self.material(e), x, &self.mesh.tets[e])
                     })
                     .sum::<f64>()
             })
@@ -220,14 +267,18 @@ impl QuasistaticProblem {
     pub fn energy_gradient(&self, x: &[Vector3<f64>], grad: &mut [Vector3<f64>]) -> f64 {
         grad.iter_mut().for_each(|g| *g = Vector3::zeros());
         let mut energy = 0.0;
-        for (e, t) in self.mesh.tets.iter().enumerate() {
+        for i in 0..self.n_active() {
+            let e = self.active(i);
+            let t = &self.mesh.tets[e];
             let (en, g) = self.elements[e].energy_gradient(self.material(e), x, t);
             energy += en;
             for a in 0..4 {
                 grad[t[a] as usize] += Vector3::new(g[3 * a], g[3 * a + 1], g[3 * a + 2]);
             }
         }
-        energy + self.add_external(x, grad)
+        let energy = energy + self.add_external(x, grad);
+        self.zero_frozen(grad);
+        energy
     }
 
     /// Adds attachment and gravity gradients; returns their energy.
@@ -255,7 +306,8 @@ impl QuasistaticProblem {
         project: bool,
         buffers: &mut AssemblyBuffers,
     ) -> f64 {
-        let n_tets = self.mesh.n_tets();
+        let n_tets = self.n_active();
+        let frozen = self.frozen.as_ref();
         let n_chunks = rayon::current_num_threads().clamp(1, n_tets.div_ceil(256).max(1));
         buffers.resize(n_chunks, pattern.nnz(), self.mesh.n_vertices());
         let chunk = n_tets.div_ceil(n_chunks);
@@ -267,14 +319,15 @@ impl QuasistaticProblem {
                 part.values.fill(0.0);
                 part.grad.fill(Vector3::zeros());
                 let mut energy = 0.0;
-                for e in c * chunk..((c + 1) * chunk).min(n_tets) {
+                for i in c * chunk..((c + 1) * chunk).min(n_tets) {
+                    let e = self.active(i);
                     let t = &self.mesh.tets[e];
                     let (en, g, h) = self.elements[e].energy_gradient_hessian(self.material(e), x, t, project);
                     energy += en;
                     for a in 0..4 {
                         part.grad[t[a] as usize] += Vector3::new(g[3 * a], g[3 * a + 1], g[3 * a + 2]);
                     }
-                    scatter_tet(pattern, t, &pattern.tet_ranks[e], &h, &mut part.values);
+                    scatter_tet(pattern, frozen, t, &pattern.tet_ranks[e], &h, &mut part.values);
                 }
                 energy
             })
@@ -307,6 +360,9 @@ impl QuasistaticProblem {
                 for b in a..len {
                     let block = p3 * (att.stiffness * att.weights[a] * att.weights[b]);
                     let (va, vb) = (att.vertices[a], att.vertices[b]);
+                    if frozen.is_some_and(|f| f.is_frozen(va) || f.is_frozen(vb)) {
+                        continue;
+                    }
                     if va == vb {
                         // diagonal block (twice when a != b names a repeated vertex)
                         let w = if a == b { 1.0 } else { 2.0 };
@@ -331,6 +387,15 @@ impl QuasistaticProblem {
             }
         }
         energy += self.add_external(x, &mut out.grad);
+        if let Some(f) = frozen {
+            // a frozen vertex: zero gradient, identity diagonal block, no coupling
+            for (v, _) in f.mask().iter().enumerate().filter(|(_, m)| **m) {
+                out.grad[v] = Vector3::zeros();
+                for i in 0..3 {
+                    out.values[pattern.diagonal[pattern.dof(v, i)] as usize] = 1.0;
+                }
+            }
+        }
         energy
     }
 }
@@ -342,9 +407,20 @@ const CHUNK: usize = 4096;
 /// pair, the three columns of the higher (permuted) vertex each get a
 /// contiguous run of three rows.
 #[inline]
-fn scatter_tet(pattern: &HessianPattern, t: &[u32; 4], ranks: &[u32; 6], h: &Mat12, values: &mut [f64]) {
+fn scatter_tet(
+    pattern: &HessianPattern,
+    frozen: Option<&FrozenVertices>,
+    t: &[u32; 4],
+    ranks: &[u32; 6],
+    h: &Mat12,
+    values: &mut [f64],
+) {
     let p = t.map(|v| pattern.vertex_perm[v as usize] as usize);
+    let held = |a: usize| frozen.is_some_and(|f| f.is_frozen(t[a]));
     for (pair, &(a, b)) in TET_PAIRS.iter().enumerate() {
+        if held(a) || held(b) {
+            continue;
+        }
         let (row, col) = if p[a] < p[b] { (a, b) } else { (b, a) };
         let offset = 3 * ranks[pair] as usize;
         for k in 0..3 {
@@ -354,7 +430,7 @@ fn scatter_tet(pattern: &HessianPattern, t: &[u32; 4], ranks: &[u32; 6], h: &Mat
             }
         }
     }
-    for a in 0..4 {
+    for a in (0..4).filter(|&a| !held(a)) {
         let offset = 3 * pattern.n_lower[t[a] as usize] as usize;
         for k in 0..3 {
             let base = pattern.col_ptr[3 * p[a] + k] as usize + offset;
