@@ -12,7 +12,7 @@
 //!   model is generated) or `--lod L` (generate level L);
 //! - `--tolerance T`: Newton tolerance (default [`RuntimeSettings::TOLERANCE`]);
 //! - `--contact-rounds N`: contact re-placements after each converged solve
-//!   (default `BodySettings::contact_rounds`);
+//!   (default the runtime's: 0);
 //! - `--reuse off|pcg|chord|both`: keep the Cholesky factor across Newton
 //!   steps and frames, and solve by PCG with it, take chord steps with it, or
 //!   both (`NewtonSettings::reuse`; default: the solver's);
@@ -58,7 +58,7 @@ struct Args {
     /// Newton tolerance (relative residual).
     #[arg(long, default_value_t = RuntimeSettings::TOLERANCE)]
     tolerance: f64,
-    /// Contact rounds after each converged solve (default: `BodySettings::contact_rounds`).
+    /// Contact rounds after each converged solve (default: the runtime's, 0).
     #[arg(long)]
     contact_rounds: Option<usize>,
     /// Reuse the Cholesky factor (default: the solver's default).

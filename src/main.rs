@@ -65,12 +65,16 @@ enum Command {
     /// DIR...` merges the slices.
     Fit(fit_command::FitArgs),
     /// Play a motion file (CSV or JSON joint-angle keyframes, degrees; see
-    /// the README or `handsim::runtime::motion`) on a hand model and record it
-    /// to OUT/<motion file stem>.rrd and .mcap.
+    /// the README or `handsim::runtime::motion`), or a scene file (TOML:
+    /// motion, organs wanted, error budget; `handsim::runtime::scene`), on a
+    /// hand model and record it to OUT/<file stem>.rrd and .mcap.
     Play {
         /// The motion: `.csv` (header `time,<dof>,...`) or `.json` (`{"keyframes": [...]}`).
+        #[arg(long, required_unless_present = "scene", conflicts_with = "scene")]
+        motion: Option<PathBuf>,
+        /// A scene (TOML): simulates only the tissue its motion moves, outputs only its organs.
         #[arg(long)]
-        motion: PathBuf,
+        scene: Option<PathBuf>,
         /// Hand asset folder (without one, assets/hand, or the generated level-0 hand if that is missing).
         #[arg(long)]
         model: Option<PathBuf>,
@@ -122,13 +126,15 @@ fn main() -> ExitCode {
         },
         Command::Play {
             motion,
+            scene,
             model,
             out,
             no_record,
             fps,
             interpolation,
         } => match play(
-            &motion,
+            motion.as_deref(),
+            scene.as_deref(),
             model.as_deref(),
             &out,
             no_record,
@@ -145,7 +151,8 @@ fn main() -> ExitCode {
 }
 
 fn play(
-    motion_file: &std::path::Path,
+    motion_file: Option<&std::path::Path>,
+    scene_file: Option<&std::path::Path>,
     model_dir: Option<&std::path::Path>,
     out: &std::path::Path,
     no_record: bool,
@@ -153,36 +160,65 @@ fn play(
     interpolation: Option<&str>,
 ) -> Result<(), Box<dyn std::error::Error>> {
     use handsim::model::HandModel;
-    use handsim::runtime::{Interpolation, Motion, RecordingSettings, Runtime, RuntimeSettings, StatsSummary};
-    let mut motion = Motion::load(motion_file)?;
-    match interpolation {
-        Some("linear") => motion.interpolation = Interpolation::Linear,
-        Some("smoothstep") => motion.interpolation = Interpolation::Smoothstep,
-        _ => {}
-    }
-    let default_dir = std::path::Path::new("assets/hand");
-    let model = match model_dir {
-        Some(dir) => HandModel::load(dir)?,
-        None if default_dir.join("manifest.json").exists() => HandModel::load(default_dir)?,
-        None => {
-            eprintln!("assets/hand has no model (no manifest.json): generating the level-0 hand instead");
-            HandModel::generate(0)?
-        }
-    };
+    use handsim::runtime::{Interpolation, Motion, RecordingSettings, Runtime, RuntimeSettings, Scene, StatsSummary};
+    let file = motion_file.or(scene_file).ok_or("give --motion or --scene")?;
     let mut settings = RuntimeSettings {
         fps,
         ..Default::default()
     };
     if !no_record {
         std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-        let stem = motion_file.file_stem().and_then(|s| s.to_str()).unwrap_or("motion");
+        let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("motion");
         settings.record = Some(RecordingSettings::files(out, stem));
     }
-    let mut runtime = Runtime::new(model, settings)?;
+    let default_dir = std::path::Path::new("assets/hand");
+    let (mut runtime, mut motion) = match scene_file {
+        Some(path) => {
+            let mut scene = Scene::load(path)?;
+            if let Some(dir) = model_dir {
+                // --model overrides the scene's model
+                scene.model = Some(dir.to_owned());
+            }
+            let motion = scene.load_motion(path)?;
+            let (runtime, plan) = Runtime::from_scene(&scene, path, default_dir, settings)?;
+            eprintln!(
+                "scene {}: level of detail {} (charted skin error {} mm, budget {} mm); moving joints {}; simulated whole: {}; {} of {} vertices frozen after the first frame",
+                path.display(),
+                plan.level.level,
+                plan.level.skin_mean_mm,
+                scene.error_budget_mm,
+                plan.moving.iter().map(|d| d.name()).collect::<Vec<_>>().join(", "),
+                if plan.whole.is_empty() {
+                    "none".into()
+                } else {
+                    plan.whole.join(", ")
+                },
+                plan.n_frozen(),
+                plan.frozen.len()
+            );
+            (runtime, motion)
+        }
+        None => {
+            let model = match model_dir {
+                Some(dir) => HandModel::load(dir)?,
+                None if default_dir.join("manifest.json").exists() => HandModel::load(default_dir)?,
+                None => {
+                    eprintln!("assets/hand has no model (no manifest.json): generating the level-0 hand instead");
+                    HandModel::generate(0)?
+                }
+            };
+            (Runtime::new(model, settings)?, Motion::load(file)?)
+        }
+    };
+    match interpolation {
+        Some("linear") => motion.interpolation = Interpolation::Linear,
+        Some("smoothstep") => motion.interpolation = Interpolation::Smoothstep,
+        _ => {}
+    }
     let frames = motion.frames(fps);
     eprintln!(
         "playing {} ({} keyframes, {:.2} s, {:?}): {frames} frames at {fps} fps on {} tets",
-        motion_file.display(),
+        file.display(),
         motion.keyframes().len(),
         motion.end(),
         motion.interpolation,

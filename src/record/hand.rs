@@ -171,6 +171,19 @@ impl HandFrameBuilder {
         }
     }
 
+    /// Keeps only the organs (surfaces, tendon centrelines, fiber arrows) for
+    /// which `wanted(name)` holds: the frames leave the others out, unbuilt.
+    pub fn retain_organs(&mut self, wanted: impl Fn(&str) -> bool) {
+        self.surfaces.retain(|s| wanted(&s.name));
+        self.tendons.retain(|t| wanted(&t.name));
+        self.fibers.retain(|f| wanted(&f.name));
+        self.scene.organs.retain(|o| wanted(&o.name));
+        self.scene.tendons.retain(|t| wanted(t));
+        self.scene.fibers.retain(|f| wanted(f));
+        let n: usize = self.surfaces.iter().map(SurfaceMap::n_vertices).sum();
+        self.scene.metadata.insert("surface_vertices".into(), n.to_string());
+    }
+
     /// The scene description (log it once, e.g. with [`super::Recorder::new`]).
     pub fn scene(&self) -> &SceneDescription {
         &self.scene

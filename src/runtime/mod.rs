@@ -32,6 +32,7 @@
 //! - Zheng, M., Wang, B., Huang, J., Barbič, J. (2022). Simulation of hand anatomy using medical imaging. ACM TOG 41(6).
 
 pub mod motion;
+pub mod scene;
 pub mod stats;
 
 use std::path::{Path, PathBuf};
@@ -40,6 +41,7 @@ use std::time::Instant;
 use nalgebra::{Isometry3, Vector3};
 
 pub use motion::{Interpolation, Keyframe, Location, Motion, MotionError};
+pub use scene::{Scene, SceneError, SceneMotion, ScenePlan};
 pub use stats::StatsSummary;
 
 use crate::body::{BodySettings, HandBody};
@@ -117,14 +119,19 @@ impl RecordingSettings {
 /// Runtime settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RuntimeSettings {
-    /// How the organs attach to the bones and to each other.
+    /// How the organs attach to the bones and to each other. Default:
+    /// [`BodySettings::default`] without contact rounds
+    /// ([`BodySettings::contact_rounds`] = 0): the rounds cost 1.6× the
+    /// iterations and changed the held-out skin error by 3 µm.
     pub body: BodySettings,
     /// The quasistatic solve. Default: [`NewtonSettings::default`] with
-    /// tolerance 1e-4 (not the solver's 1e-6) and at most 100 iterations. On
-    /// the built-in motion at level 0, 1e-4 moved no vertex more than a few
-    /// micrometres from the 1e-6 solution and saved about a third of the
-    /// iterations (`examples/runtime_tolerance.rs`, README); with the
-    /// factorization reused across steps and frames ([`crate::solver::FactorReuse::ON`]).
+    /// tolerance 1e-2 ([`RuntimeSettings::TOLERANCE`], not the solver's 1e-6),
+    /// at most 100 iterations, and the factorization reused across steps and
+    /// frames ([`crate::solver::FactorReuse::ON`]). The runtime's fast
+    /// default, chosen from the speed-against-accuracy chart (README): at the
+    /// held-out poses every converging tolerance from 1e-6 to 1e-2 gives the
+    /// same skin error (the level of detail sets it), and 1e-2 takes about a
+    /// third of the Newton iterations of 1e-4 (`examples/runtime_tolerance.rs`).
     pub newton: NewtonSettings,
     /// Frames per second of the clock (a step advances it by 1/fps), > 0. Default 30.
     pub fps: f64,
@@ -134,13 +141,16 @@ pub struct RuntimeSettings {
 
 impl RuntimeSettings {
     /// The runtime's default Newton tolerance, relative residual.
-    pub const TOLERANCE: f64 = 1e-4;
+    pub const TOLERANCE: f64 = 1e-2;
 }
 
 impl Default for RuntimeSettings {
     fn default() -> Self {
         Self {
-            body: BodySettings::default(),
+            body: BodySettings {
+                contact_rounds: 0,
+                ..Default::default()
+            },
             newton: NewtonSettings {
                 tolerance: Self::TOLERANCE,
                 max_iterations: 100,
@@ -356,6 +366,8 @@ pub struct Runtime {
     state: SimState,
     last: Option<RuntimeFrame>,
     recorder: Option<Recorder>,
+    /// Vertices to freeze once the next step is solved ([`Runtime::freeze_after_first_step`]).
+    pending_freeze: Option<Vec<bool>>,
 }
 
 impl std::fmt::Debug for Runtime {
@@ -423,6 +435,7 @@ impl Runtime {
             state,
             last: None,
             recorder: None,
+            pending_freeze: None,
         };
         if let Some(files) = runtime.settings.record.clone() {
             runtime.record_to(&files)?;
@@ -433,6 +446,35 @@ impl Runtime {
     /// Uses `source` for the plastic strains from the next step on.
     pub fn set_strain_source(&mut self, source: Box<dyn StrainSource>) {
         self.strain_source = source;
+    }
+
+    /// Freezes the vertices flagged in `mask` (one per vertex of
+    /// [`Runtime::body`]'s mesh) where they are, or frees all (`None`), from
+    /// the next step on ([`crate::solver::frozen`]): the solve then works on
+    /// the free vertices only. Frozen tissue does not follow the bones; freeze
+    /// only what the motion leaves at rest (see [`scene`]).
+    pub fn freeze(&mut self, mask: Option<Vec<bool>>) -> Result<(), RuntimeError> {
+        let SimState { body, solver, .. } = &mut self.state;
+        body.problem.set_frozen(mask).map_err(RuntimeError::Body)?;
+        *solver = NewtonSolver::new(&body.problem, self.settings.newton).map_err(RuntimeError::Solver)?;
+        Ok(())
+    }
+
+    /// Freezes `mask` (as [`Runtime::freeze`]) once the next step is solved,
+    /// so the frozen tissue keeps that step's equilibrium.
+    pub fn freeze_after_first_step(&mut self, mask: Vec<bool>) {
+        self.pending_freeze = Some(mask);
+    }
+
+    /// Stored values of the solver's Cholesky factor (its fill).
+    pub fn factor_nnz(&self) -> usize {
+        self.state.solver.factor_nnz()
+    }
+
+    /// Builds (and records) only the organs for which `wanted(name)` holds;
+    /// call before recording starts.
+    pub fn retain_organs(&mut self, wanted: impl Fn(&str) -> bool) {
+        self.builder.retain_organs(wanted);
     }
 
     /// Holds `pose` (radians) from the next step on.
@@ -516,6 +558,11 @@ impl Runtime {
         let report = body
             .solve(solver, x)
             .map_err(|source| RuntimeError::Solve { frame, source })?;
+        if let Some(mask) = self.pending_freeze.take() {
+            // a scene: from now on only the tissue the motion moves
+            body.problem.set_frozen(Some(mask)).map_err(RuntimeError::Body)?;
+            *solver = NewtonSolver::new(&body.problem, self.settings.newton).map_err(RuntimeError::Solver)?;
+        }
         since = Instant::now();
 
         // 6. the frame, to the recorder if one is attached
