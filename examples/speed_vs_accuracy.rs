@@ -45,6 +45,7 @@ use handsim::model::HandModel;
 use handsim::posespace::{Blend, HandPoseSpace, HandPoseSpaceSettings, InterpolationSettings};
 use handsim::procedural::organs::OrganKind;
 use handsim::runtime::RuntimeSettings;
+use handsim::solver::FactorReuse;
 use handsim::skeleton::NamedPose;
 use plotters::prelude::*;
 
@@ -109,22 +110,22 @@ fn settings() -> Vec<Setting> {
     use Which::*;
     vec![
         s("default", Shipped, Log, base.clone()),
-        s("tol 1e-6", Shipped, Log, with(&|r| r.newton.tolerance = 1e-6)),
-        s("tol 1e-3", Shipped, Log, with(&|r| r.newton.tolerance = 1e-3)),
-        s("tol 1e-2", Shipped, Log, with(&|r| r.newton.tolerance = 1e-2)),
-        s("cap 3 its", Shipped, Log, with(&|r| r.newton.max_iterations = 3)),
-        s("cap 8 its", Shipped, Log, with(&|r| r.newton.max_iterations = 8)),
-        s("no warm start", Shipped, Log, with(&|r| r.body.carry = false)),
-        s("no contact rounds", Shipped, Log, with(&|r| r.body.contact_rounds = 0)),
         s(
-            "fast: tol 1e-3, no rounds",
+            "previous default: tol 1e-4, 2 rounds",
             Shipped,
             Log,
             with(&|r| {
-                r.newton.tolerance = 1e-3;
-                r.body.contact_rounds = 0
+                r.newton.tolerance = 1e-4;
+                r.body.contact_rounds = 2
             }),
         ),
+        s("2 contact rounds", Shipped, Log, with(&|r| r.body.contact_rounds = 2)),
+        s("tol 1e-6", Shipped, Log, with(&|r| r.newton.tolerance = 1e-6)),
+        s("tol 1e-4", Shipped, Log, with(&|r| r.newton.tolerance = 1e-4)),
+        s("tol 1e-3", Shipped, Log, with(&|r| r.newton.tolerance = 1e-3)),
+        s("cap 3 its", Shipped, Log, with(&|r| r.newton.max_iterations = 3)),
+        s("no factor reuse", Shipped, Log, with(&|r| r.newton.reuse = FactorReuse::OFF)),
+        s("no warm start", Shipped, Log, with(&|r| r.body.carry = false)),
         s("linear blend", Shipped, Linear, base.clone()),
         s("5 example poses", Examples(5), Log, base.clone()),
         s("2 example poses", Examples(2), Log, base.clone()),

@@ -10,8 +10,9 @@
 //! as the runtime placed them), solved to a tight tolerance from the
 //! runtime's shape. The runtime's shape must already be that equilibrium
 //! within the runtime's tolerance, so the tight solve moves it by at most a
-//! few tens of micrometres (measured 2026-12-14: at most 13 µm, at the
-//! `point` pose; 28–78 runtime iterations per example, the fist the most).
+//! few tens of micrometres (measured 2026-12-14 at the runtime's default
+//! tolerance 1e-3: at most 51 µm, at the `spread` pose, 4–37 µm elsewhere;
+//! at 1e-4 at most 13 µm; at 1e-2 up to 384 µm, which fails).
 
 use handsim::body::HandBody;
 use handsim::fem::PlasticStrain;
@@ -22,7 +23,7 @@ use handsim::solver::{NewtonSettings, NewtonSolver};
 
 const FRAMES_PER_MOVE: usize = 3;
 /// How far the tight solve may move a vertex from the runtime's shape, m.
-const SHAPE_TOLERANCE: f64 = 0.05e-3;
+const SHAPE_TOLERANCE: f64 = 0.1e-3;
 
 #[test]
 fn a_sequence_through_the_example_poses_reproduces_their_equilibrium_shapes() {

@@ -125,13 +125,14 @@ pub struct RuntimeSettings {
     /// iterations and changed the held-out skin error by 3 µm.
     pub body: BodySettings,
     /// The quasistatic solve. Default: [`NewtonSettings::default`] with
-    /// tolerance 1e-2 ([`RuntimeSettings::TOLERANCE`], not the solver's 1e-6),
+    /// tolerance 1e-3 ([`RuntimeSettings::TOLERANCE`], not the solver's 1e-6),
     /// at most 100 iterations, and the factorization reused across steps and
     /// frames ([`crate::solver::FactorReuse::ON`]). The runtime's fast
     /// default, chosen from the speed-against-accuracy chart (README): at the
     /// held-out poses every converging tolerance from 1e-6 to 1e-2 gives the
-    /// same skin error (the level of detail sets it), and 1e-2 takes about a
-    /// third of the Newton iterations of 1e-4 (`examples/runtime_tolerance.rs`).
+    /// same skin error (the level of detail sets it), but at 1e-2 a tight
+    /// solve still moved the example-pose shapes by up to 0.38 mm
+    /// (`tests/runtime_examples.rs`), so the default stops a decade later.
     pub newton: NewtonSettings,
     /// Frames per second of the clock (a step advances it by 1/fps), > 0. Default 30.
     pub fps: f64,
@@ -141,7 +142,7 @@ pub struct RuntimeSettings {
 
 impl RuntimeSettings {
     /// The runtime's default Newton tolerance, relative residual.
-    pub const TOLERANCE: f64 = 1e-2;
+    pub const TOLERANCE: f64 = 1e-3;
 }
 
 impl Default for RuntimeSettings {
