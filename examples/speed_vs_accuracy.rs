@@ -45,8 +45,8 @@ use handsim::model::HandModel;
 use handsim::posespace::{Blend, HandPoseSpace, HandPoseSpaceSettings, InterpolationSettings};
 use handsim::procedural::organs::OrganKind;
 use handsim::runtime::RuntimeSettings;
-use handsim::solver::FactorReuse;
 use handsim::skeleton::NamedPose;
+use handsim::solver::FactorReuse;
 use plotters::prelude::*;
 
 #[derive(Parser)]
@@ -124,7 +124,12 @@ fn settings() -> Vec<Setting> {
         s("tol 1e-4", Shipped, Log, with(&|r| r.newton.tolerance = 1e-4)),
         s("tol 1e-3", Shipped, Log, with(&|r| r.newton.tolerance = 1e-3)),
         s("cap 3 its", Shipped, Log, with(&|r| r.newton.max_iterations = 3)),
-        s("no factor reuse", Shipped, Log, with(&|r| r.newton.reuse = FactorReuse::OFF)),
+        s(
+            "no factor reuse",
+            Shipped,
+            Log,
+            with(&|r| r.newton.reuse = FactorReuse::OFF),
+        ),
         s("no warm start", Shipped, Log, with(&|r| r.body.carry = false)),
         s("linear blend", Shipped, Linear, base.clone()),
         s("5 example poses", Examples(5), Log, base.clone()),
