@@ -69,6 +69,7 @@ use std::time::Instant;
 use nalgebra::Vector3;
 
 use super::adjoint::EquilibriumSensitivity;
+use super::contraction_objective::dot;
 use super::correspondence::TargetSurface;
 use super::error::StrainFitError;
 use super::log_strain::{log_parameters, log_strain, strains_from_log};
@@ -375,13 +376,10 @@ fn clamp_all(theta: &mut [f64], lo: f64, hi: f64, clamped: &mut [bool]) {
     }
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 /// Conjugate gradients for the SPD operator `apply` from zero: returns the
-/// solution, the iterations and $x^T A x$.
-fn conjugate_gradients(
+/// solution, the iterations and $x^T A x$. Also the inner solve of the
+/// seed's Eq. 5 fit ([`crate::scenes::marker_fit`]).
+pub(crate) fn conjugate_gradients(
     mut apply: impl FnMut(&[f64]) -> Vec<f64>,
     b: &[f64],
     max_iterations: usize,

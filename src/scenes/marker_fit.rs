@@ -36,7 +36,9 @@
 use nalgebra::Vector3;
 
 use crate::fem::PlasticStrain;
+use crate::fit::contraction_objective::dot;
 use crate::fit::log_strain::{log_parameters, log_strain, strains_from_log};
+use crate::fit::strain_fit::conjugate_gradients;
 use crate::fit::{EquilibriumSensitivity, Smoothness, StrainFitError};
 use crate::solver::{NewtonSettings, NewtonSolver, QuasistaticProblem};
 
@@ -192,7 +194,7 @@ pub fn fit_to_markers(
             1e-3 * a / dot(&grad, &smoothness.apply_metric(&grad)).max(f64::MIN_POSITIVE)
         });
         let rhs: Vec<f64> = grad.iter().map(|g| -g).collect();
-        let step = conjugate_gradients(
+        let (step, _, _) = conjugate_gradients(
             |v| {
                 let mut out = gauss_newton(v);
                 for (o, m) in out.iter_mut().zip(smoothness.apply_metric(v)) {
@@ -258,44 +260,4 @@ pub fn fit_to_markers(
         objective: (j0, j),
         converged,
     })
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// Conjugate gradients for the SPD operator `apply` from zero.
-fn conjugate_gradients(
-    mut apply: impl FnMut(&[f64]) -> Vec<f64>,
-    b: &[f64],
-    max_iterations: usize,
-    tolerance: f64,
-) -> Vec<f64> {
-    let mut x = vec![0.0; b.len()];
-    let mut r = b.to_vec();
-    let mut p = r.clone();
-    let mut rr = dot(&r, &r);
-    let stop = tolerance * tolerance * rr;
-    for _ in 0..max_iterations {
-        if rr <= stop {
-            break;
-        }
-        let ap = apply(&p);
-        let pap = dot(&p, &ap);
-        if pap <= 0.0 || !pap.is_finite() {
-            break;
-        }
-        let step = rr / pap;
-        for i in 0..x.len() {
-            x[i] += step * p[i];
-            r[i] -= step * ap[i];
-        }
-        let rr_new = dot(&r, &r);
-        let beta = rr_new / rr;
-        rr = rr_new;
-        for i in 0..p.len() {
-            p[i] = r[i] + beta * p[i];
-        }
-    }
-    x
 }
