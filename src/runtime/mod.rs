@@ -31,27 +31,31 @@
 //! # References
 //! - Zheng, M., Wang, B., Huang, J., Barbič, J. (2022). Simulation of hand anatomy using medical imaging. ACM TOG 41(6).
 
+mod frame;
 pub mod motion;
 pub mod scene;
+mod settings;
 pub mod stats;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::Vector3;
 
+pub use frame::{RuntimeFrame, StepSeconds, StepStats};
 pub use motion::{Interpolation, Keyframe, Location, Motion, MotionError};
 pub use scene::{Scene, SceneError, SceneMotion, ScenePlan};
+pub use settings::{RecordingSettings, RuntimeError, RuntimeSettings};
 pub use stats::StatsSummary;
 
-use crate::body::{BodySettings, HandBody};
+use crate::body::HandBody;
 use crate::fem::PlasticStrain;
-use crate::model::{AssetError, GenerateError, HandModel};
-use crate::posespace::{IdentityStrains, PoseSpaceError, StrainSource};
+use crate::model::HandModel;
+use crate::posespace::{IdentityStrains, StrainSource};
 use crate::record::hand::HandFrameBuilder;
-use crate::record::{Frame, OrganFrame, RecordError, Recorder, RecorderSettings, RecordingSummary, SceneDescription};
-use crate::skeleton::{ClampReport, Pose, Skeleton};
-use crate::solver::{NewtonReport, NewtonSettings, NewtonSolver, ProblemError, SolveSeconds, SolverError};
+use crate::record::{Recorder, RecordingSummary, SceneDescription};
+use crate::skeleton::{Pose, Skeleton};
+use crate::solver::{NewtonSettings, NewtonSolver};
 
 /// Where the runtime gets the pose at each time.
 pub trait PoseSource: Send {
@@ -79,264 +83,6 @@ impl<F: FnMut(f64) -> Pose + Send> PoseSource for F {
     }
 }
 
-/// Files to record to.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RecordingSettings {
-    /// rerun `.rrd` file (feature `rerun`). Default none.
-    pub rrd: Option<PathBuf>,
-    /// MCAP file (feature `mcap`). Default none.
-    pub mcap: Option<PathBuf>,
-    /// Recording name (rerun application id). Default `handsim_hand`.
-    pub name: String,
-    /// Writer-thread queue.
-    pub recorder: RecorderSettings,
-}
-
-impl Default for RecordingSettings {
-    fn default() -> Self {
-        Self {
-            rrd: None,
-            mcap: None,
-            name: "handsim_hand".into(),
-            recorder: RecorderSettings::default(),
-        }
-    }
-}
-
-impl RecordingSettings {
-    /// `<dir>/<stem>.rrd` and `<dir>/<stem>.mcap`, each only where its cargo
-    /// feature is on; the recording is named `handsim_<stem>`.
-    pub fn files(dir: &Path, stem: &str) -> Self {
-        Self {
-            rrd: cfg!(feature = "rerun").then(|| dir.join(format!("{stem}.rrd"))),
-            mcap: cfg!(feature = "mcap").then(|| dir.join(format!("{stem}.mcap"))),
-            name: format!("handsim_{stem}"),
-            recorder: RecorderSettings::default(),
-        }
-    }
-}
-
-/// Runtime settings.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RuntimeSettings {
-    /// How the organs attach to the bones and to each other. Default:
-    /// [`BodySettings::default`] without contact rounds
-    /// ([`BodySettings::contact_rounds`] = 0): the rounds cost 1.6× the
-    /// iterations and changed the held-out skin error by 3 µm.
-    pub body: BodySettings,
-    /// The quasistatic solve. Default: [`NewtonSettings::default`] with
-    /// tolerance 1e-3 ([`RuntimeSettings::TOLERANCE`], not the solver's 1e-6),
-    /// at most 100 iterations, and the factorization reused across steps and
-    /// frames ([`crate::solver::FactorReuse::ON`]). The runtime's fast
-    /// default, chosen from the speed-against-accuracy chart (README): at the
-    /// held-out poses every converging tolerance from 1e-6 to 1e-2 gives the
-    /// same skin error (the level of detail sets it), but at 1e-2 a tight
-    /// solve still moved the example-pose shapes by up to 0.38 mm
-    /// (`tests/runtime_examples.rs`), so the default stops a decade later.
-    pub newton: NewtonSettings,
-    /// Frames per second of the clock (a step advances it by 1/fps), > 0. Default 30.
-    pub fps: f64,
-    /// Record from the first step to these files. Default none.
-    pub record: Option<RecordingSettings>,
-}
-
-impl RuntimeSettings {
-    /// The runtime's default Newton tolerance, relative residual.
-    pub const TOLERANCE: f64 = 1e-3;
-}
-
-impl Default for RuntimeSettings {
-    fn default() -> Self {
-        Self {
-            body: BodySettings {
-                contact_rounds: 0,
-                ..Default::default()
-            },
-            newton: NewtonSettings {
-                tolerance: Self::TOLERANCE,
-                max_iterations: 100,
-                reuse: crate::solver::FactorReuse::ON,
-                ..Default::default()
-            },
-            fps: 30.0,
-            record: None,
-        }
-    }
-}
-
-/// Why the runtime could not be built or could not step.
-#[derive(Debug, thiserror::Error)]
-pub enum RuntimeError {
-    /// The model's asset folder is invalid.
-    #[error("loading the hand model: {0}")]
-    Model(#[from] AssetError),
-    /// The procedural model could not be generated.
-    #[error("generating the hand model: {0}")]
-    Generate(#[from] GenerateError),
-    /// The combined body could not be built.
-    #[error("building the body: {0}")]
-    Body(#[source] ProblemError),
-    /// The solver could not be built for the body.
-    #[error("building the solver: {0}")]
-    Solver(#[source] SolverError),
-    /// A setting is out of range.
-    #[error("invalid setting {name} = {value}: {requirement}")]
-    Settings {
-        /// The setting.
-        name: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must be.
-        requirement: &'static str,
-    },
-    /// The strain source failed.
-    #[error("frame {frame}: strain source: {source}")]
-    StrainSource {
-        /// Frame index.
-        frame: u64,
-        /// Why.
-        #[source]
-        source: PoseSpaceError,
-    },
-    /// The strain source gave strains the problem does not accept (count, not SPD).
-    #[error("frame {frame}: plastic strains: {source}")]
-    Strains {
-        /// Frame index.
-        frame: u64,
-        /// Why.
-        #[source]
-        source: ProblemError,
-    },
-    /// The quasistatic solve failed (unrecoverably; slow convergence is
-    /// only counted in the [`StepStats`]).
-    #[error("frame {frame}: solve: {source}")]
-    Solve {
-        /// Frame index.
-        frame: u64,
-        /// Why.
-        #[source]
-        source: SolverError,
-    },
-    /// The recording failed.
-    #[error("recording: {0}")]
-    Record(#[from] RecordError),
-}
-
-/// Wall-clock seconds of each stage of a step.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StepSeconds {
-    /// Pose source and skeleton (clamping, kinematics, rapier).
-    pub pose: f64,
-    /// Strain source and setting the problem's strains.
-    pub strains: f64,
-    /// Moving the attachment targets and re-seating the sheaths.
-    pub bones: f64,
-    /// The Newton solve, with its own split.
-    pub solve: SolveSeconds,
-    /// Building the frame (surfaces, normals, colours, centrelines).
-    pub frame: f64,
-    /// Handing the frame to the recorder (0 without one).
-    pub record: f64,
-    /// The whole step.
-    pub total: f64,
-}
-
-/// What one step did: counters, not errors (STYLE).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StepStats {
-    /// Frame index (0 for the first step).
-    pub frame: u64,
-    /// Clock time of the pose, s.
-    pub time: f64,
-    /// Time split.
-    pub seconds: StepSeconds,
-    /// Newton iterations.
-    pub newton_iterations: usize,
-    /// Final relative residual $\|g\|_\infty / f_{ref}$.
-    pub residual: f64,
-    /// Whether the solve reached the tolerance.
-    pub converged: bool,
-    /// Final total energy, J.
-    pub energy: f64,
-    /// Joint angles clamped to their limits.
-    pub clamped_joints: usize,
-    /// Tets whose interpolated strain was clamped by the strain source.
-    pub clamped_strains: usize,
-    /// Largest eigenvalue ratio of an interpolated strain (before clamping).
-    pub max_strain_ratio: f64,
-    /// Line searches that found no acceptable step.
-    pub line_search_stalls: usize,
-    /// Tets with $\det F \le 0$ after the solve.
-    pub inverted_tets: usize,
-    /// Numeric Cholesky factorizations of the solve (every attempt).
-    pub factorizations: usize,
-    /// PCG iterations of the solve ([`crate::solver::FactorReuse`]).
-    pub cg_iterations: usize,
-}
-
-/// The last step's output (read only).
-#[derive(Clone, Debug, Default)]
-pub struct RuntimeFrame {
-    frame: Frame,
-    pose: Pose,
-    clamp: ClampReport,
-    stats: StepStats,
-    report: NewtonReport,
-}
-
-impl RuntimeFrame {
-    /// Frame index.
-    pub fn index(&self) -> u64 {
-        self.frame.index
-    }
-
-    /// Clock time of the pose, s.
-    pub fn time(&self) -> f64 {
-        self.stats.time
-    }
-
-    /// The pose solved for (clamped to the joint limits), radians.
-    pub fn pose(&self) -> &Pose {
-        &self.pose
-    }
-
-    /// What the joint limits clamped.
-    pub fn clamp(&self) -> &ClampReport {
-        &self.clamp
-    }
-
-    /// (n_bones) world-from-bone transforms, in [`crate::skeleton::HandSkeleton::bones`] order.
-    pub fn bones(&self) -> &[Isometry3<f64>] {
-        &self.frame.bones
-    }
-
-    /// (n_organs) organ surfaces (positions, normals, strain colour scalar),
-    /// in [`Runtime::scene`]'s organ order (which names them and holds their triangles).
-    pub fn organs(&self) -> &[OrganFrame] {
-        &self.frame.organs
-    }
-
-    /// (n_tendons) material centreline of each tendon group, insertion first, m.
-    pub fn tendons(&self) -> &[Vec<[f32; 3]>] {
-        &self.frame.tendons
-    }
-
-    /// Step statistics.
-    pub fn stats(&self) -> &StepStats {
-        &self.stats
-    }
-
-    /// The Newton solve's full report.
-    pub fn report(&self) -> &NewtonReport {
-        &self.report
-    }
-
-    /// The frame as the recorder takes it.
-    pub fn as_record_frame(&self) -> &Frame {
-        &self.frame
-    }
-}
-
 /// Everything a step changes.
 #[derive(Debug)]
 struct SimState {
@@ -355,6 +101,18 @@ struct SimState {
     /// Frame index at which the clock was last restarted ([`Runtime::play`]):
     /// the next frame's time is `(frames - clock_start) / fps`, s.
     clock_start: u64,
+}
+
+/// Freezes `mask` in `body`'s problem and rebuilds the solver for it.
+fn freeze(
+    body: &mut HandBody,
+    solver: &mut NewtonSolver,
+    mask: Option<Vec<bool>>,
+    settings: NewtonSettings,
+) -> Result<(), RuntimeError> {
+    body.problem.set_frozen(mask).map_err(RuntimeError::Body)?;
+    *solver = NewtonSolver::new(&body.problem, settings).map_err(RuntimeError::Solver)?;
+    Ok(())
 }
 
 /// The embeddable hand simulation (module docs).
@@ -456,9 +214,7 @@ impl Runtime {
     /// only what the motion leaves at rest (see [`scene`]).
     pub fn freeze(&mut self, mask: Option<Vec<bool>>) -> Result<(), RuntimeError> {
         let SimState { body, solver, .. } = &mut self.state;
-        body.problem.set_frozen(mask).map_err(RuntimeError::Body)?;
-        *solver = NewtonSolver::new(&body.problem, self.settings.newton).map_err(RuntimeError::Solver)?;
-        Ok(())
+        freeze(body, solver, mask, self.settings.newton)
     }
 
     /// Freezes `mask` (as [`Runtime::freeze`]) once the next step is solved,
@@ -561,8 +317,7 @@ impl Runtime {
             .map_err(|source| RuntimeError::Solve { frame, source })?;
         if let Some(mask) = self.pending_freeze.take() {
             // a scene: from now on only the tissue the motion moves
-            body.problem.set_frozen(Some(mask)).map_err(RuntimeError::Body)?;
-            *solver = NewtonSolver::new(&body.problem, self.settings.newton).map_err(RuntimeError::Solver)?;
+            freeze(body, solver, Some(mask), self.settings.newton)?;
         }
         since = Instant::now();
 

@@ -5,6 +5,8 @@
 pub mod cholesky;
 pub mod frozen;
 pub mod newton;
+mod newton_report;
+mod newton_settings;
 pub mod ordering;
 pub mod pattern;
 pub mod problem;

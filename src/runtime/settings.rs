@@ -1,0 +1,152 @@
+//! The runtime's settings (solver, body, clock, recording) and its errors.
+
+use std::path::{Path, PathBuf};
+
+use crate::body::BodySettings;
+use crate::model::{AssetError, GenerateError};
+use crate::posespace::PoseSpaceError;
+use crate::record::{RecordError, RecorderSettings};
+use crate::solver::{NewtonSettings, ProblemError, SolverError};
+
+/// Files to record to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordingSettings {
+    /// rerun `.rrd` file (feature `rerun`). Default none.
+    pub rrd: Option<PathBuf>,
+    /// MCAP file (feature `mcap`). Default none.
+    pub mcap: Option<PathBuf>,
+    /// Recording name (rerun application id). Default `handsim_hand`.
+    pub name: String,
+    /// Writer-thread queue.
+    pub recorder: RecorderSettings,
+}
+
+impl Default for RecordingSettings {
+    fn default() -> Self {
+        Self {
+            rrd: None,
+            mcap: None,
+            name: "handsim_hand".into(),
+            recorder: RecorderSettings::default(),
+        }
+    }
+}
+
+impl RecordingSettings {
+    /// `<dir>/<stem>.rrd` and `<dir>/<stem>.mcap`, each only where its cargo
+    /// feature is on; the recording is named `handsim_<stem>`.
+    pub fn files(dir: &Path, stem: &str) -> Self {
+        Self {
+            rrd: cfg!(feature = "rerun").then(|| dir.join(format!("{stem}.rrd"))),
+            mcap: cfg!(feature = "mcap").then(|| dir.join(format!("{stem}.mcap"))),
+            name: format!("handsim_{stem}"),
+            recorder: RecorderSettings::default(),
+        }
+    }
+}
+
+/// Runtime settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RuntimeSettings {
+    /// How the organs attach to the bones and to each other. Default:
+    /// [`BodySettings::default`] without contact rounds
+    /// ([`BodySettings::contact_rounds`] = 0): the rounds cost 1.6× the
+    /// iterations and changed the held-out skin error by 3 µm.
+    pub body: BodySettings,
+    /// The quasistatic solve. Default: [`NewtonSettings::default`] with
+    /// tolerance 1e-3 ([`RuntimeSettings::TOLERANCE`], not the solver's 1e-6),
+    /// at most 100 iterations, and the factorization reused across steps and
+    /// frames ([`crate::solver::FactorReuse::ON`]). The runtime's fast
+    /// default, chosen from the speed-against-accuracy chart (README): at the
+    /// held-out poses every converging tolerance from 1e-6 to 1e-2 gives the
+    /// same skin error (the level of detail sets it), but at 1e-2 a tight
+    /// solve still moved the example-pose shapes by up to 0.38 mm
+    /// (`tests/runtime_examples.rs`), so the default stops a decade later.
+    pub newton: NewtonSettings,
+    /// Frames per second of the clock (a step advances it by 1/fps), > 0. Default 30.
+    pub fps: f64,
+    /// Record from the first step to these files. Default none.
+    pub record: Option<RecordingSettings>,
+}
+
+impl RuntimeSettings {
+    /// The runtime's default Newton tolerance, relative residual.
+    pub const TOLERANCE: f64 = 1e-3;
+}
+
+impl Default for RuntimeSettings {
+    fn default() -> Self {
+        Self {
+            body: BodySettings {
+                contact_rounds: 0,
+                ..Default::default()
+            },
+            newton: NewtonSettings {
+                tolerance: Self::TOLERANCE,
+                max_iterations: 100,
+                reuse: crate::solver::FactorReuse::ON,
+                ..Default::default()
+            },
+            fps: 30.0,
+            record: None,
+        }
+    }
+}
+
+/// Why the runtime could not be built or could not step.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    /// The model's asset folder is invalid.
+    #[error("loading the hand model: {0}")]
+    Model(#[from] AssetError),
+    /// The procedural model could not be generated.
+    #[error("generating the hand model: {0}")]
+    Generate(#[from] GenerateError),
+    /// The combined body could not be built.
+    #[error("building the body: {0}")]
+    Body(#[source] ProblemError),
+    /// The solver could not be built for the body.
+    #[error("building the solver: {0}")]
+    Solver(#[source] SolverError),
+    /// A setting is out of range.
+    #[error("invalid setting {name} = {value}: {requirement}")]
+    Settings {
+        /// The setting.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        requirement: &'static str,
+    },
+    /// The strain source failed.
+    #[error("frame {frame}: strain source: {source}")]
+    StrainSource {
+        /// Frame index.
+        frame: u64,
+        /// Why.
+        #[source]
+        source: PoseSpaceError,
+    },
+    /// The strain source gave strains the problem does not accept (count, not SPD).
+    #[error("frame {frame}: plastic strains: {source}")]
+    Strains {
+        /// Frame index.
+        frame: u64,
+        /// Why.
+        #[source]
+        source: ProblemError,
+    },
+    /// The quasistatic solve failed (unrecoverably; slow convergence is
+    /// only counted in the [`super::StepStats`]).
+    #[error("frame {frame}: solve: {source}")]
+    Solve {
+        /// Frame index.
+        frame: u64,
+        /// Why.
+        #[source]
+        source: SolverError,
+    },
+    /// The recording failed.
+    #[error("recording: {0}")]
+    Record(#[from] RecordError),
+}
