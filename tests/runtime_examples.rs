@@ -8,11 +8,20 @@
 //! a [`HandBody`] with the stored example strains, the bones at the example
 //! pose and the runtime's attachments (ties, sheath seats and contact planes
 //! as the runtime placed them), solved to a tight tolerance from the
-//! runtime's shape. The runtime's shape must already be that equilibrium
+//! runtime's shape with exact Newton steps from the second step on (as the
+//! runtime solves). The runtime's shape must already be that equilibrium
 //! within the runtime's tolerance, so the tight solve moves it by at most a
-//! few tens of micrometres (measured 2026-12-14 at the runtime's default
-//! tolerance 1e-3: at most 51 µm, at the `spread` pose, 4–37 µm elsewhere;
-//! at 1e-4 at most 13 µm; at 1e-2 up to 384 µm, which fails).
+//! few tens of micrometres. Measured 2026-12-14 with the runtime's default
+//! (tolerance 1e-3, exact Hessian from the second step): at most 54 µm, at
+//! the `thumb_opposition` pose. Every move above 10 µm (20–54 µm, at four
+//! poses) is at skin vertex 1577, a boundary vertex of the thumb with four
+//! tets on one edge, which moves along a soft mode (the energy changes by
+//! 1e-10 J); the other poses move at most 9 µm. A reference that
+//! projects the Hessian on its first step took a step along that mode at
+//! `key_pinch` (148 µm) that the exact step does not (0.00 µm). Before the
+//! runtime tried the exact Hessian early (exact below a residual of 1e-2) the
+//! runtime's shapes were 4–51 µm from the reference; at tolerance 1e-2 up
+//! to 384 µm, which fails.
 
 use handsim::body::HandBody;
 use handsim::fem::PlasticStrain;
@@ -37,6 +46,8 @@ fn a_sequence_through_the_example_poses_reproduces_their_equilibrium_shapes() {
         NewtonSettings {
             tolerance: 1e-8,
             max_iterations: 100,
+            exact_hessian_below: f64::INFINITY,
+            exact_hessian_retry: 1.0,
             ..Default::default()
         },
     )
@@ -82,10 +93,21 @@ fn a_sequence_through_the_example_poses_reproduces_their_equilibrium_shapes() {
             .clone_from(&runtime.body().problem.attachments);
         let mut x = runtime.positions().to_vec();
         let start = x.clone();
+        let start_energy = reference.problem.energy(&x);
         let report = solver.solve(&reference.problem, &mut x).expect("reference solve");
-        let moved = x.iter().zip(&start).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+        let (far, moved) = x
+            .iter()
+            .zip(&start)
+            .map(|(a, b)| (a - b).norm())
+            .enumerate()
+            .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+        let far_organ = reference
+            .organs
+            .iter()
+            .find(|o| o.vertices.contains(&far))
+            .map_or("?", |o| o.name.as_str());
         println!(
-            "{:16} runtime: {} iterations, converged {}, residual {:.1e}, clamped strains {}; reference: {} iterations, initial residual {:.1e}; moved {:.2} µm",
+            "{:16} runtime: {} iterations, converged {}, residual {:.1e}, clamped strains {}; reference: {} iterations, initial residual {:.1e}; moved {:.2} µm (vertex {far}, {far_organ}), energy change {:.1e} J",
             example.name,
             stats.newton_iterations,
             stats.converged,
@@ -93,7 +115,8 @@ fn a_sequence_through_the_example_poses_reproduces_their_equilibrium_shapes() {
             stats.clamped_strains,
             report.iterations,
             report.residual_history[0],
-            moved * 1e6
+            moved * 1e6,
+            report.energy - start_energy
         );
         let reproduced = stats.converged && report.converged && moved <= SHAPE_TOLERANCE && stats.clamped_strains == 0;
         if !reproduced {

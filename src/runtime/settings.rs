@@ -62,6 +62,15 @@ pub struct RuntimeSettings {
     /// same skin error (the level of detail sets it), but at 1e-2 a tight
     /// solve still moved the example-pose shapes by up to 0.38 mm
     /// (`tests/runtime_examples.rs`), so the default stops a decade later.
+    /// The exact (unprojected) Hessian is tried from the second step of
+    /// every solve on ([`NewtonSettings::exact_hessian_below`] infinite) and
+    /// again after every step that lowered the residual when it was found
+    /// indefinite ([`NewtonSettings::exact_hessian_retry`] 1), not only
+    /// below a relative residual of 1e-2: on the hand animation it is
+    /// definite from a residual of about 1 on, where projected Newton creeps
+    /// at a rate of about 0.3 per step; the first 40 frames took 175 Newton
+    /// iterations instead of 316, and 159 factorizations instead of 143
+    /// (`examples/runtime_exact.rs`).
     pub newton: NewtonSettings,
     /// Frames per second of the clock (a step advances it by 1/fps), > 0. Default 30.
     pub fps: f64,
@@ -85,6 +94,8 @@ impl Default for RuntimeSettings {
                 tolerance: Self::TOLERANCE,
                 max_iterations: 100,
                 reuse: crate::solver::FactorReuse::ON,
+                exact_hessian_below: f64::INFINITY,
+                exact_hessian_retry: 1.0,
                 ..Default::default()
             },
             fps: 30.0,

@@ -35,10 +35,13 @@ pub struct NewtonSettings {
     /// projected Hessian for the rest of the solve when its Cholesky fails, and
     /// for the next step when its step needs backtracking. The residual that
     /// decides is the one before the step just taken (one step of lag).
-    /// 0 disables. Default 1e-2.
+    /// 0 disables; infinity tries it from the second step of every solve
+    /// (and from the first when the previous solve ended on exact steps; the
+    /// runtime's default, [`crate::runtime::RuntimeSettings`]). Default 1e-2.
     pub exact_hessian_below: f64,
     /// After the exact Hessian was found indefinite at residual $r$, it is
-    /// tried again below $r$ times this (0: never again in this solve).
+    /// tried again below $r$ times this (0: never again in this solve; 1: at
+    /// the next step that lowered the residual, the runtime's default).
     /// Default 0.1: near folding tissue the exact Hessian is indefinite until
     /// close to the minimum, and the projected one converges only linearly
     /// there (tens of steps per frame of the level-0 fist).
