@@ -29,7 +29,8 @@
 //! relaxed,half_fist,...` (the 9 validation poses; without `--scans` they
 //! are simulated first, about 2.5 minutes). `--only a,b` runs only the
 //! named settings, `--poses` only some poses, `--out STEM` (default
-//! `docs/speed_vs_accuracy`).
+//! `docs/speed_vs_accuracy`); `--chart-from STEM.csv` only redraws the
+//! chart of an earlier run. The CSV quotes the setting names.
 
 use std::error::Error;
 use std::io::Write;
@@ -37,6 +38,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Parser;
+use plotters::coord::combinators::BindKeyPoints;
 use handsim::groundtruth::{
     GroundTruthField, GroundTruthSettings, OrganError, ScanFolder, ScanSettings, ScannedOrgan, organ_errors,
     runtime_surfaces, simulate_scan, skin_only, validation_poses,
@@ -70,6 +72,9 @@ struct Args {
     /// Output stem: STEM.csv, STEM.svg, STEM.png.
     #[arg(long, default_value = "docs/speed_vs_accuracy")]
     out: PathBuf,
+    /// Only redraw the chart from this CSV (one this example wrote); measures nothing.
+    #[arg(long)]
+    chart_from: Option<PathBuf>,
     /// TrueType font for the PNG's text.
     #[arg(long, default_value = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf")]
     font: PathBuf,
@@ -95,6 +100,8 @@ struct Setting {
 
 fn settings() -> Vec<Setting> {
     let base = RuntimeSettings::default();
+    // the solver's own rule for the exact Hessian (below a residual of 1e-2)
+    let solver = handsim::solver::NewtonSettings::default();
     let with = |f: &dyn Fn(&mut RuntimeSettings)| {
         let mut s = base.clone();
         f(&mut s);
@@ -111,18 +118,29 @@ fn settings() -> Vec<Setting> {
     vec![
         s("default", Shipped, Log, base.clone()),
         s(
-            "previous default: tol 1e-4, 2 rounds",
+            "previous default: tol 1e-4, 2 rounds, exact below 1e-2",
             Shipped,
             Log,
             with(&|r| {
                 r.newton.tolerance = 1e-4;
-                r.body.contact_rounds = 2
+                r.body.contact_rounds = 2;
+                r.newton.exact_hessian_below = solver.exact_hessian_below;
+                r.newton.exact_hessian_retry = solver.exact_hessian_retry;
+            }),
+        ),
+        s(
+            "exact below 1e-2",
+            Shipped,
+            Log,
+            with(&|r| {
+                r.newton.exact_hessian_below = solver.exact_hessian_below;
+                r.newton.exact_hessian_retry = solver.exact_hessian_retry;
             }),
         ),
         s("2 contact rounds", Shipped, Log, with(&|r| r.body.contact_rounds = 2)),
         s("tol 1e-6", Shipped, Log, with(&|r| r.newton.tolerance = 1e-6)),
         s("tol 1e-4", Shipped, Log, with(&|r| r.newton.tolerance = 1e-4)),
-        s("tol 1e-3", Shipped, Log, with(&|r| r.newton.tolerance = 1e-3)),
+        s("tol 1e-2", Shipped, Log, with(&|r| r.newton.tolerance = 1e-2)),
         s("cap 3 its", Shipped, Log, with(&|r| r.newton.max_iterations = 3)),
         s(
             "no factor reuse",
@@ -221,6 +239,7 @@ where
     let (e0, e1) = points.iter().fold((f64::INFINITY, 0f64), |(a, b), p| {
         (a.min(p.skin_mean), b.max(p.skin_mean))
     });
+    let (y_lo, y_hi) = (e0.min(0.5) * 0.8, e1.max(0.5) * 1.25);
     let mut c = ChartBuilder::on(&root)
         .caption(
             "level-0 hand at the 9 held-out poses: skin error against time per frame",
@@ -229,7 +248,14 @@ where
         .margin(20)
         .x_label_area_size(50)
         .y_label_area_size(70)
-        .build_cartesian_2d(decades(t0, t1).log_scale(), (e0.min(0.5) / 2.0..e1 * 2.0).log_scale())?;
+        .build_cartesian_2d(decades(t0, t1).log_scale(), {
+            // a log axis within one decade: label these errors, mm
+            let (lo, hi) = (y_lo, y_hi);
+            let keys = [0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0, 5.0];
+            (lo..hi)
+                .log_scale()
+                .with_key_points(keys.into_iter().filter(|k| (lo..hi).contains(k)).collect())
+        })?;
     c.configure_mesh()
         .x_labels(12)
         .y_labels(12)
@@ -259,7 +285,38 @@ where
     )?
     .label("setting")
     .legend(|(x, y)| Circle::new((x + 10, y), 5, BLUE.filled()));
-    c.draw_series(points.iter().map(|p| {
+    // names where they do not overprint (the README table lists every
+    // setting): the default first, then the front, then the rest, each only
+    // if its label's box (about 7 px per character on a 1000 × 700 chart, in
+    // decades of each log axis) misses the boxes of those already named
+    let (x_decades, y_decades) = ((t1 / t0).log10().ceil().max(1.0), (y_hi / y_lo).log10());
+    let boxed = |i: usize| {
+        let (x, y) = (points[i].median_ms.log10(), points[i].skin_mean.log10());
+        let w = points[i].name.chars().count() as f64 * 7.0 / 900.0 * x_decades;
+        let h = 16.0 / 580.0 * y_decades;
+        (x, x + w, y - 0.2 * h, y + h)
+    };
+    let mut priority: Vec<usize> = vec![0];
+    priority.extend(front.iter().copied());
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    order.sort_by(|&a, &b| points[a].median_ms.total_cmp(&points[b].median_ms));
+    priority.extend(order);
+    let mut named: Vec<usize> = Vec::new();
+    for i in priority {
+        let b = boxed(i);
+        if named.contains(&i) {
+            continue;
+        }
+        let clear = named.iter().all(|&j| {
+            let o = boxed(j);
+            b.1 < o.0 || o.1 < b.0 || b.3 < o.2 || o.3 < b.2
+        });
+        if clear {
+            named.push(i);
+        }
+    }
+    c.draw_series(named.iter().map(|&i| {
+        let p = &points[i];
         Text::new(
             p.name.clone(),
             (p.median_ms * 1.04, p.skin_mean * 1.015),
@@ -275,8 +332,58 @@ where
     Ok(())
 }
 
+/// The settings' figures from a CSV this example wrote.
+fn read_csv(path: &std::path::Path) -> Result<Vec<Measured>, Box<dyn Error>> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    text.lines()
+        .skip(1)
+        .enumerate()
+        .map(|(i, line)| {
+            let bad = |what: &str| format!("{} line {}: {what}", path.display(), i + 2);
+            // the name may hold commas: the eight figures are the last fields
+            let fields: Vec<&str> = line.rsplitn(9, ',').collect();
+            if fields.len() != 9 {
+                return Err(bad("expected 9 fields").into());
+            }
+            let f = |k: usize| fields[k].trim().parse::<f64>().map_err(|_| bad("not a number"));
+            Ok(Measured {
+                name: fields[8].trim_matches('"').replace("\"\"", "\""),
+                median_ms: f(7)?,
+                skin_mean: f(6)?,
+                skin_max: f(5)?,
+                muscle_mean: f(4)?,
+                iterations: f(3)? as usize,
+                not_converged: f(2)? as usize,
+                inverted: f(1)? as usize,
+            })
+        })
+        .collect()
+}
+
+/// Writes `STEM.svg` and `STEM.png` (or says why not).
+fn draw_charts(args: &Args, measured: &[Measured]) -> Result<(), Box<dyn Error>> {
+    // plotters measures text with this font for both backends
+    let (svg, png) = (args.out.with_extension("svg"), args.out.with_extension("png"));
+    match std::fs::read(&args.font) {
+        Ok(bytes) => {
+            // plotters keeps the font for the process
+            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+            plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+                .map_err(|_| format!("{}: not a TrueType font", args.font.display()))?;
+            chart(SVGBackend::new(&svg, (1000, 700)).into_drawing_area(), measured)?;
+            chart(BitMapBackend::new(&png, (1000, 700)).into_drawing_area(), measured)?;
+            println!("wrote {}, {}", svg.display(), png.display());
+        }
+        Err(e) => println!("no chart: font {}: {e} (pass --font)", args.font.display()),
+    }
+    Ok(())
+}
+
 fn main() -> Result<(), Box<dyn Error>> {
     let args = Args::parse();
+    if let Some(csv) = &args.chart_from {
+        return draw_charts(&args, &read_csv(csv)?);
+    }
     let start = Instant::now();
     let shipped = HandModel::load(&args.model)?;
     let poses: Vec<NamedPose> = validation_poses()
@@ -398,8 +505,8 @@ fn main() -> Result<(), Box<dyn Error>> {
     for (i, m) in measured.iter().enumerate() {
         writeln!(
             f,
-            "{},{:.1},{:.4},{:.4},{:.4},{},{},{},{}",
-            m.name,
+            "\"{}\",{:.1},{:.4},{:.4},{:.4},{},{},{},{}",
+            m.name.replace('"', "\"\""),
             m.median_ms,
             m.skin_mean,
             m.skin_max,
@@ -411,24 +518,8 @@ fn main() -> Result<(), Box<dyn Error>> {
         )?;
     }
     f.flush()?;
-    // plotters measures text with this font for both backends
-    let (svg, png) = (args.out.with_extension("svg"), args.out.with_extension("png"));
-    match std::fs::read(&args.font) {
-        Ok(bytes) => {
-            // plotters keeps the font for the process
-            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-            plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-                .map_err(|_| format!("{}: not a TrueType font", args.font.display()))?;
-            chart(SVGBackend::new(&svg, (1000, 700)).into_drawing_area(), &measured)?;
-            chart(BitMapBackend::new(&png, (1000, 700)).into_drawing_area(), &measured)?;
-            println!("wrote {}, {}, {}", csv.display(), svg.display(), png.display());
-        }
-        Err(e) => println!(
-            "wrote {}; no chart: font {}: {e} (pass --font)",
-            csv.display(),
-            args.font.display()
-        ),
-    }
+    println!("wrote {}", csv.display());
+    draw_charts(&args, &measured)?;
     println!(
         "Pareto front: {}; total {:.0} s",
         front
