@@ -9,7 +9,7 @@
 //! each; prints per setting the median step time over all its runs, the
 //! Newton iterations, factorizations, PCG steps, exact steps and rejections
 //! per run (the same every run: the runtime is deterministic), frames not
-//! converged, and the largest vertex distance between the two settings'
+//! converged, the most inverted tets in a frame, and the largest vertex distance between the two settings'
 //! frames.
 
 use handsim::model::HandModel;
@@ -21,6 +21,7 @@ struct Run {
     seconds: Vec<f64>,
     positions: Vec<Vec<Vector3<f64>>>,
     counts: [usize; 6],
+    max_inverted: usize,
 }
 
 fn play(model: &HandModel, settings: &RuntimeSettings, frames: usize) -> Result<Run, Box<dyn std::error::Error>> {
@@ -30,6 +31,7 @@ fn play(model: &HandModel, settings: &RuntimeSettings, frames: usize) -> Result<
         seconds: Vec::new(),
         positions: Vec::new(),
         counts: [0; 6],
+        max_inverted: 0,
     };
     for _ in 0..frames {
         let frame = runtime.step()?;
@@ -45,6 +47,7 @@ fn play(model: &HandModel, settings: &RuntimeSettings, frames: usize) -> Result<
         ]) {
             *c += v;
         }
+        run.max_inverted = run.max_inverted.max(r.inverted_tets);
         run.positions.push(runtime.positions().to_vec());
     }
     Ok(run)
@@ -85,13 +88,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!("level-0 hand (assets/hand), first {frames} frames of the demo motion, {repeats} alternating runs each");
     println!(
-        "| setting | median step ms | Newton iterations | factorizations | PCG steps | exact steps | exact rejected | not converged |"
+        "| setting | median step ms | Newton iterations | factorizations | PCG steps | exact steps | exact rejected | not converged | inverted tets (max) |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for (i, (name, _)) in settings.iter().enumerate() {
         let c = last[i].as_ref().map_or([0; 6], |r| r.counts);
+        let inverted = last[i].as_ref().map_or(0, |r| r.max_inverted);
         println!(
-            "| {name} | {:.1} | {} | {} | {} | {} | {} | {} |",
+            "| {name} | {:.1} | {} | {} | {} | {} | {} | {} | {inverted} |",
             1e3 * median(&mut seconds[i]),
             c[0],
             c[1],

@@ -38,7 +38,6 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Parser;
-use plotters::coord::combinators::BindKeyPoints;
 use handsim::groundtruth::{
     GroundTruthField, GroundTruthSettings, OrganError, ScanFolder, ScanSettings, ScannedOrgan, organ_errors,
     runtime_surfaces, simulate_scan, skin_only, validation_poses,
@@ -49,6 +48,7 @@ use handsim::procedural::organs::OrganKind;
 use handsim::runtime::RuntimeSettings;
 use handsim::skeleton::NamedPose;
 use handsim::solver::FactorReuse;
+use plotters::coord::combinators::BindKeyPoints;
 use plotters::prelude::*;
 
 #[derive(Parser)]
@@ -251,7 +251,9 @@ where
         .build_cartesian_2d(decades(t0, t1).log_scale(), {
             // a log axis within one decade: label these errors, mm
             let (lo, hi) = (y_lo, y_hi);
-            let keys = [0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0, 5.0];
+            let keys = [
+                0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0, 5.0,
+            ];
             (lo..hi)
                 .log_scale()
                 .with_key_points(keys.into_iter().filter(|k| (lo..hi).contains(k)).collect())
