@@ -4,13 +4,19 @@
 //! far each tolerance's final shape is from the tightest one's (the accuracy
 //! a looser tolerance costs).
 //!
-//! Run: `cargo bench --bench hand_pose [-- FRAMES [TOLERANCES...]]`, e.g.
-//! `cargo bench --bench hand_pose -- 30 1e-8 1e-6 1e-4 1e-3`.
+//! Run: `cargo bench --bench hand_pose [-- FRAMES [TOLERANCES...] [--runtime]]`,
+//! e.g. `cargo bench --bench hand_pose -- 30 1e-8 1e-6 1e-4 1e-3`. By
+//! default the solver's and the body's own defaults (no factor reuse, two
+//! contact rounds, the exact Hessian below a residual of 1e-2); with
+//! `--runtime` the runtime's ([`RuntimeSettings::default`]: factor reuse,
+//! no contact rounds, the exact Hessian from the second step) at each
+//! tolerance.
 
 use std::time::Instant;
 
 use handsim::body::{BodySettings, HandBody};
 use handsim::model::HandModel;
+use handsim::runtime::RuntimeSettings;
 use handsim::skeleton::{Pose, Skeleton};
 use handsim::solver::{NewtonSettings, NewtonSolver};
 use nalgebra::Vector3;
@@ -30,14 +36,20 @@ fn median(v: &[f64]) -> f64 {
     s[s.len() / 2]
 }
 
-fn run(model: &HandModel, frames: usize, tolerance: f64) -> Run {
-    let mut body = HandBody::new(model, &BodySettings::default()).expect("body");
-    let mut skeleton = Skeleton::new(model.skeleton.clone());
-    let settings = NewtonSettings {
-        tolerance,
-        max_iterations: 100,
-        ..Default::default()
+fn run(model: &HandModel, frames: usize, tolerance: f64, runtime: bool) -> Run {
+    let (body_settings, settings) = if runtime {
+        let r = RuntimeSettings::default();
+        (r.body, NewtonSettings { tolerance, ..r.newton })
+    } else {
+        let s = NewtonSettings {
+            tolerance,
+            max_iterations: 100,
+            ..Default::default()
+        };
+        (BodySettings::default(), s)
     };
+    let mut body = HandBody::new(model, &body_settings).expect("body");
+    let mut skeleton = Skeleton::new(model.skeleton.clone());
     let mut solver = NewtonSolver::new(&body.problem, settings).expect("solver");
     let mut x = body.problem.mesh.vertices.clone();
     let mut out = Run {
@@ -64,6 +76,7 @@ fn run(model: &HandModel, frames: usize, tolerance: f64) -> Run {
 }
 
 fn main() {
+    let runtime = std::env::args().any(|a| a == "--runtime");
     let args: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
     let frames: usize = args.first().and_then(|s| s.parse().ok()).unwrap_or(30);
     let mut tolerances: Vec<f64> = args.iter().skip(1).filter_map(|s| s.parse().ok()).collect();
@@ -72,11 +85,16 @@ fn main() {
     }
     let model = HandModel::generate(0).expect("level 0");
     println!(
-        "level-0 hand, {} tets, rest -> fist in {frames} frames, {} threads",
+        "level-0 hand, {} tets, rest -> fist in {frames} frames, {} threads, {} settings",
         model.n_tets(),
-        rayon::current_num_threads()
+        rayon::current_num_threads(),
+        if runtime {
+            "the runtime's"
+        } else {
+            "the solver's and the body's default"
+        }
     );
-    let runs: Vec<Run> = tolerances.iter().map(|&t| run(&model, frames, t)).collect();
+    let runs: Vec<Run> = tolerances.iter().map(|&t| run(&model, frames, t, runtime)).collect();
     let reference = runs
         .iter()
         .min_by(|a, b| a.tolerance.total_cmp(&b.tolerance))
