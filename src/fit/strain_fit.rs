@@ -241,16 +241,11 @@ pub fn fit_strains_to_all(
                 let m = dot(&grad, &smoothness.apply_metric(&grad));
                 settings.damping * (a / m.max(f64::MIN_POSITIVE)).max(f64::MIN_POSITIVE)
             });
-            let rhs: Vec<f64> = grad.iter().map(|g| -g).collect();
-            let (step, cg_iterations, model_curvature) = conjugate_gradients(
-                |v| {
-                    let mut out = gauss_newton(v);
-                    for (o, m) in out.iter_mut().zip(smoothness.apply_metric(v)) {
-                        *o += damping * m;
-                    }
-                    out
-                },
-                &rhs,
+            let (step, cg_iterations, model_curvature) = damped_step(
+                &mut gauss_newton,
+                &smoothness,
+                damping,
+                &grad,
                 settings.cg_iterations,
                 settings.cg_tolerance,
             );
@@ -379,6 +374,32 @@ fn clamp_all(theta: &mut [f64], lo: f64, hi: f64, clamped: &mut [bool]) {
 /// Conjugate gradients for the SPD operator `apply` from zero: returns the
 /// solution, the iterations and $x^T A x$. Also the inner solve of the
 /// seed's Eq. 5 fit ([`crate::scenes::marker_fit`]).
+/// The damped Gauss–Newton step $(J^T J + \mu M)\,d = -g$, with $M$ the
+/// smoothness metric, by [`conjugate_gradients`]: `(step, CG iterations,
+/// model curvature)`.
+pub(crate) fn damped_step(
+    mut gauss_newton: impl FnMut(&[f64]) -> Vec<f64>,
+    smoothness: &Smoothness,
+    damping: f64,
+    grad: &[f64],
+    max_iterations: usize,
+    tolerance: f64,
+) -> (Vec<f64>, usize, f64) {
+    let rhs: Vec<f64> = grad.iter().map(|g| -g).collect();
+    conjugate_gradients(
+        |v| {
+            let mut out = gauss_newton(v);
+            for (o, m) in out.iter_mut().zip(smoothness.apply_metric(v)) {
+                *o += damping * m;
+            }
+            out
+        },
+        &rhs,
+        max_iterations,
+        tolerance,
+    )
+}
+
 pub(crate) fn conjugate_gradients(
     mut apply: impl FnMut(&[f64]) -> Vec<f64>,
     b: &[f64],

@@ -38,7 +38,7 @@ use nalgebra::Vector3;
 use crate::fem::PlasticStrain;
 use crate::fit::contraction_objective::dot;
 use crate::fit::log_strain::{log_parameters, log_strain, strains_from_log};
-use crate::fit::strain_fit::conjugate_gradients;
+use crate::fit::strain_fit::damped_step;
 use crate::fit::{EquilibriumSensitivity, Smoothness, StrainFitError};
 use crate::solver::{NewtonSettings, NewtonSolver, QuasistaticProblem};
 
@@ -193,16 +193,11 @@ pub fn fit_to_markers(
             let a = dot(&grad, &gauss_newton(&grad));
             1e-3 * a / dot(&grad, &smoothness.apply_metric(&grad)).max(f64::MIN_POSITIVE)
         });
-        let rhs: Vec<f64> = grad.iter().map(|g| -g).collect();
-        let (step, _, _) = conjugate_gradients(
-            |v| {
-                let mut out = gauss_newton(v);
-                for (o, m) in out.iter_mut().zip(smoothness.apply_metric(v)) {
-                    *o += damping * m;
-                }
-                out
-            },
-            &rhs,
+        let (step, _, _) = damped_step(
+            &mut gauss_newton,
+            &smoothness,
+            damping,
+            &grad,
             settings.cg_iterations,
             settings.cg_tolerance,
         );
