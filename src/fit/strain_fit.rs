@@ -371,12 +371,10 @@ fn clamp_all(theta: &mut [f64], lo: f64, hi: f64, clamped: &mut [bool]) {
     }
 }
 
-/// Conjugate gradients for the SPD operator `apply` from zero: returns the
-/// solution, the iterations and $x^T A x$. Also the inner solve of the
-/// seed's Eq. 5 fit ([`crate::scenes::marker_fit`]).
 /// The damped Gauss–Newton step $(J^T J + \mu M)\,d = -g$, with $M$ the
 /// smoothness metric, by [`conjugate_gradients`]: `(step, CG iterations,
-/// model curvature)`.
+/// model curvature)`. Also the step of the seed's Eq. 5 fit
+/// ([`crate::scenes::marker_fit`]).
 pub(crate) fn damped_step(
     mut gauss_newton: impl FnMut(&[f64]) -> Vec<f64>,
     smoothness: &Smoothness,
@@ -400,6 +398,8 @@ pub(crate) fn damped_step(
     )
 }
 
+/// Conjugate gradients for the SPD operator `apply` from zero: returns the
+/// solution, the iterations and $x^T A x$.
 pub(crate) fn conjugate_gradients(
     mut apply: impl FnMut(&[f64]) -> Vec<f64>,
     b: &[f64],
