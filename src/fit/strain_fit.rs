@@ -400,7 +400,7 @@ pub(crate) fn damped_step(
 
 /// Conjugate gradients for the SPD operator `apply` from zero: returns the
 /// solution, the iterations and $x^T A x$.
-pub(crate) fn conjugate_gradients(
+fn conjugate_gradients(
     mut apply: impl FnMut(&[f64]) -> Vec<f64>,
     b: &[f64],
     max_iterations: usize,
