@@ -70,7 +70,7 @@ pub(super) fn place(
     x: &[Vector3<f64>],
 ) -> usize {
     if contacts.is_empty() || transforms.is_empty() {
-        // contact off (the default): no bone SDFs to build on the per-frame path
+        // contact off (`BodySettings::contact` 0): no bone SDFs to build on the per-frame path
         return 0;
     }
     let bones: Vec<_> = skeleton

@@ -30,7 +30,7 @@
 
 pub mod carry;
 pub mod checks;
-mod contact;
+pub mod contact;
 pub mod coupling;
 pub mod sheath;
 
