@@ -260,11 +260,7 @@ pub fn fit_strains_to_all(
             let curvature = model_curvature - damping * dot(&step, &smoothness.apply_metric(&step));
             // trust region: no tet's log-strain moves by more than max_step (Frobenius);
             // then a line search on the true objective, equilibria warm-started
-            let largest = step
-                .chunks_exact(6)
-                .map(|d| log_strain(d).frobenius_squared().sqrt())
-                .fold(0.0, f64::max);
-            let mut alpha = (settings.max_step / largest.max(f64::MIN_POSITIVE)).min(1.0);
+            let mut alpha = trust_step(&step, settings.max_step);
             let full = alpha;
             let mut accepted = None;
             for _ in 0..=settings.max_backtracks {
@@ -360,8 +356,18 @@ fn check_count(what: &'static str, expected: usize, got: usize) -> Result<(), St
     }
 }
 
+/// The largest step length along `step` (per-tet log-strain parameters)
+/// that moves no tet's log-strain by more than `max_step` (Frobenius), at most 1.
+pub(crate) fn trust_step(step: &[f64], max_step: f64) -> f64 {
+    let largest = step
+        .chunks_exact(6)
+        .map(|d| log_strain(d).frobenius_squared().sqrt())
+        .fold(0.0, f64::max);
+    (max_step / largest.max(f64::MIN_POSITIVE)).min(1.0)
+}
+
 /// Clamps every tet's log-strain eigenvalues into `[lo, hi]`, marking the clamped ones.
-fn clamp_all(theta: &mut [f64], lo: f64, hi: f64, clamped: &mut [bool]) {
+pub(crate) fn clamp_all(theta: &mut [f64], lo: f64, hi: f64, clamped: &mut [bool]) {
     for (six, c) in theta.chunks_exact_mut(6).zip(clamped.iter_mut()) {
         let mut l = log_strain(six);
         if l.clamp(lo, hi) {

@@ -37,8 +37,8 @@ use nalgebra::Vector3;
 
 use crate::fem::PlasticStrain;
 use crate::fit::contraction_objective::dot;
-use crate::fit::log_strain::{log_parameters, log_strain, strains_from_log};
-use crate::fit::strain_fit::damped_step;
+use crate::fit::log_strain::{log_parameters, strains_from_log};
+use crate::fit::strain_fit::{clamp_all, damped_step, trust_step};
 use crate::fit::{EquilibriumSensitivity, Smoothness, StrainFitError};
 use crate::solver::{NewtonSettings, NewtonSolver, QuasistaticProblem};
 
@@ -206,21 +206,13 @@ pub fn fit_to_markers(
             converged = true;
             break;
         }
-        let largest = step
-            .chunks_exact(6)
-            .map(|d| log_strain(d).frobenius_squared().sqrt())
-            .fold(0.0, f64::max);
-        let mut a = (settings.max_step / largest.max(f64::MIN_POSITIVE)).min(1.0);
+        let mut a = trust_step(&step, settings.max_step);
         let full = a;
         let mut accepted = None;
         for _ in 0..=settings.max_backtracks {
             let mut trial: Vec<f64> = theta.iter().zip(&step).map(|(t, d)| t + a * d).collect();
-            for six in trial.chunks_exact_mut(6) {
-                let mut l = log_strain(six);
-                if l.clamp(lo, hi) {
-                    six.copy_from_slice(&l.0);
-                }
-            }
+            let mut clamped = vec![false; trial.len() / 6];
+            clamp_all(&mut trial, lo, hi, &mut clamped);
             problem.set_strains(&strains_from_log(&trial))?;
             let mut xt = x.clone();
             let jt = match solver.solve(problem, &mut xt) {
