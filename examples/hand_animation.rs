@@ -73,6 +73,9 @@ struct Args {
     /// PCG iterations before refactorizing (default: the solver's).
     #[arg(long)]
     reuse_cg: Option<usize>,
+    /// Threads of the numeric Cholesky factorization (default: the solver's, 1).
+    #[arg(long)]
+    factorization_threads: Option<usize>,
     /// Print every frame's statistics.
     #[arg(long)]
     per_frame: bool,
@@ -116,6 +119,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(n) = args.reuse_cg {
         settings.newton.reuse.max_iterations = n;
+    }
+    if let Some(n) = args.factorization_threads {
+        settings.newton.factorization_threads = n;
     }
     if let Some(r) = args.contact_rounds {
         settings.body.contact_rounds = r;

@@ -28,6 +28,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(c) = std::env::var("HANDSIM_REFRESH").ok().and_then(|v| v.parse().ok()) {
         body_settings.refresh_steps = c;
     }
+    // HANDSIM_CONTACT_DEPTH=<m> overrides BodySettings::contact_depth
+    if let Some(c) = std::env::var("HANDSIM_CONTACT_DEPTH").ok().and_then(|v| v.parse().ok()) {
+        body_settings.contact_depth = c;
+    }
     // HANDSIM_HISTORY=1 prints every frame's residual history
     let history = std::env::var("HANDSIM_HISTORY").is_ok_and(|v| v == "1");
     let mut body = HandBody::new(&model, &body_settings)?;

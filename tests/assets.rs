@@ -194,7 +194,7 @@ fn each_corruption_gives_its_typed_error() {
     );
     // a bad material
     let e = corrupted("material", |d| {
-        edit_manifest(d, "\"poisson\": 0.45", "\"poisson\": 0.7")
+        edit_manifest(d, "\"poisson\": 0.48", "\"poisson\": 0.7")
     });
     assert!(
         matches!(&e, AssetError::Invalid { item, .. } if item.contains("material")),

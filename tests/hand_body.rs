@@ -116,37 +116,32 @@ fn pose_and_check(target: &Pose, frames: usize) {
     }
 }
 
-// The three acceptance checks of the posed hand. The extension passes; the
-// fist and the opposition do not yet (issue 3 stays open): run them with
-// `cargo test --release --test hand_body -- --ignored`. Measured at level 0
-// (2026-12-14; warm start carried with the bones, damped exact Newton after
-// a stall, contact for every tissue re-placed after convergence; `cargo run
-// --release --example pose_hand -- 30 0 fist`): every frame of the fist
-// converges (4-18 iterations up to frame 19, 15-71 after), but 3 skin tets
-// end inverted on the palmar side of the index and middle phalanges (fat
-// crushed between the flexor tendon and the bone) and the skin sits up to
-// 1.01 mm inside the phalanges (74 vertices deeper than 0.5 mm); tendons
-// are at most 0.52 mm inside a bone and 0.48 mm off their sheaths. The
-// opposition (`-- 10 0 opposition`) converges every frame in 12-65
-// iterations but ends with 16 inverted skin tets and 1 in the first dorsal
-// interosseous; the thumb metacarpal pushes the index flexor tendon 3 mm off
-// its sheath (it is 0.9 mm inside the bone, 4 mm without tendon contact).
+// The three acceptance checks of the posed hand, measured at level 0
+// (2026-12-14, session 8; `cargo run --release --example pose_hand -- 30 0
+// fist`, `-- 10 0 extension`, `-- 10 0 opposition`). The fist converges every
+// frame (9-72 iterations with the solver's defaults, about twice what the
+// softer fat took), no tet inverts, the skin is at most 0.73 mm inside a phalanx and the
+// palmar tendons 0.52 mm, sheaths within 0.48 mm. It passes since the fat is
+// nearly incompressible (nu 0.48; with 0.45, 3 fat tets at the PIP creases
+// inverted) and the contact plane lies 0.25 mm under the bone surface (0.5 mm
+// left skin 1.5 mm inside). The opposition converges every frame (13-37
+// iterations), no tet inverts, the thenar is at most 0.77 mm inside a bone; it
+// passes since positive CMC abduction carries the thumb metacarpal palmarly
+// (before, it turned it into the index metacarpal and 17 tets inverted) and
+// thenar origin vertices on the thumb metacarpal's surface are tied to it, not
+// to the carpus (one of them ended 1.4 mm inside the metacarpal).
 
 #[test]
-#[ignore = "known failure: 3 inverted skin tets at the end of the fist, skin 1.01 mm in bone (issue 3)"]
 fn full_fist_reaches_equilibrium_without_inverted_tets_or_tissue_in_bone() {
     pose_and_check(&Pose::fist(), 30);
 }
 
 #[test]
 fn full_extension_reaches_equilibrium_without_inverted_tets_or_tissue_in_bone() {
-    // measured: every frame converges, no inverted tets, skin at most 0.71 mm
-    // inside the thumb metacarpal, sheaths within 0.15 mm
     pose_and_check(&Pose::extension(), 10);
 }
 
 #[test]
-#[ignore = "known failure: 17 inverted tets, the index flexor tendon pushed 3 mm off its sheath by the thumb (issue 3)"]
 fn thumb_opposition_reaches_equilibrium_without_inverted_tets_or_tissue_in_bone() {
     pose_and_check(&Pose::thumb_opposition(), 10);
 }

@@ -178,6 +178,28 @@ fn proportions_and_directions_are_anatomical() {
         "{} vs {thumb}",
         tip(Digit::Thumb, &o)
     );
+    // palmar abduction of the thumb CMC carries the metacarpal head palmarly,
+    // away from the index metacarpal's head; adduction toward it
+    let head = |d: Digit, x: &[Isometry3<f64>]| {
+        let b = sk.find(Some(d), Segment::Metacarpal).unwrap();
+        x[b.id.0 as usize] * Point3::new(0.0, b.length, 0.0)
+    };
+    let gap = |x: &[Isometry3<f64>]| (head(Digit::Thumb, x) - head(Digit::Index, x)).norm();
+    let cmc = |a: f64| {
+        let mut p = Pose::default();
+        p.set(Dof::ThumbCmcAbduction, a);
+        sk.forward_kinematics(&p)
+    };
+    let (abducted, adducted) = (cmc(0.3), cmc(-0.3));
+    assert!(head(Digit::Thumb, &abducted).z > head(Digit::Thumb, &neutral).z + 0.005);
+    assert!(gap(&abducted) > gap(&neutral) + 0.005 && gap(&adducted) < gap(&neutral) - 0.005);
+    // and opposition keeps it clear of the index metacarpal (the first web space)
+    assert!(
+        gap(&o) > gap(&neutral),
+        "{} vs {} mm",
+        gap(&o) * 1e3,
+        gap(&neutral) * 1e3
+    );
 }
 
 #[test]

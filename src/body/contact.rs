@@ -10,8 +10,12 @@
 //! flexor tendon (0.9 mm with contact). A vertex within
 //! [`super::BodySettings::contact_margin`] of a posed bone (its bone SDF $d$,
 //! the bones including the articular balls of [`bone_sdf`]) gets the bone's
-//! tangent plane [`super::BodySettings::contact_depth`] $\delta$ below the
-//! closest surface point, $t = x - (d + \delta)\,\nabla d$, $n = \nabla d$, and
+//! tangent plane $\delta_v$ below the closest surface point,
+//! $t = x - (d + \delta_v)\,\nabla d$, $n = \nabla d$, with
+//! $\delta_v = \max(\delta, d^{rest}_v)$: [`super::BodySettings::contact_depth`]
+//! $\delta$, or deeper for a vertex that lies $d^{rest}_v$ inside the bones
+//! at rest (the organ meshes and the bone capsules approximate the same
+//! surfaces differently), so that the rest shape is an equilibrium; and
 //! the stiffness $k = c\,\mu\,\bar h$ of its organ; the spring pushes it out
 //! of the half-space behind that plane and leaves it free in front. Other
 //! vertices' contact springs are switched off (stiffness 0). The planes are
@@ -47,6 +51,10 @@ pub(super) struct ContactSpring {
     pub vertex: usize,
     /// Stiffness when in contact, N/m.
     pub stiffness: f64,
+    /// How deep the vertex lies inside the bones at rest (0 when outside), m:
+    /// its plane lies at least this deep, so that the rest shape is free of
+    /// contact forces.
+    pub rest_depth: f64,
 }
 
 fn gradient(sdf: &dyn Sdf, p: &Vector3<f64>) -> Vector3<f64> {
@@ -92,7 +100,7 @@ pub(super) fn place(
             let n = gradient(bones[bone].as_ref(), &p);
             if let Some(n) = n.try_normalize(1e-12) {
                 att.normal = Some(n);
-                att.target = p - n * (d + settings.contact_depth);
+                att.target = p - n * (d + settings.contact_depth.max(c.rest_depth));
                 att.stiffness = c.stiffness;
                 near += 1;
                 continue;

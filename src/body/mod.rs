@@ -42,7 +42,7 @@ use sheath::{SheathPath, point_segment_distance};
 
 use crate::fem::{Attachment, Tet4Mesh};
 use crate::model::HandModel;
-use crate::procedural::organs::{OrganKind, bone_sdf};
+use crate::procedural::organs::{OrganKind, bone_sdf, region_tie_bone};
 use crate::skeleton::{BoneId, HandSkeleton, Pose};
 use crate::solver::{NewtonReport, NewtonSolver, ProblemError, QuasistaticProblem, SolverError};
 
@@ -70,7 +70,13 @@ pub struct BodySettings {
     pub contact_margin: f64,
     /// The contact plane lies this far below the bone surface, m (the organ
     /// meshes and the bone capsules approximate the same surfaces differently,
-    /// by up to about half a millimetre at rest). Default 0.5e-3.
+    /// by up to about half a millimetre at rest; a vertex that lies deeper at
+    /// rest gets its plane at its rest depth, see [`contact`]). Default
+    /// 0.25e-3: the deepest
+    /// skin vertex of the level-0 fist (30 frames, fat ν = 0.48) ends 1.48 mm
+    /// inside a phalanx at 0.5e-3, 1.38 mm at 0 and 0.73 mm at 0.25e-3 (one
+    /// vertex in the fold, so not monotonic; `HANDSIM_CONTACT_DEPTH` of
+    /// `examples/pose_hand.rs`).
     pub contact_depth: f64,
     /// [`HandBody::solve`] re-seats the sheaths and re-places the contact planes
     /// after each of the first this many Newton steps, then keeps them for the
@@ -108,7 +114,7 @@ impl Default for BodySettings {
             coupling: 5.0,
             contact: 50.0,
             contact_margin: 1e-3,
-            contact_depth: 0.5e-3,
+            contact_depth: 0.25e-3,
             refresh_steps: 1,
             carry: true,
             contact_rounds: 2,
@@ -242,10 +248,7 @@ impl HandBody {
             tet_material.extend(std::iter::repeat_n(oi as u16, organ.mesh.n_tets()));
             let k = |c: f64| c * organ.material.lame.mu * mean_edge(&organ.mesh);
             let in_region = |p: &Vector3<f64>, regions: &[crate::procedural::organs::BoneRegion]| {
-                regions
-                    .iter()
-                    .find(|r| (p - r.centre).norm() <= r.radius)
-                    .map(|r| r.bone)
+                region_tie_bone(regions, p, &bone_sdfs, settings.on_bone)
             };
             for (i, p) in organ.mesh.vertices.iter().enumerate() {
                 let v = v0 + i;
@@ -364,11 +367,14 @@ impl HandBody {
         for (organ, slice) in model.organs.iter().zip(&organs).filter(|_| with_contact) {
             let k = settings.contact * organ.material.lame.mu * mean_edge(&organ.mesh);
             for v in slice.vertices.clone().filter(|v| !tied.contains(v)) {
-                let att = Attachment::vertex(&problem.mesh, v, 0.0, problem.mesh.vertices[v])?.contact(Vector3::z());
+                let p = problem.mesh.vertices[v];
+                let att = Attachment::vertex(&problem.mesh, v, 0.0, p)?.contact(Vector3::z());
+                let rest_sdf = bone_sdfs.iter().map(|s| s.distance(&p)).fold(f64::INFINITY, f64::min);
                 contacts.push(contact::ContactSpring {
                     attachment: problem.attachments.len(),
                     vertex: v,
                     stiffness: k,
+                    rest_depth: (-rest_sdf).max(0.0),
                 });
                 problem.attachments.attachments.push(att);
             }

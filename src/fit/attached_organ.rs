@@ -15,7 +15,9 @@
 //! by the cap of the mesh nearest to it ([`EmptyRegion::Nearest`], the rule of
 //! the ground truth's fiber fields), or left free ([`EmptyRegion::Fail`]: the
 //! organ then hangs from its other region, as in the hand body, where the
-//! envelope holds that end).
+//! envelope holds that end). A region vertex that lies on another bone's
+//! surface is tied to that bone, as in the hand body
+//! ([`crate::procedural::organs::region_tie_bone`]).
 //!
 //! [`AttachedOrgan::solve_to_pose`] goes from the neutral pose to a pose $q$
 //! in load steps $q_f = \tfrac{f}{n} q$, each a warm-started Newton solve with
@@ -27,7 +29,7 @@ use super::error::{RegionRole, StrainFitError};
 use super::fiber::{EmptyRegion, FiberSettings, organ_region, region_vertices};
 use crate::fem::{Attachment, PlasticStrain};
 use crate::model::Organ;
-use crate::procedural::organs::BoneRegion;
+use crate::procedural::organs::{BoneRegion, bone_sdf, region_tie_bone};
 use crate::skeleton::{BoneId, HandSkeleton, Pose};
 use crate::solver::{NewtonSolver, QuasistaticProblem};
 
@@ -40,6 +42,10 @@ pub struct AttachedOrganSettings {
     /// A region that holds no vertex. Default [`EmptyRegion::Nearest`] with a
     /// 3 mm cap (as the ground truth's fiber fields).
     pub empty_region: EmptyRegion,
+    /// A region vertex this close to another bone's surface is tied to that
+    /// bone, m. Default 1e-4, the hand body's
+    /// [`crate::body::BodySettings::on_bone`].
+    pub on_bone: f64,
 }
 
 impl Default for AttachedOrganSettings {
@@ -47,6 +53,7 @@ impl Default for AttachedOrganSettings {
         Self {
             bone_tie: 50.0,
             empty_region: EmptyRegion::Nearest { depth: 3e-3 },
+            on_bone: 1e-4,
         }
     }
 }
@@ -83,6 +90,11 @@ impl AttachedOrgan {
         settings: &AttachedOrganSettings,
     ) -> Result<Self, StrainFitError> {
         let rest = skeleton.forward_kinematics(&Pose::default());
+        let bone_sdfs: Vec<_> = skeleton
+            .bones
+            .iter()
+            .map(|b| bone_sdf(b, &rest[b.id.0 as usize]))
+            .collect();
         let mut problem = QuasistaticProblem::new(organ.mesh.clone(), organ.material);
         let k = settings.bone_tie * organ.material.lame.mu * crate::body::mean_edge(&organ.mesh);
         let mut ties = Vec::new();
@@ -118,7 +130,9 @@ impl AttachedOrgan {
                     continue;
                 }
                 let p = organ.mesh.vertices[v];
-                let bone = nearest_region(regions, &p).bone;
+                // a fallback cap vertex lies outside the balls: its nearest region's bone
+                let bone = region_tie_bone(regions, &p, &bone_sdfs, settings.on_bone)
+                    .unwrap_or_else(|| nearest_region(regions, &p).bone);
                 let t = rest[bone.0 as usize];
                 problem
                     .attachments

@@ -40,6 +40,11 @@ impl MuscleLaw {
     /// | `palmar_interosseous_*` | 0.12 | 0.5 | −1.5 | adduct toward the middle finger |
     /// | `lumbrical_*` | 0.18 | 1.5 | 0.3 | flex the MCP |
     /// | any other muscle | 0.15 | 1.0 | 0.5 | |
+    ///
+    /// A law's gains apply to every joint the muscle spans: the first dorsal
+    /// interosseous, which arises from the thumb's and the index's
+    /// metacarpals, shortens with the thumb's CMC flexion and abduction as
+    /// well as with the index MCP's (a simplification of the synthetic truth).
     pub fn for_muscle(name: &str) -> Self {
         let law = |c, f, a| Self {
             max_contraction: c,

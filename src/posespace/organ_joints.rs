@@ -290,6 +290,27 @@ mod tests {
     }
 
     #[test]
+    fn first_dorsal_interosseous_spans_the_thumb_cmc_and_the_index_mcp() {
+        // it arises from the thumb's and the index's metacarpals
+        use Digit::Index;
+        assert_eq!(
+            dofs_of("dorsal_interosseous_1", OrganDofRule::default()),
+            vec![
+                Dof::ThumbCmcFlexion,
+                Dof::ThumbCmcAbduction,
+                Dof::McpFlexion(Index),
+                Dof::McpAbduction(Index)
+            ]
+        );
+        // the second arises from the index and middle metacarpals, which do not
+        // move: only its insertion's MCP
+        assert_eq!(
+            dofs_of("dorsal_interosseous_2", OrganDofRule::default()),
+            vec![Dof::McpFlexion(Digit::Middle), Dof::McpAbduction(Digit::Middle)]
+        );
+    }
+
+    #[test]
     fn every_procedural_muscle_spans_at_least_one_joint() {
         let sk = HandSkeleton::procedural_right_hand();
         for organ in hand_organs(&sk).iter().filter(|o| o.kind == OrganKind::Muscle) {

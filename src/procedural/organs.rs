@@ -23,7 +23,11 @@
 //! Materials (stable neo-Hookean, ν = 0.45 unless stated):
 //! - fat/skin envelope E = 15 kPa: subcutaneous fat is about 1–4 kPa (Samani
 //!   et al. 2003), the thin skin much stiffer (0.1–1 MPa); lumped into one
-//!   soft layer;
+//!   soft layer, ν = 0.48: fat is mostly water and nearly incompressible
+//!   (finite-element models of soft tissue take 0.49–0.499); 0.48 stops short
+//!   of locking the linear tets. With 0.45 the palmar fat of the level-0 fist
+//!   compressed until 3 tets at the PIP creases inverted (the last 3 of 30
+//!   frames); with 0.48 it bulges aside and none does;
 //! - muscle E = 50 kPa: relaxed skeletal muscle, transverse stiffness of tens
 //!   of kPa (Gennisson et al. 2005, shear-wave elastography);
 //! - tendon E = 5 MPa, ν = 0.4: real tendon is about 1.2 GPa (Maganaris & Paul
@@ -124,6 +128,8 @@ impl std::fmt::Debug for OrganSpec {
 
 /// Fat/skin Young's modulus, Pa.
 pub const FAT_YOUNG: f64 = 15e3;
+/// Fat/skin Poisson ratio (nearly incompressible; module docs).
+pub const FAT_POISSON: f64 = 0.48;
 /// Muscle Young's modulus, Pa.
 pub const MUSCLE_YOUNG: f64 = 50e3;
 /// Tendon Young's modulus, Pa.
@@ -192,6 +198,35 @@ pub fn bone_sdf(b: &crate::skeleton::Bone, t: &Isometry3<f64>) -> BoxSdf {
     }
 }
 
+/// The bone that an organ vertex at `p` (neutral pose) is tied to when it lies
+/// in one of `regions`: the region's bone, unless the vertex lies on the
+/// surface of another bone (its SDF in `bones`, indexed by bone id, at most
+/// `on_bone`), then that bone. A region ball is larger than the bone it
+/// names and reaches the bones beside it, and the muscles are cut away from
+/// every bone, so some of its vertices sit on another bone's surface: the
+/// thenar's carpal origin reaches the base of the thumb metacarpal (where the
+/// opponens inserts), the first dorsal interosseous's reaches the thumb
+/// metacarpal (it arises from both metacarpals). Tied to the region's bone, such
+/// a vertex stays put while the other bone turns into it (at the level-0
+/// thumb opposition a thenar vertex ended 1.4 mm inside the thumb
+/// metacarpal). `None` when `p` is in no region.
+pub fn region_tie_bone<S: Sdf>(regions: &[BoneRegion], p: &Vector3<f64>, bones: &[S], on_bone: f64) -> Option<BoneId> {
+    let region = regions
+        .iter()
+        .filter(|r| (p - r.centre).norm() <= r.radius)
+        .min_by(|a, b| ((p - a.centre).norm() - a.radius).total_cmp(&((p - b.centre).norm() - b.radius)))?;
+    let own = bones
+        .get(region.bone.0 as usize)
+        .map_or(f64::INFINITY, |s| s.distance(p));
+    let surface = bones
+        .iter()
+        .enumerate()
+        .map(|(b, s)| (b, s.distance(p)))
+        .filter(|&(b, d)| b != region.bone.0 as usize && d <= on_bone && d < own)
+        .min_by(|a, b| a.1.total_cmp(&b.1));
+    Some(surface.map_or(region.bone, |(b, _)| BoneId(b as u16)))
+}
+
 /// The union of all bone volumes at `pose` (tapered capsules and the carpal
 /// ellipsoid; the carpus is never moved, so its axis-aligned ellipsoid stays exact).
 pub fn bones_sdf(sk: &HandSkeleton, pose: &Pose) -> BoxSdf {
@@ -215,7 +250,7 @@ pub fn envelope(sk: &HandSkeleton) -> OrganSpec {
         name: "skin".into(),
         kind: OrganKind::Envelope,
         sdf,
-        material: Material::stable_neo_hookean(FAT_YOUNG, 0.45).expect("valid constants"),
+        material: Material::stable_neo_hookean(FAT_YOUNG, FAT_POISSON).expect("valid constants"),
         origin: Vec::new(),
         insertion: Vec::new(),
         tendon: None,
@@ -374,7 +409,7 @@ pub fn muscles(sk: &HandSkeleton) -> Vec<OrganSpec> {
         let b = 0.5 * (at(&t, m0, 0.0, 0.85 * l0, -2.0 * MM) + at(&t, m1, 0.0, 0.85 * l1, -2.0 * MM));
         let r = if i == 0 { 5.5 * MM } else { 3.2 * MM };
         let prox = bone(sk, inserts, Segment::Proximal);
-        out.push(muscle(
+        let mut m = muscle(
             &format!("dorsal_interosseous_{}", i + 1),
             a,
             b,
@@ -382,7 +417,12 @@ pub fn muscles(sk: &HandSkeleton) -> Vec<OrganSpec> {
             0.8 * r,
             region(m1, a, 5.0 * MM),
             region(prox, at(&t, prox, 0.0, 2.0 * MM, 0.0), 4.5 * MM),
-        ));
+        );
+        // bipennate: it arises from both metacarpals (the same ball; its
+        // vertices on the first metacarpal's surface are tied to it, see
+        // `region_tie_bone`), so the first one's pose space sees the thumb's CMC
+        m.origin.push(region(m0, a, 5.0 * MM));
+        out.push(m);
     }
     for (i, &(d0, d1, inserts)) in [
         (Digit::Index, Digit::Middle, Digit::Index),

@@ -4,7 +4,7 @@
 
 use std::fmt;
 
-use super::StepStats;
+use super::{StepSeconds, StepStats};
 
 /// Statistics over a run of frames.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -35,6 +35,8 @@ pub struct StatsSummary {
     pub line_search_stalls: usize,
     /// Most inverted tets after a frame's solve.
     pub max_inverted_tets: usize,
+    /// Every stage's time summed over the frames (where the time goes).
+    pub seconds: StepSeconds,
 }
 
 fn median_max<T: Copy + PartialOrd + Default>(mut v: Vec<T>) -> (T, T) {
@@ -67,6 +69,21 @@ impl StatsSummary {
             clamped_joint_frames: stats.iter().filter(|s| s.clamped_joints > 0).count(),
             line_search_stalls: sum(|s| s.line_search_stalls),
             max_inverted_tets: stats.iter().map(|s| s.inverted_tets).max().unwrap_or(0),
+            seconds: stats.iter().fold(StepSeconds::default(), |mut a, s| {
+                let (b, c) = (&mut a.solve, &s.seconds.solve);
+                b.assembly += c.assembly;
+                b.factorization += c.factorization;
+                b.solve += c.solve;
+                b.line_search += c.line_search;
+                b.total += c.total;
+                a.pose += s.seconds.pose;
+                a.strains += s.seconds.strains;
+                a.bones += s.seconds.bones;
+                a.frame += s.seconds.frame;
+                a.record += s.seconds.record;
+                a.total += s.seconds.total;
+                a
+            }),
         }
     }
 }
@@ -91,6 +108,23 @@ impl fmt::Display for StatsSummary {
             f,
             "  linear solves {} Cholesky factorizations, {} PCG iterations",
             self.total_factorizations, self.total_cg_iterations
+        )?;
+        let (t, n) = (&self.seconds, &self.seconds.solve);
+        let other_solve = n.total - n.assembly - n.factorization - n.solve - n.line_search;
+        writeln!(
+            f,
+            "  time split    {:.2} s: Newton {:.2} s (assembly {:.2}, factorization {:.2}, triangular/PCG solves {:.2}, line search {:.2}, seats/contact/other {:.2}), strains {:.2}, bones + warm start {:.2}, frame {:.2}, record {:.2}",
+            t.total,
+            n.total,
+            n.assembly,
+            n.factorization,
+            n.solve,
+            n.line_search,
+            other_solve,
+            t.strains,
+            t.bones,
+            t.frame,
+            t.record
         )?;
         write!(
             f,

@@ -9,6 +9,18 @@
 //! joint's flexion, $\phi_b$ its abduction (sign $s_b$ so that positive
 //! abduction moves a finger away from the middle finger) — the abduction axis
 //! is the palm normal and the flexion axis turns with it, as at the MCP joint.
+//!
+//! The thumb metacarpal's frame is turned toward the palm
+//! ([`anatomy::digit_layout`]): its flexion carries it ulnarly and palmarly
+//! across the palm, and its abduction axis (its local z, the flexion
+//! direction) is chosen with $s = -1$ so that positive CMC abduction carries
+//! it radially and palmarly, away from the index metacarpal (palmar
+//! abduction), and adduction toward it. Opposition combines both (the thumb
+//! in front of the palm). With the other sign, abduction turned the
+//! metacarpal dorsally into the first web space: at the abduction limit the
+//! two metacarpals' surfaces overlapped by 2 mm and the level-0 opposition
+//! ended with 17 inverted tets; the named poses (spread, pinch, key pinch)
+//! had been written for the anatomical sense.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
@@ -138,7 +150,8 @@ impl HandSkeleton {
                 };
                 let (flexion, abduction) = match (digit, segment) {
                     (Digit::Thumb, Segment::Metacarpal) => {
-                        (Some(Dof::ThumbCmcFlexion), Some((Dof::ThumbCmcAbduction, 1.0)))
+                        // palmar abduction (module docs)
+                        (Some(Dof::ThumbCmcFlexion), Some((Dof::ThumbCmcAbduction, -1.0)))
                     }
                     (Digit::Thumb, Segment::Proximal) => (Some(Dof::ThumbMcpFlexion), None),
                     (Digit::Thumb, _) => (Some(Dof::ThumbIpFlexion), None),
