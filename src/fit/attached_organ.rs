@@ -29,7 +29,7 @@ use super::error::{RegionRole, StrainFitError};
 use super::fiber::{EmptyRegion, FiberSettings, organ_region, region_vertices};
 use crate::fem::{Attachment, PlasticStrain};
 use crate::model::Organ;
-use crate::procedural::organs::{BoneRegion, bone_sdf, region_tie_bone};
+use crate::procedural::organs::{bone_sdf, nearest_region, region_tie_bone};
 use crate::skeleton::{BoneId, HandSkeleton, Pose};
 use crate::solver::{NewtonSolver, QuasistaticProblem};
 
@@ -131,8 +131,11 @@ impl AttachedOrgan {
                 }
                 let p = organ.mesh.vertices[v];
                 // a fallback cap vertex lies outside the balls: its nearest region's bone
-                let bone = region_tie_bone(regions, &p, &bone_sdfs, settings.on_bone)
-                    .unwrap_or_else(|| nearest_region(regions, &p).bone);
+                let Some(bone) = region_tie_bone(regions, &p, &bone_sdfs, settings.on_bone)
+                    .or_else(|| nearest_region(regions, &p).map(|r| r.bone))
+                else {
+                    continue;
+                };
                 let t = rest[bone.0 as usize];
                 problem
                     .attachments
@@ -199,12 +202,4 @@ impl AttachedOrgan {
         }
         Ok((iterations, converged))
     }
-}
-
-/// The region whose ball is nearest to `p` (relative to its radius).
-fn nearest_region<'a>(regions: &'a [BoneRegion], p: &Vector3<f64>) -> &'a BoneRegion {
-    regions
-        .iter()
-        .min_by(|a, b| ((p - a.centre).norm() - a.radius).total_cmp(&((p - b.centre).norm() - b.radius)))
-        .expect("regions are not empty")
 }

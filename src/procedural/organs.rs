@@ -198,6 +198,14 @@ pub fn bone_sdf(b: &crate::skeleton::Bone, t: &Isometry3<f64>) -> BoxSdf {
     }
 }
 
+/// The region whose ball comes nearest to `p` (the deepest inside, if `p` is
+/// in several); `None` for no regions.
+pub fn nearest_region<'a>(regions: &'a [BoneRegion], p: &Vector3<f64>) -> Option<&'a BoneRegion> {
+    regions
+        .iter()
+        .min_by(|a, b| ((p - a.centre).norm() - a.radius).total_cmp(&((p - b.centre).norm() - b.radius)))
+}
+
 /// The bone that an organ vertex at `p` (neutral pose) is tied to when it lies
 /// in one of `regions`: the region's bone, unless the vertex lies on the
 /// surface of another bone (its SDF in `bones`, indexed by bone id, at most
@@ -211,10 +219,7 @@ pub fn bone_sdf(b: &crate::skeleton::Bone, t: &Isometry3<f64>) -> BoxSdf {
 /// thumb opposition a thenar vertex ended 1.4 mm inside the thumb
 /// metacarpal). `None` when `p` is in no region.
 pub fn region_tie_bone<S: Sdf>(regions: &[BoneRegion], p: &Vector3<f64>, bones: &[S], on_bone: f64) -> Option<BoneId> {
-    let region = regions
-        .iter()
-        .filter(|r| (p - r.centre).norm() <= r.radius)
-        .min_by(|a, b| ((p - a.centre).norm() - a.radius).total_cmp(&((p - b.centre).norm() - b.radius)))?;
+    let region = nearest_region(regions, p).filter(|r| (p - r.centre).norm() <= r.radius)?;
     let own = bones
         .get(region.bone.0 as usize)
         .map_or(f64::INFINITY, |s| s.distance(p));

@@ -26,6 +26,19 @@ pub struct StepSeconds {
     pub total: f64,
 }
 
+impl std::ops::AddAssign for StepSeconds {
+    /// Sums every stage (many frames' steps: where the time goes).
+    fn add_assign(&mut self, b: Self) {
+        self.pose += b.pose;
+        self.strains += b.strains;
+        self.bones += b.bones;
+        self.solve += b.solve;
+        self.frame += b.frame;
+        self.record += b.record;
+        self.total += b.total;
+    }
+}
+
 /// What one step did: counters, not errors (STYLE).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StepStats {

@@ -70,18 +70,7 @@ impl StatsSummary {
             line_search_stalls: sum(|s| s.line_search_stalls),
             max_inverted_tets: stats.iter().map(|s| s.inverted_tets).max().unwrap_or(0),
             seconds: stats.iter().fold(StepSeconds::default(), |mut a, s| {
-                let (b, c) = (&mut a.solve, &s.seconds.solve);
-                b.assembly += c.assembly;
-                b.factorization += c.factorization;
-                b.solve += c.solve;
-                b.line_search += c.line_search;
-                b.total += c.total;
-                a.pose += s.seconds.pose;
-                a.strains += s.seconds.strains;
-                a.bones += s.seconds.bones;
-                a.frame += s.seconds.frame;
-                a.record += s.seconds.record;
-                a.total += s.seconds.total;
+                a += s.seconds;
                 a
             }),
         }

@@ -17,6 +17,17 @@ pub struct SolveSeconds {
     pub total: f64,
 }
 
+impl std::ops::AddAssign for SolveSeconds {
+    /// Sums every stage (a solve continued, or many frames' solves).
+    fn add_assign(&mut self, b: Self) {
+        self.assembly += b.assembly;
+        self.factorization += b.factorization;
+        self.solve += b.solve;
+        self.line_search += b.line_search;
+        self.total += b.total;
+    }
+}
+
 /// What one quasistatic solve did.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct NewtonReport {
@@ -73,12 +84,7 @@ impl NewtonReport {
         // next's first entry is this one's last (the same positions, refreshed)
         self.residual_history.extend(next.residual_history.into_iter().skip(1));
         self.energy = next.energy;
-        let (a, b) = (&mut self.seconds, next.seconds);
-        a.assembly += b.assembly;
-        a.factorization += b.factorization;
-        a.solve += b.solve;
-        a.line_search += b.line_search;
-        a.total += b.total;
+        self.seconds += next.seconds;
         self.line_search_stalls += next.line_search_stalls;
         self.regularizations += next.regularizations;
         self.non_descent_steps += next.non_descent_steps;
