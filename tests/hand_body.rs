@@ -120,8 +120,9 @@ fn pose_and_check(target: &Pose, frames: usize) {
 // (2026-12-14, session 8; `cargo run --release --example pose_hand -- 30 0
 // fist`, `-- 10 0 extension`, `-- 10 0 opposition`). The fist converges every
 // frame (4-63 iterations with the solver's defaults; up to frame 19 4-43,
-// where the softer fat took 4-18), no tet inverts, the skin is at most 0.73 mm inside a phalanx and the
-// palmar tendons 0.52 mm, sheaths within 0.48 mm. It passes since the fat is
+// where the softer fat took 4-18), no tet inverts, the skin is at most
+// 0.73 mm inside a phalanx and the palmar tendons 0.28 mm, sheaths within
+// 0.47 mm. It passes since the fat is
 // nearly incompressible (nu 0.48; with 0.45, 3 fat tets at the PIP creases
 // inverted) and the contact plane lies 0.25 mm under the bone surface, or at
 // a vertex's rest depth (0.5 mm left skin 1.5 mm inside). The opposition converges every frame (12-36
