@@ -143,10 +143,10 @@ fn settings() -> Vec<Setting> {
         s("tol 1e-2", Shipped, Log, with(&|r| r.newton.tolerance = 1e-2)),
         s("cap 3 its", Shipped, Log, with(&|r| r.newton.max_iterations = 3)),
         s(
-            "no factor reuse",
+            "factor reuse",
             Shipped,
             Log,
-            with(&|r| r.newton.reuse = FactorReuse::OFF),
+            with(&|r| r.newton.reuse = FactorReuse::ON),
         ),
         s("no warm start", Shipped, Log, with(&|r| r.body.carry = false)),
         s("linear blend", Shipped, Linear, base.clone()),

@@ -55,8 +55,16 @@ pub struct RuntimeSettings {
     pub body: BodySettings,
     /// The quasistatic solve. Default: [`NewtonSettings::default`] with
     /// tolerance 1e-3 ([`RuntimeSettings::TOLERANCE`], not the solver's 1e-6),
-    /// at most 100 iterations, and the factorization reused across steps and
-    /// frames ([`crate::solver::FactorReuse::ON`]). The runtime's fast
+    /// at most 100 iterations, and a factorization per step (no
+    /// [`crate::solver::FactorReuse`]: since the exact Hessian is tried from
+    /// the second step, most steps factorize anyway, and the PCG solves that
+    /// give up before a factorization cost more than they save; the first 40
+    /// frames of the hand animation took 164 Newton iterations and 196
+    /// factorizations without reuse against 175 and 163 plus 500 PCG
+    /// iterations with it, 10 % less Newton time, median frame 410–418 ms
+    /// against 450 ms, the slowest frame 606 ms against 1030 ms; session 8,
+    /// `hand_animation -- --frames 40 --no-record --reuse off|on`,
+    /// alternating). The runtime's fast
     /// default, chosen from the speed-against-accuracy chart (README): at the
     /// held-out poses every converging tolerance from 1e-6 to 1e-2 gives the
     /// same skin error (the level of detail sets it), but at 1e-2 a tight
@@ -93,7 +101,7 @@ impl Default for RuntimeSettings {
             newton: NewtonSettings {
                 tolerance: Self::TOLERANCE,
                 max_iterations: 100,
-                reuse: crate::solver::FactorReuse::ON,
+                reuse: crate::solver::FactorReuse::OFF,
                 exact_hessian_below: f64::INFINITY,
                 exact_hessian_retry: 1.0,
                 ..Default::default()
