@@ -11,12 +11,14 @@
 //! runtime's shape with exact Newton steps from the second step on (as the
 //! runtime solves). The runtime's shape must already be that equilibrium
 //! within the runtime's tolerance, so the tight solve moves it by at most a
-//! few tens of micrometres. Measured 2026-12-14 with the runtime's default
-//! (tolerance 1e-3, exact Hessian from the second step): at most 54 µm, at
-//! the `thumb_opposition` pose. Every move above 10 µm (20–54 µm, at four
-//! poses) is at skin vertex 1577, a boundary vertex of the thumb with four
-//! tets on one edge, which moves along a soft mode (the energy changes by
-//! 1e-10 J); the other poses move at most 9 µm. A reference that
+//! few tens of micrometres. Measured 2026-12-14 (session 8: the refitted
+//! hand, the runtime's default of tolerance 1e-3, exact Hessian from the
+//! second step, no factor reuse): at most 89 µm, at the `point` pose (the
+//! test allows 100 µm). Every move above 12 µm (25–89 µm, at three poses)
+//! is at skin vertex 1577, a boundary vertex of the thumb with four tets on
+//! one edge, which moves along a soft mode (the energy changes by at most
+//! 2e-9 J); the other poses move at most 11 µm (the fist). In session 7,
+//! with factor reuse, the largest move was 54 µm. A reference that
 //! projects the Hessian on its first step took a step along that mode at
 //! `key_pinch` (148 µm) that the exact step does not (0.00 µm). Before the
 //! runtime tried the exact Hessian early (exact below a residual of 1e-2) the
