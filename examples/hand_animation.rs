@@ -13,11 +13,14 @@
 //! - `--tolerance T`: Newton tolerance (default [`RuntimeSettings::TOLERANCE`]);
 //! - `--contact-rounds N`: contact re-placements after each converged solve
 //!   (default the runtime's: 0);
-//! - `--reuse off|pcg|chord|both`: keep the Cholesky factor across Newton
-//!   steps and frames, and solve by PCG with it, take chord steps with it, or
-//!   both (`NewtonSettings::reuse`; default: the solver's);
-//!   `--reuse-tolerance ETA`, `--reuse-exact-tolerance ETA`, `--reuse-cg N`:
-//!   the PCG tolerances (projected; exact and damped steps) and iteration cap; `--chord-contraction C`: the residual factor a chord step must reach;
+//! - `--reuse on|off`: keep the Cholesky factor across Newton steps and
+//!   frames and solve by PCG with it (`NewtonSettings::reuse`; default: the
+//!   runtime's, off); `--reuse-tolerance ETA`, `--reuse-exact-tolerance ETA`,
+//!   `--reuse-cg N`: the PCG tolerances (projected; exact and damped steps)
+//!   and iteration cap;
+//! - `--factorization-threads N`: threads of the numeric Cholesky (default 1);
+//! - `--extrapolate on|off`: add the last frame's correction to the warm
+//!   start (`RuntimeSettings::extrapolate`; default on);
 //! - `--per-frame`: print every frame's statistics (with `HANDSIM_HISTORY=1`,
 //!   every Newton residual).
 //!
@@ -76,6 +79,9 @@ struct Args {
     /// Threads of the numeric Cholesky factorization (default: the solver's, 1).
     #[arg(long)]
     factorization_threads: Option<usize>,
+    /// Extrapolate the warm start from the last frame's correction (default: the runtime's, on).
+    #[arg(long)]
+    extrapolate: Option<Toggle>,
     /// Print every frame's statistics.
     #[arg(long)]
     per_frame: bool,
@@ -108,6 +114,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..Default::default()
     };
     settings.newton.tolerance = args.tolerance;
+    if let Some(e) = args.extrapolate {
+        settings.extrapolate = e == Toggle::On;
+    }
     if let Some(r) = args.reuse {
         settings.newton.reuse.enabled = r == Toggle::On;
     }
@@ -138,7 +147,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (None, None) => motion.frames(args.fps),
     };
     println!(
-        "hand at level of detail {}: {} organs, {} tets, {} vertices (set up in {:.1} s); {frames} frames at {} fps, Newton tolerance {:.0e}, factor reuse {}, recording {}",
+        "hand at level of detail {}: {} organs, {} tets, {} vertices (set up in {:.1} s); {frames} frames at {} fps, Newton tolerance {:.0e}, factor reuse {}, extrapolation {}, recording {}",
         runtime.model().level_of_detail,
         runtime.body().organs.len(),
         runtime.body().problem.mesh.n_tets(),
@@ -153,6 +162,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ),
             _ => "off".into(),
         },
+        if runtime.settings().extrapolate { "on" } else { "off" },
         match &runtime.settings().record {
             Some(r) => [&r.rrd, &r.mcap]
                 .into_iter()
@@ -181,12 +191,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ));
         if args.per_frame {
             let line = format!(
-                "frame {:3} t {:.3} s: {}; clamped joints {}, strains {}",
+                "frame {:3} t {:.3} s: {}; clamped joints {}, strains {}; extrapolation {}",
                 s.frame,
                 s.time,
                 frame.report(),
                 s.clamped_joints,
-                s.clamped_strains
+                s.clamped_strains,
+                s.extrapolation
             );
             let line = if std::env::var("HANDSIM_HISTORY").is_ok_and(|v| v == "1") {
                 let h: Vec<String> = frame

@@ -142,6 +142,96 @@ fn two_runs_give_bit_identical_frames() {
     assert_eq!(oa, ob);
 }
 
+/// The extrapolated warm start ([`RuntimeSettings::extrapolate`]) on frames
+/// 4–11 of the demo at 30 fps (the fingers closing toward the fist): the last
+/// frame's correction lowers the start's energy on the moving frames, the
+/// solve needs fewer Newton iterations than from the carried start alone, and
+/// it ends nearer the seat-consistent equilibrium (the sheaths re-seated
+/// after each of the first 40 Newton steps,
+/// [`handsim::body::BodySettings::refresh_steps`]):
+/// the seats fixed after the first step let the tendons slide less than the
+/// joints ask, and a start that has already slid them lags less (0.1 mm
+/// against 0.7 mm of the index flexor's 14.7 mm excursion when written).
+#[test]
+fn the_extrapolated_warm_start_is_taken_saves_iterations_and_lets_the_tendons_slide() {
+    let run = |extrapolate: bool, refresh_every_step: bool| {
+        let mut settings = RuntimeSettings {
+            extrapolate,
+            ..Default::default()
+        };
+        if refresh_every_step {
+            // re-seated until the seats settle (after every step they can cycle), then converged
+            settings.body.refresh_steps = 40;
+            settings.newton.tolerance = 1e-5;
+            settings.newton.max_iterations = 200;
+        }
+        let mut runtime = Runtime::new(model(), settings).unwrap();
+        runtime.play(Motion::demo());
+        let (mut iterations, mut taken) = (0, 0);
+        for f in 0..12 {
+            let s = *runtime.step().unwrap().stats();
+            assert!(
+                s.converged && s.inverted_tets == 0,
+                "frame {f}: {}",
+                runtime.frame().unwrap().report()
+            );
+            if extrapolate && f >= 6 && s.extrapolation > 0.0 {
+                taken += 1;
+            }
+            if !extrapolate {
+                assert_eq!(s.extrapolation, 0.0);
+            }
+            if f >= 4 {
+                iterations += s.newton_iterations;
+            }
+        }
+        let excursions: Vec<f64> = runtime.tendon_excursions().iter().map(|e| e.1).collect();
+        let tendons: Vec<bool> = (0..runtime.positions().len())
+            .map(|v| {
+                runtime
+                    .body()
+                    .organs
+                    .iter()
+                    .any(|o| o.vertices.contains(&v) && o.kind == handsim::procedural::organs::OrganKind::Tendon)
+            })
+            .collect();
+        (iterations, taken, excursions, runtime.positions().to_vec(), tendons)
+    };
+    let (with, taken, on, x_on, tendon) = run(true, false);
+    let (without, _, off, _, _) = run(false, false);
+    let (_, _, reference, x_ref, _) = run(false, true);
+    assert!(
+        taken >= 5,
+        "the correction was taken on {taken} of the 6 moving frames 6-11"
+    );
+    assert!(
+        with < without,
+        "{with} Newton iterations extrapolated, {without} carried only"
+    );
+    let lag = |e: &[f64]| e.iter().zip(&reference).map(|(a, b)| (a - b).abs()).sum::<f64>();
+    let (lag_on, lag_off) = (lag(&on), lag(&off));
+    assert!(
+        lag_on < 0.5 * lag_off,
+        "tendon excursions off the seat-consistent ones: {lag_on} m extrapolated, {lag_off} m carried only (summed over the groups)"
+    );
+    // the rest of the tissue is where the seat-consistent solve put it
+    let (sum, n) = x_on
+        .iter()
+        .zip(&x_ref)
+        .zip(&tendon)
+        .filter(|(_, t)| !**t)
+        .fold((0.0, 0), |(s, n), ((a, b), _)| (s + (a - b).norm(), n + 1));
+    assert!(
+        sum / n as f64 <= 5e-6,
+        "mean distance of the other tissue {} m",
+        sum / n as f64
+    );
+    eprintln!(
+        "frames 4-11: {with} Newton iterations extrapolated, {without} without; excursion lag {lag_on:.2e} vs {lag_off:.2e} m; other tissue {:.2e} m off",
+        sum / n as f64
+    );
+}
+
 /// Identity strains that report a fixed number of clamped tets.
 struct CountingStrains(usize);
 

@@ -98,6 +98,25 @@ impl CarryWeights {
                 .sum();
         }
     }
+
+    /// Turns every displacement of `d` (one per vertex) by the blend of its
+    /// bones' rotations from `old` to `new` bone transforms: the linear part
+    /// of [`Self::carry`], so that carrying $x + d$ gives carried $x$ plus
+    /// this $d$.
+    pub fn carry_vectors(&self, old: &[Isometry3<f64>], new: &[Isometry3<f64>], d: &mut [Vector3<f64>]) {
+        let turn: Vec<_> = old
+            .iter()
+            .zip(new)
+            .map(|(o, n)| n.rotation * o.rotation.inverse())
+            .collect();
+        for (v, w) in d.iter_mut().zip(&self.weights) {
+            *v = w
+                .iter()
+                .filter(|(_, wi)| *wi > 0.0)
+                .map(|&(b, wi)| wi * (turn[b as usize] * *v))
+                .sum();
+        }
+    }
 }
 
 #[cfg(test)]
@@ -135,5 +154,18 @@ mod tests {
         let last = x0.len() - 1;
         let moved = (m * Point3::from(x0[last])).coords;
         assert!((x[last] - moved).norm() < 0.1 * (moved - x0[last]).norm());
+        // carrying x + d is carrying x plus the turned d
+        let d: Vec<Vector3<f64>> = (0..x0.len())
+            .map(|i| Vector3::new(1e-4, -2e-4 * i as f64, 3e-4))
+            .collect();
+        let new = [m, Isometry3::rotation(Vector3::new(0.0, 0.4, 0.1))];
+        let (mut a, mut b, mut turned) = (x0.clone(), x0.clone(), d.clone());
+        a.iter_mut().zip(&d).for_each(|(p, v)| *p += v);
+        w.carry(&old, &new, &mut a);
+        w.carry(&old, &new, &mut b);
+        w.carry_vectors(&old, &new, &mut turned);
+        for i in 0..x0.len() {
+            assert!((a[i] - b[i] - turned[i]).norm() < 1e-15, "vertex {i}");
+        }
     }
 }

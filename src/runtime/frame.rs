@@ -70,6 +70,10 @@ pub struct StepStats {
     pub factorizations: usize,
     /// PCG iterations of the solve ([`crate::solver::FactorReuse`]).
     pub cg_iterations: usize,
+    /// Fraction of the last frame's correction added to the warm start
+    /// ([`super::RuntimeSettings::extrapolate`]): 1, ½, or 0 where neither
+    /// lowered the energy (or nothing was extrapolated).
+    pub extrapolation: f64,
 }
 
 /// The last step's output (read only).

@@ -11,9 +11,12 @@
 //! 3. the [`StrainSource`] gives every tet's plastic strain $F_p(q)$ (the
 //!    pose space; clamped strains are counted) and the problem takes them;
 //! 4. the attachment targets follow the bones and the tendons re-seat in
-//!    their sheaths ([`HandBody::move_bones`]);
-//! 5. projected Newton finds the equilibrium $\min_x E(x)$, warm started
-//!    from the previous frame ([`HandBody::solve`]);
+//!    their sheaths ([`HandBody::move_bones`]); the tissue is carried with
+//!    the bones, and the last frame's correction of its carried start is
+//!    added to this one's where it lowers the energy
+//!    ([`RuntimeSettings::extrapolate`], [`HandBody::extrapolate`]);
+//! 5. projected Newton finds the equilibrium $\min_x E(x)$ from that warm
+//!    start ([`HandBody::solve`]);
 //! 6. the frame is built (surfaces, normals, strain colours, tendon
 //!    centrelines) and handed to the recorder, if one is attached.
 //!
@@ -98,6 +101,9 @@ struct SimState {
     strains: Vec<PlasticStrain>,
     /// Frames stepped so far (the next frame's index).
     frames: u64,
+    /// (n_vertices, or empty: none) the last solve's correction of its carried
+    /// warm start, m ([`RuntimeSettings::extrapolate`]).
+    correction: Vec<Vector3<f64>>,
     /// Frame index at which the clock was last restarted ([`Runtime::play`]):
     /// the next frame's time is `(frames - clock_start) / fps`, s.
     clock_start: u64,
@@ -182,6 +188,7 @@ impl Runtime {
             strains: vec![PlasticStrain::IDENTITY; body.problem.mesh.n_tets()],
             body,
             solver,
+            correction: Vec::new(),
             frames: 0,
             clock_start: 0,
         };
@@ -205,6 +212,7 @@ impl Runtime {
     /// Uses `source` for the plastic strains from the next step on.
     pub fn set_strain_source(&mut self, source: Box<dyn StrainSource>) {
         self.strain_source = source;
+        self.state.correction.clear();
     }
 
     /// Freezes the vertices flagged in `mask` (one per vertex of
@@ -237,16 +245,19 @@ impl Runtime {
     /// Holds `pose` (radians) from the next step on.
     pub fn set_pose(&mut self, pose: Pose) {
         self.poses = Box::new(pose);
+        self.state.correction.clear();
     }
 
     /// Takes poses from `source` from the next step on (the clock keeps running).
     pub fn set_pose_source(&mut self, source: Box<dyn PoseSource>) {
         self.poses = source;
+        self.state.correction.clear();
     }
 
     /// Plays `motion` from its time 0: sets it as the pose source and restarts the clock.
     pub fn play(&mut self, motion: Motion) {
         self.poses = Box::new(motion);
+        self.state.correction.clear();
         self.state.clock_start = self.state.frames;
     }
 
@@ -285,6 +296,7 @@ impl Runtime {
             solver,
             x,
             strains,
+            correction,
             frames,
             clock_start,
         } = &mut self.state;
@@ -307,14 +319,28 @@ impl Runtime {
         let strain_seconds = lap(&mut since);
 
         // 4. the tissue is carried with the bones (warm start), attachment targets
-        //    follow them, tendons re-seat in their sheaths
+        //    follow them, tendons re-seat in their sheaths; the last frame's
+        //    correction of its carried start, turned with the bones, is added
+        //    where it lowers the energy
+        let extrapolate = self.settings.extrapolate && correction.len() == x.len();
+        if extrapolate {
+            body.carry_displacements(skeleton.transforms(), correction);
+        }
         body.move_bones(skeleton.transforms(), x);
+        let carried = x.to_vec();
+        let extrapolation = if extrapolate {
+            body.extrapolate(x, correction)
+        } else {
+            0.0
+        };
         let bone_seconds = lap(&mut since);
 
         // 5. quasistatic equilibrium, warm started from the previous frame
         let report = body
             .solve(solver, x)
             .map_err(|source| RuntimeError::Solve { frame, source })?;
+        correction.clear();
+        correction.extend(x.iter().zip(&carried).map(|(a, b)| a - b));
         if let Some(mask) = self.pending_freeze.take() {
             // a scene: from now on only the tissue the motion moves
             freeze(body, solver, Some(mask), self.settings.newton)?;
@@ -356,6 +382,7 @@ impl Runtime {
             inverted_tets: report.inverted_tets,
             factorizations: report.factorizations,
             cg_iterations: report.cg_iterations,
+            extrapolation,
         };
         *frames += 1;
         Ok(self.last.insert(RuntimeFrame {

@@ -80,6 +80,15 @@ pub struct RuntimeSettings {
     /// iterations instead of 316, and 159 factorizations instead of 143
     /// (`examples/runtime_exact.rs`).
     pub newton: NewtonSettings,
+    /// Extrapolate the warm start: add the last frame's correction of its
+    /// carried start (the solved positions minus the carried ones, turned
+    /// with the bones) to this frame's carried start, whole or half, where
+    /// that lowers the energy ([`super::StepStats::extrapolation`]). The
+    /// correction changes slowly along a smooth motion, so the solve starts
+    /// nearer its equilibrium. Reset by [`super::Runtime::set_pose`],
+    /// [`super::Runtime::set_pose_source`] and [`super::Runtime::play`].
+    /// Default true.
+    pub extrapolate: bool,
     /// Frames per second of the clock (a step advances it by 1/fps), > 0. Default 30.
     pub fps: f64,
     /// Record from the first step to these files. Default none.
@@ -106,6 +115,7 @@ impl Default for RuntimeSettings {
                 exact_hessian_retry: 1.0,
                 ..Default::default()
             },
+            extrapolate: true,
             fps: 30.0,
             record: None,
         }
