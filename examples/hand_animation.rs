@@ -19,6 +19,8 @@
 //!   `--reuse-cg N`: the PCG tolerances (projected; exact and damped steps)
 //!   and iteration cap;
 //! - `--factorization-threads N`: threads of the numeric Cholesky (default 1);
+//! - `--refresh-steps N`: Newton steps after which the sheaths are re-seated
+//!   and the contact planes re-placed (`BodySettings::refresh_steps`; default 1);
 //! - `--extrapolate on|off`: add the last frame's correction to the warm
 //!   start (`RuntimeSettings::extrapolate`; default on);
 //! - `--per-frame`: print every frame's statistics (with `HANDSIM_HISTORY=1`,
@@ -82,6 +84,9 @@ struct Args {
     /// Extrapolate the warm start from the last frame's correction (default: the runtime's, on).
     #[arg(long)]
     extrapolate: Option<Toggle>,
+    /// Newton steps after which the sheaths are re-seated (default: the body's, 1).
+    #[arg(long)]
+    refresh_steps: Option<usize>,
     /// Print every frame's statistics.
     #[arg(long)]
     per_frame: bool,
@@ -114,6 +119,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..Default::default()
     };
     settings.newton.tolerance = args.tolerance;
+    if let Some(n) = args.refresh_steps {
+        settings.body.refresh_steps = n;
+    }
     if let Some(e) = args.extrapolate {
         settings.extrapolate = e == Toggle::On;
     }

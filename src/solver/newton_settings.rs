@@ -58,12 +58,13 @@ pub struct NewtonSettings {
     /// Default 1e-3.
     pub stall_damping: f64,
     /// Reuse of the Cholesky factor across Newton steps and solves
-    /// ([`FactorReuse`]). Default: off ([`FactorReuse::OFF`]), so that the
-    /// offline solves (scans, fits), which amplify last-bit differences,
-    /// stay as they were; the runtime turns it on
-    /// ([`crate::runtime::RuntimeSettings`]): on the level-0 hand animation
-    /// (40 frames) it cut the factorizations from 745 to 305 and the total
-    /// solve time by 18 % (README, Speed).
+    /// ([`FactorReuse`]). Default: off ([`FactorReuse::OFF`]), and the
+    /// runtime leaves it off too ([`crate::runtime::RuntimeSettings`]): since
+    /// the exact Hessian is tried from the second step, most steps
+    /// factorize anyway, and on the hand animation the PCG solves that give
+    /// up before a factorization cost more than reuse saves (README, Speed).
+    /// With the projected Hessian alone (session 6) it had cut the
+    /// factorizations of 40 frames from 745 to 305 and the solve time by 18 %.
     pub reuse: FactorReuse,
 }
 
@@ -100,7 +101,7 @@ pub struct FactorReuse {
 }
 
 impl FactorReuse {
-    /// Reuse on, with the default PCG settings (the runtime's default).
+    /// Reuse on, with the default PCG settings.
     pub const ON: Self = Self {
         enabled: true,
         tolerance: 0.1,
