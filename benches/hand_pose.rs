@@ -4,16 +4,18 @@
 //! far each tolerance's final shape is from the tightest one's (the accuracy
 //! a looser tolerance costs).
 //!
-//! Run: `cargo bench --bench hand_pose [-- FRAMES [TOLERANCES...] [--runtime]]`,
+//! Run: `cargo bench --bench hand_pose [-- FRAMES [TOLERANCES...] [--runtime [--no-extrapolate]]]`,
 //! e.g. `cargo bench --bench hand_pose -- 30 1e-8 1e-6 1e-4 1e-3`. By
 //! default the solver's and the body's own defaults (no factor reuse, two
 //! contact rounds, the exact Hessian below a residual of 1e-2); with
-//! `--runtime` the runtime's ([`RuntimeSettings::default`]: factor reuse,
-//! no contact rounds, the exact Hessian from the second step) at each
+//! `--runtime` the runtime's ([`RuntimeSettings::default`]: no factor
+//! reuse, no contact rounds, the exact Hessian from the second step, the
+//! extrapolated warm start; `--no-extrapolate` leaves that out) at each
 //! tolerance.
 
 use std::time::Instant;
 
+use handsim::body::extrapolate::Extrapolation;
 use handsim::body::{BodySettings, HandBody};
 use handsim::model::HandModel;
 use handsim::runtime::RuntimeSettings;
@@ -37,6 +39,8 @@ fn median(v: &[f64]) -> f64 {
 }
 
 fn run(model: &HandModel, frames: usize, tolerance: f64, runtime: bool) -> Run {
+    let extrapolate =
+        runtime && RuntimeSettings::default().extrapolate && !std::env::args().any(|a| a == "--no-extrapolate");
     let (body_settings, settings) = if runtime {
         let r = RuntimeSettings::default();
         (r.body, NewtonSettings { tolerance, ..r.newton })
@@ -52,6 +56,7 @@ fn run(model: &HandModel, frames: usize, tolerance: f64, runtime: bool) -> Run {
     let mut skeleton = Skeleton::new(model.skeleton.clone());
     let mut solver = NewtonSolver::new(&body.problem, settings).expect("solver");
     let mut x = body.problem.mesh.vertices.clone();
+    let mut warm = Extrapolation::default();
     let mut out = Run {
         tolerance,
         seconds: Vec::new(),
@@ -63,8 +68,13 @@ fn run(model: &HandModel, frames: usize, tolerance: f64, runtime: bool) -> Run {
     for f in 1..=frames {
         let t = Instant::now();
         skeleton.set_pose(&Pose::lerp(&Pose::default(), &Pose::fist(), f as f64 / frames as f64));
-        body.move_bones(skeleton.transforms(), &mut x);
+        if extrapolate {
+            warm.start(&mut body, skeleton.transforms(), &mut x);
+        } else {
+            body.move_bones(skeleton.transforms(), &mut x);
+        }
         let report = body.solve(&mut solver, &mut x).expect("solve");
+        warm.finish(&x);
         out.seconds.push(t.elapsed().as_secs_f64());
         out.iterations.push(report.iterations);
         out.not_converged += usize::from(!report.converged);

@@ -13,7 +13,7 @@
 //! errors, and the max of the maxima.
 //!
 //! Knobs: Newton tolerance and iteration cap, the warm start (carrying the
-//! tissue with the bones), the contact rounds, the interpolation (log-Euclidean
+//! tissue with the bones) and its extrapolation, the contact rounds, the interpolation (log-Euclidean
 //! or linear), the number of example poses the pose space uses, and the level
 //! of detail (level 1 with ground-truth-transfer strains: the same mesh as
 //! the scans, so its error is only the pose space's — an optimistic figure).
@@ -148,7 +148,16 @@ fn settings() -> Vec<Setting> {
             Log,
             with(&|r| r.newton.reuse = FactorReuse::ON),
         ),
-        s("no warm start", Shipped, Log, with(&|r| r.body.carry = false)),
+        s("no extrapolation", Shipped, Log, with(&|r| r.extrapolate = false)),
+        s(
+            "no warm start",
+            Shipped,
+            Log,
+            with(&|r| {
+                r.body.carry = false;
+                r.extrapolate = false;
+            }),
+        ),
         s("linear blend", Shipped, Linear, base.clone()),
         s("5 example poses", Examples(5), Log, base.clone()),
         s("2 example poses", Examples(2), Log, base.clone()),

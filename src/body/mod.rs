@@ -32,6 +32,7 @@ pub mod carry;
 pub mod checks;
 pub mod contact;
 pub mod coupling;
+pub mod extrapolate;
 pub mod sheath;
 
 use std::ops::Range;

@@ -65,8 +65,15 @@ pub fn runtime_surfaces(
         converged: true,
         ..Default::default()
     };
-    for f in 1..=frames {
-        runtime.set_pose(Pose::lerp(&Pose::default(), &pose.pose, f as f64 / frames as f64));
+    // one pose source for the whole move (frame f - 1 at time (f - 1) / fps
+    // takes the pose f / frames of the way), so that the runtime sees one
+    // motion and extrapolates its warm starts (RuntimeSettings::extrapolate)
+    let (target, fps) = (pose.pose, settings.fps);
+    runtime.set_pose_source(Box::new(move |t: f64| {
+        let f = (t * fps).round() + 1.0;
+        Pose::lerp(&Pose::default(), &target, (f / frames as f64).min(1.0))
+    }));
+    for _ in 1..=frames {
         let frame = runtime.step()?;
         let s = frame.stats();
         run.newton_iterations += s.newton_iterations;

@@ -52,6 +52,7 @@ pub use settings::{RecordingSettings, RuntimeError, RuntimeSettings};
 pub use stats::StatsSummary;
 
 use crate::body::HandBody;
+use crate::body::extrapolate::Extrapolation;
 use crate::fem::PlasticStrain;
 use crate::model::HandModel;
 use crate::posespace::{IdentityStrains, StrainSource};
@@ -101,9 +102,9 @@ struct SimState {
     strains: Vec<PlasticStrain>,
     /// Frames stepped so far (the next frame's index).
     frames: u64,
-    /// (n_vertices, or empty: none) the last solve's correction of its carried
-    /// warm start, m ([`RuntimeSettings::extrapolate`]).
-    correction: Vec<Vector3<f64>>,
+    /// The last solve's correction of its carried warm start
+    /// ([`RuntimeSettings::extrapolate`]).
+    warm: Extrapolation,
     /// Frame index at which the clock was last restarted ([`Runtime::play`]):
     /// the next frame's time is `(frames - clock_start) / fps`, s.
     clock_start: u64,
@@ -188,7 +189,7 @@ impl Runtime {
             strains: vec![PlasticStrain::IDENTITY; body.problem.mesh.n_tets()],
             body,
             solver,
-            correction: Vec::new(),
+            warm: Extrapolation::default(),
             frames: 0,
             clock_start: 0,
         };
@@ -212,7 +213,7 @@ impl Runtime {
     /// Uses `source` for the plastic strains from the next step on.
     pub fn set_strain_source(&mut self, source: Box<dyn StrainSource>) {
         self.strain_source = source;
-        self.state.correction.clear();
+        self.state.warm.reset();
     }
 
     /// Freezes the vertices flagged in `mask` (one per vertex of
@@ -245,19 +246,19 @@ impl Runtime {
     /// Holds `pose` (radians) from the next step on.
     pub fn set_pose(&mut self, pose: Pose) {
         self.poses = Box::new(pose);
-        self.state.correction.clear();
+        self.state.warm.reset();
     }
 
     /// Takes poses from `source` from the next step on (the clock keeps running).
     pub fn set_pose_source(&mut self, source: Box<dyn PoseSource>) {
         self.poses = source;
-        self.state.correction.clear();
+        self.state.warm.reset();
     }
 
     /// Plays `motion` from its time 0: sets it as the pose source and restarts the clock.
     pub fn play(&mut self, motion: Motion) {
         self.poses = Box::new(motion);
-        self.state.correction.clear();
+        self.state.warm.reset();
         self.state.clock_start = self.state.frames;
     }
 
@@ -296,7 +297,7 @@ impl Runtime {
             solver,
             x,
             strains,
-            correction,
+            warm,
             frames,
             clock_start,
         } = &mut self.state;
@@ -322,15 +323,10 @@ impl Runtime {
         //    follow them, tendons re-seat in their sheaths; the last frame's
         //    correction of its carried start, turned with the bones, is added
         //    where it lowers the energy
-        let extrapolate = self.settings.extrapolate && correction.len() == x.len();
-        if extrapolate {
-            body.carry_displacements(skeleton.transforms(), correction);
-        }
-        body.move_bones(skeleton.transforms(), x);
-        let carried = x.to_vec();
-        let extrapolation = if extrapolate {
-            body.extrapolate(x, correction)
+        let extrapolation = if self.settings.extrapolate {
+            warm.start(body, skeleton.transforms(), x)
         } else {
+            body.move_bones(skeleton.transforms(), x);
             0.0
         };
         let bone_seconds = lap(&mut since);
@@ -339,8 +335,7 @@ impl Runtime {
         let report = body
             .solve(solver, x)
             .map_err(|source| RuntimeError::Solve { frame, source })?;
-        correction.clear();
-        correction.extend(x.iter().zip(&carried).map(|(a, b)| a - b));
+        warm.finish(x);
         if let Some(mask) = self.pending_freeze.take() {
             // a scene: from now on only the tissue the motion moves
             freeze(body, solver, Some(mask), self.settings.newton)?;

@@ -85,8 +85,15 @@ pub struct RuntimeSettings {
     /// with the bones) to this frame's carried start, whole or half, where
     /// that lowers the energy ([`super::StepStats::extrapolation`]). The
     /// correction changes slowly along a smooth motion, so the solve starts
-    /// nearer its equilibrium. Reset by [`super::Runtime::set_pose`],
-    /// [`super::Runtime::set_pose_source`] and [`super::Runtime::play`].
+    /// nearer its equilibrium. Forgotten by [`super::Runtime::set_pose`],
+    /// [`super::Runtime::set_pose_source`], [`super::Runtime::play`] and
+    /// [`super::Runtime::set_strain_source`]: an application that moves the
+    /// hand continuously should give it a pose source once (a closure of
+    /// the time, or a [`super::Motion`]) rather than a new pose every frame.
+    /// (Kept across `set_pose`, the example-pose sequence of
+    /// `tests/runtime_examples.rs`, whose poses jump, ended its pinch and key
+    /// pinch solves just under the tolerance and 0.8 and 0.7 mm from their
+    /// tight equilibria along soft modes, against at most 89 µm without.)
     /// Default true.
     pub extrapolate: bool,
     /// Frames per second of the clock (a step advances it by 1/fps), > 0. Default 30.
