@@ -151,7 +151,9 @@ fn two_runs_give_bit_identical_frames() {
 /// [`handsim::body::BodySettings::refresh_steps`]):
 /// the seats fixed after the first step let the tendons slide less than the
 /// joints ask, and a start that has already slid them lags less (0.1 mm
-/// against 0.7 mm of the index flexor's 14.7 mm excursion when written).
+/// against 0.7 mm of the index flexor's 14.7 mm excursion when written),
+/// and a tight solve with the runtime's attachments moves either last frame
+/// by at most 0.1 mm (as in `tests/runtime_examples.rs`).
 #[test]
 fn the_extrapolated_warm_start_is_taken_saves_iterations_and_lets_the_tendons_slide() {
     let run = |extrapolate: bool, refresh_every_step: bool| {
@@ -195,11 +197,45 @@ fn the_extrapolated_warm_start_is_taken_saves_iterations_and_lets_the_tendons_sl
                     .any(|o| o.vertices.contains(&v) && o.kind == handsim::procedural::organs::OrganKind::Tendon)
             })
             .collect();
-        (iterations, taken, excursions, runtime.positions().to_vec(), tendons)
+        // how far a tight solve with the runtime's attachments moves its shape
+        let mut reference = handsim::body::HandBody::new(runtime.model(), &runtime.settings().body).unwrap();
+        reference
+            .problem
+            .attachments
+            .clone_from(&runtime.body().problem.attachments);
+        let tight = handsim::solver::NewtonSettings {
+            tolerance: 1e-8,
+            max_iterations: 100,
+            exact_hessian_below: f64::INFINITY,
+            exact_hessian_retry: 1.0,
+            ..Default::default()
+        };
+        let mut solver = handsim::solver::NewtonSolver::new(&reference.problem, tight).unwrap();
+        let mut x = runtime.positions().to_vec();
+        assert!(solver.solve(&reference.problem, &mut x).unwrap().converged);
+        let moved = x
+            .iter()
+            .zip(runtime.positions())
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        (
+            iterations,
+            taken,
+            excursions,
+            runtime.positions().to_vec(),
+            tendons,
+            moved,
+        )
     };
-    let (with, taken, on, x_on, tendon) = run(true, false);
-    let (without, _, off, _, _) = run(false, false);
-    let (_, _, reference, x_ref, _) = run(false, true);
+    let (with, taken, on, x_on, tendon, moved_on) = run(true, false);
+    let (without, _, off, _, _, moved_off) = run(false, false);
+    let (_, _, reference, x_ref, _, _) = run(false, true);
+    // the extrapolated solve is an equilibrium within the tolerance as well
+    // (21 µm when written, 3 µm carried only; tests/runtime_examples.rs allows 100 µm)
+    assert!(
+        moved_on <= 0.1e-3 && moved_off <= 0.1e-3,
+        "a tight solve moves the last frame by {moved_on} m extrapolated, {moved_off} m carried only"
+    );
     assert!(
         taken >= 5,
         "the correction was taken on {taken} of the 6 moving frames 6-11"
