@@ -19,6 +19,40 @@ use nalgebra::{Isometry3, Vector3};
 
 use super::HandBody;
 
+impl HandBody {
+    /// Turns the displacements `d` (one per vertex) as [`Self::move_bones`]
+    /// to `transforms` will carry the tissue (the rotations of the blended
+    /// bone increments, [`super::carry::CarryWeights::carry_vectors`]); call it
+    /// before that `move_bones`. Leaves `d` as it is without carry weights.
+    pub fn carry_displacements(&self, transforms: &[Isometry3<f64>], d: &mut [Vector3<f64>]) {
+        if self.settings.carry && self.transforms.len() == transforms.len() && self.carry.len() == d.len() {
+            self.carry.carry_vectors(&self.transforms, transforms, d);
+        }
+    }
+
+    /// Adds the largest of $\beta \in \{1, \tfrac12\}$ times `correction`
+    /// to the carried warm start `x` (after [`Self::move_bones`]) that lowers
+    /// the energy, with the tendons re-seated and the contact planes placed
+    /// for the moved tissue, and returns that $\beta$ (0: neither did; `x`
+    /// and the seats are as they were).
+    pub fn extrapolate(&mut self, x: &mut [Vector3<f64>], correction: &[Vector3<f64>]) -> f64 {
+        let e0 = self.problem.energy(x);
+        let mut trial = x.to_vec();
+        for beta in [1.0, 0.5] {
+            for ((t, p), d) in trial.iter_mut().zip(x.iter()).zip(correction) {
+                *t = p + beta * d;
+            }
+            self.refresh_seats(&trial);
+            if self.problem.energy(&trial) < e0 {
+                x.copy_from_slice(&trial);
+                return beta;
+            }
+        }
+        self.refresh_seats(x);
+        0.0
+    }
+}
+
 /// The last frame's correction, kept between the frames of a sequence.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Extrapolation {
