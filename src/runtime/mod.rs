@@ -222,7 +222,8 @@ impl Runtime {
     /// the free vertices only. Frozen tissue does not follow the bones; freeze
     /// only what the motion leaves at rest (see [`scene`]).
     pub fn freeze(&mut self, mask: Option<Vec<bool>>) -> Result<(), RuntimeError> {
-        let SimState { body, solver, .. } = &mut self.state;
+        let SimState { body, solver, warm, .. } = &mut self.state;
+        warm.reset();
         freeze(body, solver, mask, self.settings.newton)
     }
 
@@ -337,8 +338,10 @@ impl Runtime {
             .map_err(|source| RuntimeError::Solve { frame, source })?;
         warm.finish(x);
         if let Some(mask) = self.pending_freeze.take() {
-            // a scene: from now on only the tissue the motion moves
+            // a scene: from now on only the tissue the motion moves (and the
+            // extrapolation must not move the frozen tissue)
             freeze(body, solver, Some(mask), self.settings.newton)?;
+            warm.reset();
         }
         since = Instant::now();
 

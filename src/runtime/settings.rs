@@ -86,8 +86,9 @@ pub struct RuntimeSettings {
     /// that lowers the energy ([`super::StepStats::extrapolation`]). The
     /// correction changes slowly along a smooth motion, so the solve starts
     /// nearer its equilibrium. Forgotten by [`super::Runtime::set_pose`],
-    /// [`super::Runtime::set_pose_source`], [`super::Runtime::play`] and
-    /// [`super::Runtime::set_strain_source`]: an application that moves the
+    /// [`super::Runtime::set_pose_source`], [`super::Runtime::play`],
+    /// [`super::Runtime::set_strain_source`] and [`super::Runtime::freeze`]
+    /// (a correction would move the frozen tissue): an application that moves the
     /// hand continuously should give it a pose source once (a closure of
     /// the time, or a [`super::Motion`]) rather than a new pose every frame.
     /// (Kept across `set_pose`, the example-pose sequence of
