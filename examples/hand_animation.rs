@@ -87,6 +87,10 @@ struct Args {
     /// Newton steps after which the sheaths are re-seated (default: the body's, 1).
     #[arg(long)]
     refresh_steps: Option<usize>,
+    /// Chord steps while the residual is at most this many times the
+    /// tolerance (default: the runtime's, 0: none).
+    #[arg(long)]
+    chord_window: Option<f64>,
     /// Print every frame's statistics.
     #[arg(long)]
     per_frame: bool,
@@ -139,6 +143,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(n) = args.factorization_threads {
         settings.newton.factorization_threads = n;
+    }
+    if let Some(w) = args.chord_window {
+        settings.newton.chord_window = w;
     }
     if let Some(r) = args.contact_rounds {
         settings.body.contact_rounds = r;

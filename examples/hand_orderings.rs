@@ -1,5 +1,7 @@
 //! Fill and factorization time of the combined hand body's Hessian for each
-//! fill-reducing ordering (one numeric factorization, median of 3).
+//! fill-reducing ordering (one numeric factorization, median of 5), then the
+//! ordering the solver picks factored on one thread and on all of rayon's,
+//! with the triangular solve.
 //!
 //! Run: `cargo run --release --example hand_orderings [-- LOD]`
 
@@ -20,7 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         body.problem.mesh.n_tets(),
         3 * body.problem.mesh.n_vertices()
     );
-    println!("| ordering | symbolic ms | factor nnz (M) | numeric factorization ms |");
+    println!("| ordering | symbolic ms | factor nnz (M) | numeric factorization ms (1 thread) |");
     println!("|---|---|---|---|");
     for ordering in [
         FillOrdering::Amd,
@@ -34,20 +36,42 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let sym = t.elapsed().as_secs_f64();
         let mut buffers = AssemblyBuffers::default();
         body.problem.assemble(&x, &pattern, true, &mut buffers);
-        let mut times: Vec<f64> = (0..3)
-            .map(|_| {
-                let t = Instant::now();
-                chol.factorize(&pattern, buffers.values()).expect("factorize");
-                t.elapsed().as_secs_f64()
-            })
-            .collect();
-        times.sort_by(f64::total_cmp);
+        let factor_ms = median_ms(5, || {
+            chol.factorize(&pattern, buffers.values()).expect("factorize");
+        });
         println!(
-            "| {ordering:?} | {:.0} | {:.2} | {:.0} |",
+            "| {ordering:?} | {:.0} | {:.2} | {factor_ms:.1} |",
             sym * 1e3,
             chol.factor_nnz() as f64 / 1e6,
-            times[1] * 1e3
         );
     }
+
+    let pattern = HessianPattern::new(&body.problem.mesh, &body.problem.attachments, FillOrdering::Auto)?;
+    let mut buffers = AssemblyBuffers::default();
+    body.problem.assemble(&x, &pattern, true, &mut buffers);
+    println!("\n| ordering Auto | threads | numeric factorization ms | triangular solve ms |");
+    println!("|---|---|---|---|");
+    for (threads, par) in [(1, faer::Par::Seq), (rayon::current_num_threads(), faer::Par::rayon(0))] {
+        let mut chol = SparseCholesky::new(&pattern, par)?;
+        let factor_ms = median_ms(5, || {
+            chol.factorize(&pattern, buffers.values()).expect("factorize");
+        });
+        let mut rhs = vec![1.0; x.len() * 3];
+        let solve_ms = median_ms(9, || chol.solve_in_place(&mut rhs));
+        println!("| | {threads} | {factor_ms:.1} | {solve_ms:.2} |");
+    }
     Ok(())
+}
+
+/// Median wall time of `runs` calls, in milliseconds.
+fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
+    let mut times: Vec<f64> = (0..runs)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[runs / 2]
 }

@@ -70,6 +70,9 @@ pub struct StepStats {
     pub factorizations: usize,
     /// PCG iterations of the solve ([`crate::solver::FactorReuse`]).
     pub cg_iterations: usize,
+    /// Chord steps of the solve, counted in `newton_iterations` too
+    /// ([`crate::solver::NewtonSettings::chord_window`]).
+    pub chord_steps: usize,
     /// Fraction of the last frame's correction added to the warm start
     /// ([`super::RuntimeSettings::extrapolate`]): 1, ½, or 0 where neither
     /// lowered the energy (or nothing was extrapolated).

@@ -380,6 +380,7 @@ impl Runtime {
             inverted_tets: report.inverted_tets,
             factorizations: report.factorizations,
             cg_iterations: report.cg_iterations,
+            chord_steps: report.chord_steps,
             extrapolation,
         };
         *frames += 1;

@@ -78,7 +78,16 @@ pub struct RuntimeSettings {
     /// definite from a residual of about 1 on, where projected Newton creeps
     /// at a rate of about 0.3 per step; the first 40 frames took 175 Newton
     /// iterations instead of 316, and 159 factorizations instead of 143
-    /// (`examples/runtime_exact.rs`).
+    /// (`examples/runtime_exact.rs`). No chord steps
+    /// ([`NewtonSettings::chord_window`] 0; session 10): within 5
+    /// tolerances they saved factorizations on the first 40 frames of the
+    /// hand animation (162 instead of 177; 12 of the 147 steps were chord
+    /// steps; `hand_animation -- --frames 40 --no-record --chord-window
+    /// 0|5`), but a solve that ends on one may stop just under the tolerance
+    /// far from its equilibrium along a soft mode, where a stale factor
+    /// corrects little: in `tests/runtime_examples.rs` the key pinch then
+    /// ended 245 µm (a skin vertex) from its tight equilibrium, against the
+    /// 100 µm the test allows.
     pub newton: NewtonSettings,
     /// Extrapolate the warm start: add the last frame's correction of its
     /// carried start (the solved positions minus the carried ones, turned

@@ -23,6 +23,8 @@ pub struct StatsSummary {
     pub total_factorizations: usize,
     /// PCG iterations over all frames (factor reuse).
     pub total_cg_iterations: usize,
+    /// Chord steps over all frames (counted in `total_iterations` too).
+    pub total_chord_steps: usize,
     /// Frames whose solve did not reach the tolerance.
     pub not_converged: usize,
     /// Largest final relative residual of a frame.
@@ -60,6 +62,7 @@ impl StatsSummary {
             total_iterations: sum(|s| s.newton_iterations),
             total_factorizations: sum(|s| s.factorizations),
             total_cg_iterations: sum(|s| s.cg_iterations),
+            total_chord_steps: sum(|s| s.chord_steps),
             not_converged: stats.iter().filter(|s| !s.converged).count(),
             max_residual: stats.iter().map(|s| s.residual).fold(0.0, f64::max),
             clamped_strains: (
@@ -95,8 +98,8 @@ impl fmt::Display for StatsSummary {
         )?;
         writeln!(
             f,
-            "  linear solves {} Cholesky factorizations, {} PCG iterations",
-            self.total_factorizations, self.total_cg_iterations
+            "  linear solves {} Cholesky factorizations, {} PCG iterations; {} of the Newton iterations chord steps (kept factor, no Hessian)",
+            self.total_factorizations, self.total_cg_iterations, self.total_chord_steps
         )?;
         let (t, n) = (&self.seconds, &self.seconds.solve);
         let other_solve = n.total - n.assembly - n.factorization - n.solve - n.line_search;

@@ -22,6 +22,16 @@
 //! steps tries the exact Hessian first. The
 //! convergence is then quadratic (tested).
 //!
+//! The Hessian is assembled only where a Newton step needs it: after a step
+//! from a residual near the tolerance the solver first computes the energy
+//! and gradient alone ([`QuasistaticProblem::assemble_gradient`]), so the
+//! point where a solve converges costs no Hessian. Near convergence
+//! ([`NewtonSettings::chord_window`]) a step may also reuse the factor it
+//! kept: $K d = -g(x)$ with the last factor $K$ and the new gradient, the
+//! chord method (Kelley 1995, §5.4), which converges linearly at a rate set
+//! by how far $K$ is from the Hessian at $x$; each chord step must at least
+//! halve the residual, or the next step is a Newton step.
+//!
 //! With [`FactorReuse`] the solver keeps its last Cholesky factor, across
 //! steps and across solves, and solves a step's system by conjugate gradients
 //! preconditioned with it ([`super::reuse`]), factorizing only when that
@@ -31,6 +41,7 @@
 //! - Teran, J., Sifakis, E., Irving, G., Fedkiw, R. (2005). Robust quasistatic finite elements and flesh simulation. SCA.
 //! - Nocedal, J., Wright, S. (2006). Numerical Optimization, 2nd ed., §3.1 (backtracking line search).
 //! - Dembo, R., Eisenstat, S., Steihaug, T. (1982). Inexact Newton methods. SIAM J. Numer. Anal. 19(2).
+//! - Kelley, C. T. (1995). Iterative Methods for Linear and Nonlinear Equations. SIAM, §5.4 (the chord method).
 
 use std::time::Instant;
 
@@ -44,6 +55,13 @@ use super::ordering::FillOrdering;
 use super::pattern::HessianPattern;
 use super::problem::{AssemblyBuffers, QuasistaticProblem};
 use super::reuse::{PcgOutcome, PcgWorkspace, Shift, pcg};
+
+/// After a Newton step from a relative residual above this many tolerances
+/// the Hessian is assembled with the gradient at once: a step reduces the
+/// residual by at most about this much, so another Newton step will follow.
+/// From below, the gradient comes first and the Hessian only when a Newton
+/// step needs it (the solve may end there, or a chord step serve).
+const EAGER_HESSIAN_ABOVE: f64 = 1e3;
 
 /// The Hessian a Newton step uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -75,6 +93,9 @@ pub struct NewtonSolver {
     factor: Option<Mode>,
     /// The diagonal shift of the last projected factorization (0: none).
     projected_shift: f64,
+    /// Whether `buffers` holds the Hessian at the current positions, and
+    /// whether projected (`None`: only the gradient is current).
+    hessian: Option<bool>,
     /// PCG vectors ([`FactorReuse`]).
     pcg: PcgWorkspace,
     /// (n_dofs) right-hand side $-g$ of PCG.
@@ -120,6 +141,7 @@ impl NewtonSolver {
             last_exact: false,
             factor: None,
             projected_shift: 0.0,
+            hessian: None,
             pcg: PcgWorkspace::default(),
             rhs: Vec::with_capacity(n),
         })
@@ -135,7 +157,9 @@ impl NewtonSolver {
         self.cholesky.factor_nnz()
     }
 
-    /// Last assembled Hessian values and gradient.
+    /// Last assembled gradient, and the Hessian values of the last step that
+    /// needed them (the solver assembles the Hessian only for a new factor or
+    /// a PCG solve, not at the point where a solve converges).
     pub fn buffers(&self) -> &AssemblyBuffers {
         &self.buffers
     }
@@ -196,7 +220,12 @@ impl NewtonSolver {
         let mut project = !(exact_allowed && self.last_exact);
         // Some(δ): damped exact Hessian, after projected Newton stalled
         let mut damping: Option<f64> = None;
+        // the Hessian with the gradient where a Newton step will follow (a solve's
+        // start; after a step from a residual too large to end on or near the
+        // tolerance), else the gradient alone, and the Hessian only if needed
         let mut energy = self.assemble(access.problem(), x, project, &mut report)?;
+        // the residual before the last step when it was a chord step
+        let mut chord_from: Option<f64> = None;
         loop {
             let g_inf = self.gradient_inf();
             report.residual_inf = g_inf;
@@ -210,6 +239,16 @@ impl NewtonSolver {
             if report.iterations >= s.max_iterations {
                 break;
             }
+            // a chord step where one may serve, unless the last one did not halve the residual
+            let chord_stalled = chord_from.take().is_some_and(|r| report.residual > 0.5 * r);
+            if !chord_stalled
+                && self.factor.is_some()
+                && report.residual <= s.chord_window * s.tolerance
+                && self.chord_step(access, x, &mut energy, &mut report)?
+            {
+                chord_from = Some(report.residual);
+                continue;
+            }
             let h = &report.residual_history;
             if damping.is_none()
                 && project
@@ -219,11 +258,13 @@ impl NewtonSolver {
             {
                 damping = Some(s.stall_damping);
                 project = false;
-                energy = self.assemble(access.problem(), x, project, &mut report)?;
             }
             // Newton direction: PCG with the kept factor, else a fresh factorization
             let mut may_reuse = s.reuse.enabled;
             let (accepted, reused) = loop {
+                if self.hessian != Some(project) {
+                    energy = self.assemble(access.problem(), x, project, &mut report)?;
+                }
                 let reused = may_reuse && self.pcg_direction(mode_of(project, damping), damping, &mut report);
                 if !reused {
                     self.factorize(
@@ -297,7 +338,11 @@ impl NewtonSolver {
                         };
                         project = false;
                     }
-                    energy = self.assemble(access.problem(), x, project, &mut report)?;
+                    energy = if report.residual > EAGER_HESSIAN_ABOVE * s.tolerance {
+                        self.assemble(access.problem(), x, project, &mut report)?
+                    } else {
+                        self.assemble_gradient(access.problem(), x, &mut report)?
+                    };
                 }
                 None => {
                     report.line_search_stalls += 1;
@@ -431,6 +476,39 @@ impl NewtonSolver {
         Ok(())
     }
 
+    /// One chord step: the direction from the kept factor and the current
+    /// gradient, the line search, and the gradient at the new positions.
+    /// False (nothing moved) when the direction is not a descent direction
+    /// or the line search finds no step.
+    fn chord_step<P: Problem>(
+        &mut self,
+        access: &mut P,
+        x: &mut [Vector3<f64>],
+        energy: &mut f64,
+        report: &mut NewtonReport,
+    ) -> Result<bool, SolverError> {
+        let t = Instant::now();
+        self.dir.iter_mut().zip(&self.grad).for_each(|(d, g)| *d = -g);
+        self.cholesky.solve_in_place(&mut self.dir);
+        report.seconds.solve += t.elapsed().as_secs_f64();
+        let slope: f64 = self.dir.iter().zip(&self.grad).map(|(d, g)| d * g).sum();
+        if slope.is_nan() || slope >= 0.0 {
+            return Ok(false);
+        }
+        let t = Instant::now();
+        let accepted = self.line_search(access.problem(), x, *energy, slope);
+        report.seconds.line_search += t.elapsed().as_secs_f64();
+        if accepted.is_none() {
+            return Ok(false);
+        }
+        x.copy_from_slice(&self.trial);
+        access.refresh(x);
+        *energy = self.assemble_gradient(access.problem(), x, report)?;
+        report.iterations += 1;
+        report.chord_steps += 1;
+        Ok(true)
+    }
+
     fn gradient_inf(&self) -> f64 {
         self.grad.iter().fold(0.0f64, |m, g| m.max(g.abs()))
     }
@@ -445,6 +523,25 @@ impl NewtonSolver {
         let t = Instant::now();
         let energy = problem.assemble(x, &self.pattern, project, &mut self.buffers);
         self.pattern.to_permuted(self.buffers.gradient(), &mut self.grad);
+        self.hessian = Some(project);
+        report.seconds.assembly += t.elapsed().as_secs_f64();
+        if !energy.is_finite() {
+            return Err(SolverError::NonFinite("energy"));
+        }
+        Ok(energy)
+    }
+
+    /// Energy and gradient at `x`, no Hessian.
+    fn assemble_gradient(
+        &mut self,
+        problem: &QuasistaticProblem,
+        x: &[Vector3<f64>],
+        report: &mut NewtonReport,
+    ) -> Result<f64, SolverError> {
+        let t = Instant::now();
+        let energy = problem.assemble_gradient(x, &mut self.buffers);
+        self.pattern.to_permuted(self.buffers.gradient(), &mut self.grad);
+        self.hessian = None;
         report.seconds.assembly += t.elapsed().as_secs_f64();
         if !energy.is_finite() {
             return Err(SolverError::NonFinite("energy"));

@@ -71,6 +71,10 @@ pub struct NewtonReport {
     /// cap, non-positive curvature, not a descent direction, or no step
     /// along it).
     pub reuse_failures: usize,
+    /// Chord steps: steps solved with the kept factor and the new gradient
+    /// only, near convergence ([`super::NewtonSettings::chord_window`]);
+    /// counted in `iterations` too.
+    pub chord_steps: usize,
 }
 
 impl NewtonReport {
@@ -96,6 +100,7 @@ impl NewtonReport {
         self.pcg_steps += next.pcg_steps;
         self.cg_iterations += next.cg_iterations;
         self.reuse_failures += next.reuse_failures;
+        self.chord_steps += next.chord_steps;
     }
 }
 
@@ -104,7 +109,7 @@ impl std::fmt::Display for NewtonReport {
         let s = &self.seconds;
         write!(
             f,
-            "{} in {} iterations, residual {:.2e}, energy {:.6e} J, {:.1} ms (assembly {:.1}, factorization {:.1}, solve {:.1}, line search {:.1}); factorizations {}, PCG steps {} (CG {}), reuse failures {}; stalls {}, shifts {}, inverted {}",
+            "{} in {} iterations, residual {:.2e}, energy {:.6e} J, {:.1} ms (assembly {:.1}, factorization {:.1}, solve {:.1}, line search {:.1}); factorizations {}, chord steps {}, PCG steps {} (CG {}), reuse failures {}; stalls {}, shifts {}, inverted {}",
             if self.converged { "converged" } else { "NOT converged" },
             self.iterations,
             self.residual,
@@ -115,6 +120,7 @@ impl std::fmt::Display for NewtonReport {
             1e3 * s.solve,
             1e3 * s.line_search,
             self.factorizations,
+            self.chord_steps,
             self.pcg_steps,
             self.cg_iterations,
             self.reuse_failures,

@@ -66,6 +66,18 @@ pub struct NewtonSettings {
     /// With the projected Hessian alone (session 6) it had cut the
     /// factorizations of 40 frames from 745 to 305 and the solve time by 18 %.
     pub reuse: FactorReuse,
+    /// Chord steps near convergence: while the relative residual is at most
+    /// this many times the tolerance and a factor is kept (from this solve
+    /// or the last), a step solves $K d = -g$ with that factor $K$ and the
+    /// new gradient only: no Hessian assembly, no factorization (the chord
+    /// method, Kelley 1995 §5.4; the line search still applies). Each chord
+    /// step must at least halve the residual; one that does not, or whose
+    /// direction is not a descent direction or finds no step, hands over to
+    /// a Newton step, after which chord steps may be tried again. 0 disables.
+    /// Default 0, and the runtime's too: a solve that ends on a chord step
+    /// may stop just under the tolerance far from its equilibrium along a
+    /// soft mode ([`crate::runtime::RuntimeSettings`] says how far).
+    pub chord_window: f64,
 }
 
 /// Reuse of the last Cholesky factor across Newton steps and solves (the
@@ -137,6 +149,7 @@ impl Default for NewtonSettings {
             exact_hessian_retry: 0.1,
             stall_damping: 1e-3,
             reuse: FactorReuse::default(),
+            chord_window: 0.0,
         }
     }
 }

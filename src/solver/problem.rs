@@ -400,6 +400,51 @@ impl QuasistaticProblem {
     }
 }
 
+impl QuasistaticProblem {
+    /// Energy and gradient only (no Hessian), in parallel into `buffers`'
+    /// gradient, with the chunks and the fixed reduction order of
+    /// [`QuasistaticProblem::assemble`] (deterministic). The Hessian values in
+    /// `buffers` are left as they were. Cheaper than a full assembly (no
+    /// stress derivative, no projection, no scatter of the 12×12 blocks): the
+    /// Newton solver uses it after steps taken near the tolerance and
+    /// assembles the Hessian only when a step needs a new factor.
+    pub fn assemble_gradient(&self, x: &[Vector3<f64>], buffers: &mut AssemblyBuffers) -> f64 {
+        let n_tets = self.n_active();
+        let n_chunks = rayon::current_num_threads().clamp(1, n_tets.div_ceil(256).max(1));
+        buffers.resize_gradient(n_chunks, self.mesh.n_vertices());
+        let chunk = n_tets.div_ceil(n_chunks);
+        let energies: Vec<f64> = buffers
+            .parts
+            .par_iter_mut()
+            .enumerate()
+            .map(|(c, part)| {
+                part.grad.fill(Vector3::zeros());
+                let mut energy = 0.0;
+                for i in c * chunk..((c + 1) * chunk).min(n_tets) {
+                    let e = self.active(i);
+                    let t = &self.mesh.tets[e];
+                    let (en, g) = self.elements[e].energy_gradient(self.material(e), x, t);
+                    energy += en;
+                    for a in 0..4 {
+                        part.grad[t[a] as usize] += Vector3::new(g[3 * a], g[3 * a + 1], g[3 * a + 2]);
+                    }
+                }
+                energy
+            })
+            .collect();
+        let (first, rest) = buffers.parts.split_at_mut(1);
+        let out = &mut first[0];
+        for part in rest.iter() {
+            for (d, s) in out.grad.iter_mut().zip(&part.grad) {
+                *d += s;
+            }
+        }
+        let energy = energies.iter().sum::<f64>() + self.add_external(x, &mut out.grad);
+        self.zero_frozen(&mut out.grad);
+        energy
+    }
+}
+
 /// Tets per chunk of the deterministic parallel energy sum.
 const CHUNK: usize = 4096;
 
@@ -457,6 +502,13 @@ pub struct AssemblyBuffers {
 }
 
 impl AssemblyBuffers {
+    fn resize_gradient(&mut self, n_parts: usize, n_vertices: usize) {
+        self.parts.resize_with(n_parts, AssemblyPart::default);
+        for p in &mut self.parts {
+            p.grad.resize(n_vertices, Vector3::zeros());
+        }
+    }
+
     fn resize(&mut self, n_parts: usize, nnz: usize, n_vertices: usize) {
         self.parts.resize_with(n_parts, AssemblyPart::default);
         for p in &mut self.parts {
