@@ -87,7 +87,11 @@ pub struct RuntimeSettings {
     /// far from its equilibrium along a soft mode, where a stale factor
     /// corrects little: in `tests/runtime_examples.rs` the key pinch then
     /// ended 245 µm (a skin vertex) from its tight equilibrium, against the
-    /// 100 µm the test allows.
+    /// 100 µm the test allows. Letting a solve end on a chord step only a
+    /// decade below the tolerance brought the key pinch to 11 µm, but the
+    /// changed path ended the spread pose on a Newton step at a residual of
+    /// 8e-4, 122 µm from its equilibrium at a thumb-extensor vertex (88 µm
+    /// without chord steps): at this tolerance the soft modes decide.
     pub newton: NewtonSettings,
     /// Extrapolate the warm start: add the last frame's correction of its
     /// carried start (the solved positions minus the carried ones, turned

@@ -63,6 +63,9 @@ use super::reuse::{PcgOutcome, PcgWorkspace, Shift, pcg};
 /// step needs it (the solve may end there, or a chord step serve).
 const EAGER_HESSIAN_ABOVE: f64 = 1e3;
 
+/// A solve ends on a chord step only at this fraction of the tolerance.
+const CHORD_END: f64 = 0.1;
+
 /// The Hessian a Newton step uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Mode {
@@ -232,7 +235,13 @@ impl NewtonSolver {
             report.residual = g_inf / f_ref;
             report.residual_history.push(report.residual);
             report.energy = energy;
-            if report.residual <= s.tolerance {
+            // a solve ends on a chord step only a decade below the tolerance: a
+            // stale factor corrects soft modes little, which the residual hides
+            let tolerance = match chord_from {
+                Some(_) => CHORD_END * s.tolerance,
+                None => s.tolerance,
+            };
+            if report.residual <= tolerance {
                 report.converged = true;
                 break;
             }

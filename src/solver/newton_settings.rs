@@ -73,7 +73,8 @@ pub struct NewtonSettings {
     /// method, Kelley 1995 §5.4; the line search still applies). Each chord
     /// step must at least halve the residual; one that does not, or whose
     /// direction is not a descent direction or finds no step, hands over to
-    /// a Newton step, after which chord steps may be tried again. 0 disables.
+    /// a Newton step, after which chord steps may be tried again. A solve
+    /// ends on a chord step only at a tenth of the tolerance. 0 disables.
     /// Default 0, and the runtime's too: a solve that ends on a chord step
     /// may stop just under the tolerance far from its equilibrium along a
     /// soft mode ([`crate::runtime::RuntimeSettings`] says how far).
