@@ -91,6 +91,10 @@ struct Args {
     /// tolerance (default: the runtime's, 0: none).
     #[arg(long)]
     chord_window: Option<f64>,
+    /// Try the exact Hessian below this relative residual (default: the
+    /// runtime's, from the second step of every solve).
+    #[arg(long)]
+    exact_below: Option<f64>,
     /// Print every frame's statistics.
     #[arg(long)]
     per_frame: bool,
@@ -143,6 +147,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(n) = args.factorization_threads {
         settings.newton.factorization_threads = n;
+    }
+    if let Some(r) = args.exact_below {
+        settings.newton.exact_hessian_below = r;
     }
     if let Some(w) = args.chord_window {
         settings.newton.chord_window = w;
