@@ -40,37 +40,12 @@ fn the_gradient_pass_matches_the_full_assembly_and_leaves_the_hessian_alone() {
     );
 }
 
-/// A bar whose far end is moved along a bend over 8 frames, solved
-/// warm-started frame to frame by one solver with `chord_window`.
-fn frames(
-    chord_window: f64,
-    tolerance: f64,
-) -> (QuasistaticProblem, NewtonSolver, Vec<(Vec<Vector3<f64>>, NewtonReport)>) {
-    let (grid, mut problem) = small_bar([2, 2, 8], Vector3::zeros());
-    let settings = NewtonSettings {
+fn frames(chord_window: f64, tolerance: f64) -> (QuasistaticProblem, NewtonSolver, Vec<Solved>) {
+    bend_frames(NewtonSettings {
         tolerance,
         chord_window,
         ..Default::default()
-    };
-    let mut solver = NewtonSolver::new(&problem, settings).unwrap();
-    let far = grid.layer(grid.cells[2] as u32);
-    let rest: Vec<Vector3<f64>> = far.iter().map(|&v| problem.mesh.vertices[v]).collect();
-    let n_att = problem.attachments.len();
-    let mut x = problem.mesh.vertices.clone();
-    let mut out = Vec::new();
-    for f in 1..=8 {
-        let t = f as f64 / 8.0;
-        let shift = Vector3::new(0.008 * t, 0.002 * t * t, 0.004 * t);
-        for (att, p) in problem.attachments.attachments[n_att - far.len()..]
-            .iter_mut()
-            .zip(&rest)
-        {
-            att.target = p + shift;
-        }
-        let report = solver.solve(&problem, &mut x).unwrap();
-        out.push((x.clone(), report));
-    }
-    (problem, solver, out)
+    })
 }
 
 #[test]
@@ -102,9 +77,7 @@ fn chord_steps_reach_the_same_solutions_with_fewer_factorizations() {
             "frame {f}: solutions {diff:e} m apart, bound {bound:e} m"
         );
     }
-    let sum = |runs: &[(Vec<Vector3<f64>>, NewtonReport)], f: fn(&NewtonReport) -> usize| {
-        runs.iter().map(|(_, r)| f(r)).sum::<usize>()
-    };
+    let sum = |runs: &[Solved], f: fn(&NewtonReport) -> usize| runs.iter().map(|(_, r)| f(r)).sum::<usize>();
     let chord_steps = sum(&chord, |r| r.chord_steps);
     assert!(chord_steps > 0, "no chord step was taken");
     let (with, without) = (sum(&chord, |r| r.factorizations), sum(&newton, |r| r.factorizations));

@@ -36,9 +36,6 @@ fn solution_bound(problem: &QuasistaticProblem, solver: &NewtonSolver, x: &[Vect
     4.0 * n.sqrt() * tolerance * problem.force_scale() / lambda_min
 }
 
-/// A solve's positions and report.
-type Solved = (Vec<Vector3<f64>>, NewtonReport);
-
 fn max_difference(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
     a.iter().zip(b).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max)
 }
@@ -187,30 +184,8 @@ fn bar_stretch_with_reuse_converges_to_the_same_solution() {
     assert!(on.1.factorizations < on.1.iterations, "{}", on.1);
 }
 
-/// A bar whose far end is moved along a bend over `frames` frames, solved
-/// warm-started frame to frame by one solver; returns each frame's positions
-/// and report.
 fn frames(reuse: FactorReuse, tolerance: f64) -> (QuasistaticProblem, NewtonSolver, Vec<Solved>) {
-    let (grid, mut problem) = small_bar([2, 2, 8], Vector3::zeros());
-    let mut solver = NewtonSolver::new(&problem, settings(tolerance, reuse)).unwrap();
-    let far = grid.layer(grid.cells[2] as u32);
-    let rest: Vec<Vector3<f64>> = far.iter().map(|&v| problem.mesh.vertices[v]).collect();
-    let n_att = problem.attachments.len();
-    let mut x = problem.mesh.vertices.clone();
-    let mut out = Vec::new();
-    for f in 1..=8 {
-        let t = f as f64 / 8.0;
-        let shift = Vector3::new(0.008 * t, 0.002 * t * t, 0.004 * t);
-        for (att, p) in problem.attachments.attachments[n_att - far.len()..]
-            .iter_mut()
-            .zip(&rest)
-        {
-            att.target = p + shift;
-        }
-        let report = solver.solve(&problem, &mut x).unwrap();
-        out.push((x.clone(), report));
-    }
-    (problem, solver, out)
+    bend_frames(settings(tolerance, reuse))
 }
 
 #[test]

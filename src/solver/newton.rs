@@ -226,7 +226,7 @@ impl NewtonSolver {
         // the Hessian with the gradient where a Newton step will follow (a solve's
         // start; after a step from a residual too large to end on or near the
         // tolerance), else the gradient alone, and the Hessian only if needed
-        let mut energy = self.assemble(access.problem(), x, project, &mut report)?;
+        let mut energy = self.assemble(access.problem(), x, Some(project), &mut report)?;
         // the residual before the last step when it was a chord step
         let mut chord_from: Option<f64> = None;
         loop {
@@ -272,7 +272,7 @@ impl NewtonSolver {
             let mut may_reuse = s.reuse.enabled;
             let (accepted, reused) = loop {
                 if self.hessian != Some(project) {
-                    energy = self.assemble(access.problem(), x, project, &mut report)?;
+                    energy = self.assemble(access.problem(), x, Some(project), &mut report)?;
                 }
                 let reused = may_reuse && self.pcg_direction(mode_of(project, damping), damping, &mut report);
                 if !reused {
@@ -347,11 +347,8 @@ impl NewtonSolver {
                         };
                         project = false;
                     }
-                    energy = if report.residual > EAGER_HESSIAN_ABOVE * s.tolerance {
-                        self.assemble(access.problem(), x, project, &mut report)?
-                    } else {
-                        self.assemble_gradient(access.problem(), x, &mut report)?
-                    };
+                    let hessian = (report.residual > EAGER_HESSIAN_ABOVE * s.tolerance).then_some(project);
+                    energy = self.assemble(access.problem(), x, hessian, &mut report)?;
                 }
                 None => {
                     report.line_search_stalls += 1;
@@ -450,7 +447,7 @@ impl NewtonSolver {
                 // not even heavy damping makes it definite: back to projection
                 *damping = None;
                 *project = true;
-                *energy = self.assemble(problem, x, true, report)?;
+                *energy = self.assemble(problem, x, Some(true), report)?;
             } else {
                 self.factor = Some(Mode::Damped);
             }
@@ -469,7 +466,7 @@ impl NewtonSolver {
                 report.exact_hessian_rejections += 1;
                 *exact_below = exact_below.min(report.residual) * self.settings.exact_hessian_retry;
                 *project = true;
-                *energy = self.assemble(problem, x, true, report)?;
+                *energy = self.assemble(problem, x, Some(true), report)?;
             }
         }
         if self.factor.is_none() {
@@ -512,7 +509,7 @@ impl NewtonSolver {
         }
         x.copy_from_slice(&self.trial);
         access.refresh(x);
-        *energy = self.assemble_gradient(access.problem(), x, report)?;
+        *energy = self.assemble(access.problem(), x, None, report)?;
         report.iterations += 1;
         report.chord_steps += 1;
         Ok(true)
@@ -522,35 +519,22 @@ impl NewtonSolver {
         self.grad.iter().fold(0.0f64, |m, g| m.max(g.abs()))
     }
 
+    /// Energy and gradient at `x`, with the Hessian (projected when
+    /// `Some(true)`) or, for `None`, without it.
     fn assemble(
         &mut self,
         problem: &QuasistaticProblem,
         x: &[Vector3<f64>],
-        project: bool,
+        hessian: Option<bool>,
         report: &mut NewtonReport,
     ) -> Result<f64, SolverError> {
         let t = Instant::now();
-        let energy = problem.assemble(x, &self.pattern, project, &mut self.buffers);
+        let energy = match hessian {
+            Some(project) => problem.assemble(x, &self.pattern, project, &mut self.buffers),
+            None => problem.assemble_gradient(x, &mut self.buffers),
+        };
         self.pattern.to_permuted(self.buffers.gradient(), &mut self.grad);
-        self.hessian = Some(project);
-        report.seconds.assembly += t.elapsed().as_secs_f64();
-        if !energy.is_finite() {
-            return Err(SolverError::NonFinite("energy"));
-        }
-        Ok(energy)
-    }
-
-    /// Energy and gradient at `x`, no Hessian.
-    fn assemble_gradient(
-        &mut self,
-        problem: &QuasistaticProblem,
-        x: &[Vector3<f64>],
-        report: &mut NewtonReport,
-    ) -> Result<f64, SolverError> {
-        let t = Instant::now();
-        let energy = problem.assemble_gradient(x, &mut self.buffers);
-        self.pattern.to_permuted(self.buffers.gradient(), &mut self.grad);
-        self.hessian = None;
+        self.hessian = hessian;
         report.seconds.assembly += t.elapsed().as_secs_f64();
         if !energy.is_finite() {
             return Err(SolverError::NonFinite("energy"));

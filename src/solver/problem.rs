@@ -306,11 +306,9 @@ impl QuasistaticProblem {
         project: bool,
         buffers: &mut AssemblyBuffers,
     ) -> f64 {
-        let n_tets = self.n_active();
         let frozen = self.frozen.as_ref();
-        let n_chunks = rayon::current_num_threads().clamp(1, n_tets.div_ceil(256).max(1));
+        let (n_tets, n_chunks, chunk) = self.assembly_chunks();
         buffers.resize(n_chunks, pattern.nnz(), self.mesh.n_vertices());
-        let chunk = n_tets.div_ceil(n_chunks);
         let energies: Vec<f64> = buffers
             .parts
             .par_iter_mut()
@@ -401,6 +399,14 @@ impl QuasistaticProblem {
 }
 
 impl QuasistaticProblem {
+    /// Active tets, the number of parallel assembly chunks (one per thread,
+    /// at least 256 tets each) and the tets per chunk.
+    fn assembly_chunks(&self) -> (usize, usize, usize) {
+        let n_tets = self.n_active();
+        let n_chunks = rayon::current_num_threads().clamp(1, n_tets.div_ceil(256).max(1));
+        (n_tets, n_chunks, n_tets.div_ceil(n_chunks))
+    }
+
     /// Energy and gradient only (no Hessian), in parallel into `buffers`'
     /// gradient, with the chunks and the fixed reduction order of
     /// [`QuasistaticProblem::assemble`] (deterministic). The Hessian values in
@@ -409,10 +415,8 @@ impl QuasistaticProblem {
     /// Newton solver uses it after steps taken near the tolerance and
     /// assembles the Hessian only when a step needs a new factor.
     pub fn assemble_gradient(&self, x: &[Vector3<f64>], buffers: &mut AssemblyBuffers) -> f64 {
-        let n_tets = self.n_active();
-        let n_chunks = rayon::current_num_threads().clamp(1, n_tets.div_ceil(256).max(1));
+        let (n_tets, n_chunks, chunk) = self.assembly_chunks();
         buffers.resize_gradient(n_chunks, self.mesh.n_vertices());
-        let chunk = n_tets.div_ceil(n_chunks);
         let energies: Vec<f64> = buffers
             .parts
             .par_iter_mut()

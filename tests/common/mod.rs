@@ -3,7 +3,7 @@
 
 use handsim::fem::{Attachment, Material};
 use handsim::procedural::{StructuredMesh, box_grid};
-use handsim::solver::QuasistaticProblem;
+use handsim::solver::{NewtonReport, NewtonSettings, NewtonSolver, QuasistaticProblem};
 use nalgebra::{Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -94,4 +94,33 @@ impl Drop for TempDir {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.0);
     }
+}
+
+/// A solve's positions and report.
+pub type Solved = (Vec<Vector3<f64>>, NewtonReport);
+
+/// A bar whose far end is moved along a bend over 8 frames, solved
+/// warm-started frame to frame by one solver with `settings`; returns the
+/// problem, the solver and each frame's positions and report.
+pub fn bend_frames(settings: NewtonSettings) -> (QuasistaticProblem, NewtonSolver, Vec<Solved>) {
+    let (grid, mut problem) = small_bar([2, 2, 8], Vector3::zeros());
+    let mut solver = NewtonSolver::new(&problem, settings).unwrap();
+    let far = grid.layer(grid.cells[2] as u32);
+    let rest: Vec<Vector3<f64>> = far.iter().map(|&v| problem.mesh.vertices[v]).collect();
+    let n_att = problem.attachments.len();
+    let mut x = problem.mesh.vertices.clone();
+    let mut out = Vec::new();
+    for f in 1..=8 {
+        let t = f as f64 / 8.0;
+        let shift = Vector3::new(0.008 * t, 0.002 * t * t, 0.004 * t);
+        for (att, p) in problem.attachments.attachments[n_att - far.len()..]
+            .iter_mut()
+            .zip(&rest)
+        {
+            att.target = p + shift;
+        }
+        let report = solver.solve(&problem, &mut x).unwrap();
+        out.push((x.clone(), report));
+    }
+    (problem, solver, out)
 }
