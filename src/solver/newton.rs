@@ -290,12 +290,9 @@ impl NewtonSolver {
                         &mut energy,
                         &mut report,
                     )?;
-                    let t = Instant::now();
-                    self.dir.iter_mut().zip(&self.grad).for_each(|(d, g)| *d = -g);
-                    self.cholesky.solve_in_place(&mut self.dir);
-                    report.seconds.solve += t.elapsed().as_secs_f64();
+                    self.factor_direction(&mut report);
                 }
-                let mut slope: f64 = self.dir.iter().zip(&self.grad).map(|(d, g)| d * g).sum();
+                let mut slope = self.slope();
                 if slope.is_nan() || slope >= 0.0 {
                     if reused {
                         report.reuse_failures += 1;
@@ -315,10 +312,7 @@ impl NewtonSolver {
                     self.dir.iter_mut().zip(&self.grad).for_each(|(d, g)| *d = -g / k);
                     slope = -self.grad.iter().map(|g| g * g).sum::<f64>() / k;
                 }
-                // line search
-                let t = Instant::now();
-                let accepted = self.line_search(access.problem(), x, energy, slope);
-                report.seconds.line_search += t.elapsed().as_secs_f64();
+                let accepted = self.line_search(access.problem(), x, energy, slope, &mut report);
                 if accepted.is_none() && reused {
                     // the inexact direction may be the trouble: retry with a factorization
                     report.reuse_failures += 1;
@@ -392,15 +386,37 @@ impl NewtonSolver {
         Ok(energy)
     }
 
-    /// Backtracking line search along `self.dir`; on success the accepted
-    /// positions are in `self.trial` and the step length is returned.
+    /// $-K^{-1} g$ into `self.dir`, with the factor `self.cholesky` holds.
+    fn factor_direction(&mut self, report: &mut NewtonReport) {
+        let t = Instant::now();
+        self.dir.iter_mut().zip(&self.grad).for_each(|(d, g)| *d = -g);
+        self.cholesky.solve_in_place(&mut self.dir);
+        report.seconds.solve += t.elapsed().as_secs_f64();
+    }
+
+    /// $g^T d$ of the current direction (negative: a descent direction).
+    fn slope(&self) -> f64 {
+        self.dir.iter().zip(&self.grad).map(|(d, g)| d * g).sum()
+    }
+
+    /// Backtracking line search along `self.dir` (timed into `report`); on
+    /// success the accepted positions are in `self.trial` and the step
+    /// length is returned.
     fn line_search(
         &mut self,
         problem: &QuasistaticProblem,
         x: &[Vector3<f64>],
         energy: f64,
         slope: f64,
+        report: &mut NewtonReport,
     ) -> Option<f64> {
+        let t = Instant::now();
+        let accepted = self.backtrack(problem, x, energy, slope);
+        report.seconds.line_search += t.elapsed().as_secs_f64();
+        accepted
+    }
+
+    fn backtrack(&mut self, problem: &QuasistaticProblem, x: &[Vector3<f64>], energy: f64, slope: f64) -> Option<f64> {
         let s = self.settings;
         // energy differences below this are rounding noise
         let noise = 1e3 * f64::EPSILON * (energy.abs() + problem.force_scale() * 1e-3);

@@ -143,18 +143,12 @@ impl NewtonSolver {
         energy: &mut f64,
         report: &mut NewtonReport,
     ) -> Result<bool, SolverError> {
-        let t = Instant::now();
-        self.dir.iter_mut().zip(&self.grad).for_each(|(d, g)| *d = -g);
-        self.cholesky.solve_in_place(&mut self.dir);
-        report.seconds.solve += t.elapsed().as_secs_f64();
-        let slope: f64 = self.dir.iter().zip(&self.grad).map(|(d, g)| d * g).sum();
+        self.factor_direction(report);
+        let slope = self.slope();
         if slope.is_nan() || slope >= 0.0 {
             return Ok(false);
         }
-        let t = Instant::now();
-        let accepted = self.line_search(access.problem(), x, *energy, slope);
-        report.seconds.line_search += t.elapsed().as_secs_f64();
-        if accepted.is_none() {
+        if self.line_search(access.problem(), x, *energy, slope, report).is_none() {
             return Ok(false);
         }
         x.copy_from_slice(&self.trial);
