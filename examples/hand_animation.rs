@@ -21,6 +21,9 @@
 //! - `--factorization-threads N`: threads of the numeric Cholesky (default 1);
 //! - `--refresh-steps N`: Newton steps after which the sheaths are re-seated
 //!   and the contact planes re-placed (`BodySettings::refresh_steps`; default 1);
+//! - `--exact-first on|off`: try the exact Hessian at a solve's first step
+//!   after a solve that ended on exact steps (`NewtonSettings::exact_first`;
+//!   default: the runtime's, on);
 //! - `--extrapolate on|off`: add the last frame's correction to the warm
 //!   start (`RuntimeSettings::extrapolate`; default on);
 //! - `--per-frame`: print every frame's statistics (with `HANDSIM_HISTORY=1`,
@@ -95,6 +98,10 @@ struct Args {
     /// runtime's, from the second step of every solve).
     #[arg(long)]
     exact_below: Option<f64>,
+    /// Try the exact Hessian at a solve's first step when the last solve
+    /// ended on exact steps (default: the runtime's, on).
+    #[arg(long)]
+    exact_first: Option<Toggle>,
     /// Print every frame's statistics.
     #[arg(long)]
     per_frame: bool,
@@ -150,6 +157,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(r) = args.exact_below {
         settings.newton.exact_hessian_below = r;
+    }
+    if let Some(e) = args.exact_first {
+        settings.newton.exact_first = e == Toggle::On;
     }
     if let Some(w) = args.chord_window {
         settings.newton.chord_window = w;

@@ -14,9 +14,10 @@
 //!   across the sheath and lets it slide along the tendon. The sheath path
 //!   bends around each joint in an arc ([`sheath`]), and every step re-seats
 //!   each tendon vertex in the posed path segment nearest to it, so tendon
-//!   material slides past the joints. Past the wrist a tendon is free, so it
-//!   slides in or out as the digits move; its **excursion** is how far its
-//!   proximal end moved along its axis.
+//!   material slides past the joints. Past the wrist the sheath goes on
+//!   straight, fixed to the carpals (the retinacula and the forearm hold a
+//!   tendon on its line there), so a tendon slides in or out as the digits
+//!   move; its **excursion** is how far its proximal end moved along its axis.
 //!
 //! Organs are coupled ([`coupling`]): every boundary vertex of a muscle is tied
 //! ([`crate::fem::Attachment::tie`]) to the point of the envelope it lies in at
@@ -570,8 +571,9 @@ fn reseat(sheaths: &[SheathTie], posed: &[sheath::PosedPath], atts: &mut [Attach
     }
 }
 
-/// Whether a sheath holds centreline segment `seg` of tendon group `t`: inside
-/// the hand (both ends on a bone), and not on the insertion bone. Between the
+/// Whether a sheath holds centreline segment `seg` of tendon group `t`: not
+/// on the insertion bone (past the wrist the carpals hold it,
+/// [`sheath::WRIST_SHEATH`]). Between the
 /// insertion and the last joint the tendon is left to the tissue around it:
 /// as that joint flexes, the sheath path leaves the bone within
 /// $(r + \rho)\tan(\theta/2)$ of the joint (see [`sheath`]), which on the short
@@ -580,7 +582,7 @@ fn reseat(sheaths: &[SheathTie], posed: &[sheath::PosedPath], atts: &mut [Attach
 fn sheathed(t: &crate::procedural::organs::TendonGroup, seg: usize) -> bool {
     let insertion = t.centreline.first().and_then(|c| c.1);
     let (a, b) = (t.centreline[seg].1, t.centreline[seg + 1].1);
-    a.is_some() && b.is_some() && a != insertion && b != insertion
+    a != insertion && b != insertion
 }
 
 /// True when `p` lies inside the tube of tendon group `t` where a sheath holds it.

@@ -32,6 +32,13 @@ use crate::skeleton::{BoneId, HandSkeleton};
 /// Spacing of the resampled sheath path, m.
 pub const PATH_SPACING: f64 = 1e-3;
 
+/// The bone that holds a tendon past the wrist: the carpals (the root). The
+/// retinacula over the wrist and the forearm beyond it keep a tendon on its
+/// line there while it slides in and out; left free, the 30 mm past the
+/// wrist swung like a cantilever, a soft mode along which a solve could stop
+/// 0.4 mm from its equilibrium.
+pub const WRIST_SHEATH: BoneId = BoneId(0);
+
 /// Joint rotations below this angle (rad) leave the corner as it is.
 const MIN_ANGLE: f64 = 1e-4;
 
@@ -127,16 +134,20 @@ struct Fillet {
 }
 
 impl SheathPath {
-    /// Resamples `centreline` (rest, insertion first; points past the wrist have
-    /// no bone and are left out) and finds the joints it crosses. `min_radius`
-    /// is the smallest fillet radius at a joint, m.
+    /// Resamples `centreline` (rest, insertion first) and finds the joints it
+    /// crosses. Points past the wrist have no bone: their sheath is fixed to
+    /// the carpals, the skeleton's root ([`WRIST_SHEATH`]). `min_radius` is
+    /// the smallest fillet radius at a joint, m.
     pub fn new(
         skeleton: &HandSkeleton,
         rest: &[Isometry3<f64>],
         centreline: &[(Vector3<f64>, Option<BoneId>)],
         min_radius: f64,
     ) -> Self {
-        let inside: Vec<(Vector3<f64>, BoneId)> = centreline.iter().filter_map(|(p, b)| b.map(|b| (*p, b))).collect();
+        let inside: Vec<(Vector3<f64>, BoneId)> = centreline
+            .iter()
+            .map(|(p, b)| (*p, b.unwrap_or(WRIST_SHEATH)))
+            .collect();
         let mut points: Vec<(Vector3<f64>, BoneId)> = Vec::new();
         for w in inside.windows(2) {
             let ((a, ba), (b, bb)) = (w[0], w[1]);

@@ -78,7 +78,17 @@ pub struct RuntimeSettings {
     /// definite from a residual of about 1 on, where projected Newton creeps
     /// at a rate of about 0.3 per step; the first 40 frames took 175 Newton
     /// iterations instead of 316, and 159 factorizations instead of 143
-    /// (`examples/runtime_exact.rs`). No chord steps
+    /// (`examples/runtime_exact.rs`); also at a solve's first step after a
+    /// solve that ended on exact steps ([`NewtonSettings::exact_first`]).
+    /// Projecting every first step instead saves factorizations (the whole
+    /// demo: 460 Newton iterations and 468 factorizations against 479 and
+    /// 547; session 11, `hand_animation -- --no-record --exact-first
+    /// off|on`), since a frame starts where the bones just moved and the
+    /// exact Hessian was indefinite at 22 of the 33 first steps it was tried
+    /// at in the first 40 frames; but the changed path left the key pinch of
+    /// `tests/runtime_examples.rs` 436 µm (skin vertex 1577, a thumb-tip
+    /// vertex whose four tets share one edge) from its tight equilibrium
+    /// along a soft mode, against the 100 µm the test allows. No chord steps
     /// ([`NewtonSettings::chord_window`] 0; session 10): within 5
     /// tolerances they saved factorizations on the first 40 frames of the
     /// hand animation (162 instead of 177; 12 of the 147 steps were chord

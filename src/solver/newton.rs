@@ -18,9 +18,9 @@
 //! the exact Hessian, which is positive definite at a stable equilibrium, and
 //! falls back to the projected one for the rest of the solve if its Cholesky
 //! factorization fails (and for the next step if its step needs
-//! backtracking); a warm-started solve whose previous solve ended on exact
-//! steps tries the exact Hessian first. The
-//! convergence is then quadratic (tested).
+//! backtracking); with [`NewtonSettings::exact_first`] a warm-started solve
+//! whose previous solve ended on exact steps tries the exact Hessian first.
+//! The convergence is then quadratic (tested).
 //!
 //! The Hessian is assembled only where a Newton step needs it: after a step
 //! from a residual near the tolerance the solver first computes the energy
@@ -218,12 +218,12 @@ impl NewtonSolver {
         let s = self.settings;
         let f_ref = access.problem().force_scale();
         let mut report = NewtonReport::default();
-        // exact Hessian first when the previous solve ended close to here
+        // exact Hessian first when asked and the previous solve ended close to here
         let exact_allowed = s.exact_hessian_below > 0.0;
         // the exact Hessian is tried below this residual; an indefinite one
         // lowers it tenfold (closer to a stable minimum it is definite)
         let mut exact_below = s.exact_hessian_below;
-        let mut project = !(exact_allowed && self.last_exact);
+        let mut project = !(exact_allowed && s.exact_first && self.last_exact);
         // Some(δ): damped exact Hessian, after projected Newton stalled
         let mut damping: Option<f64> = None;
         // the Hessian with the gradient where a Newton step will follow (a solve's

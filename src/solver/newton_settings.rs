@@ -36,9 +36,13 @@ pub struct NewtonSettings {
     /// for the next step when its step needs backtracking. The residual that
     /// decides is the one before the step just taken (one step of lag).
     /// 0 disables; infinity tries it from the second step of every solve
-    /// (and from the first when the previous solve ended on exact steps; the
-    /// runtime's default, [`crate::runtime::RuntimeSettings`]). Default 1e-2.
+    /// (the runtime's default, [`crate::runtime::RuntimeSettings`]). Default 1e-2.
     pub exact_hessian_below: f64,
+    /// Whether a solve whose previous solve ended on exact steps tries the
+    /// exact Hessian at its first step too. Default true (the runtime's
+    /// too; [`crate::runtime::RuntimeSettings`] gives what turning it off
+    /// saved and cost on the hand animation).
+    pub exact_first: bool,
     /// After the exact Hessian was found indefinite at residual $r$, it is
     /// tried again below $r$ times this (0: never again in this solve; 1: at
     /// the next step that lowered the residual, the runtime's default).
@@ -147,6 +151,7 @@ impl Default for NewtonSettings {
             ordering: FillOrdering::default(),
             factorization_threads: 1,
             exact_hessian_below: 1e-2,
+            exact_first: true,
             exact_hessian_retry: 0.1,
             stall_damping: 1e-3,
             reuse: FactorReuse::default(),
