@@ -30,6 +30,15 @@ fn small_index_flexion_reaches_equilibrium_and_moves_its_tendons() {
         assert!(report.converged, "{report}");
         assert_eq!(report.inverted_tets, 0, "{report}");
     }
+    // past the wrist the sheath goes on, fixed to the carpals: every tendon's
+    // proximal end, 30 mm beyond the wrist, lies in it (a free end swung as a soft mode)
+    let paths = body.sheath_paths(skeleton.transforms());
+    for (end, path) in body.tendon_ends.iter().zip(&paths) {
+        for &v in &end.vertices {
+            let (_, _, d) = path.nearest(&x[v]).expect("a path of two points or more");
+            assert!(d < 2.5e-3, "{}: vertex {v} is {d} m from its sheath path", end.name);
+        }
+    }
     let exc: std::collections::HashMap<String, f64> = body.tendon_excursions(&x).into_iter().collect();
     // flexion pulls the palmar (flexor) group out proximally, draws the dorsal one in
     assert!(exc["tendon_index_palmar"] < -1e-3, "{exc:?}");
