@@ -31,12 +31,22 @@ fn small_index_flexion_reaches_equilibrium_and_moves_its_tendons() {
         assert_eq!(report.inverted_tets, 0, "{report}");
     }
     // past the wrist the sheath goes on, fixed to the carpals: every tendon's
-    // proximal end, 30 mm beyond the wrist, lies in it (a free end swung as a soft mode)
+    // proximal end, 30 mm beyond the wrist, lies on the line of its last
+    // segment, however far it slid along it (a free end swung as a soft mode)
     let paths = body.sheath_paths(skeleton.transforms());
     for (end, path) in body.tendon_ends.iter().zip(&paths) {
+        let n = path.points.len();
+        let (a, b) = (path.points[n - 2], path.points[n - 1]);
+        assert!(b.y < -25e-3, "{}: the sheath path ends at y = {} m", end.name, b.y);
+        let t = (b - a).normalize();
         for &v in &end.vertices {
-            let (_, _, d) = path.nearest(&x[v]).expect("a path of two points or more");
-            assert!(d < 2.5e-3, "{}: vertex {v} is {d} m from its sheath path", end.name);
+            let r = x[v] - b;
+            let across = (r - t * r.dot(&t)).norm();
+            assert!(
+                across < 2.5e-3,
+                "{}: vertex {v} is {across} m off its sheath line",
+                end.name
+            );
         }
     }
     let exc: std::collections::HashMap<String, f64> = body.tendon_excursions(&x).into_iter().collect();
