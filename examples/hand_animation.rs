@@ -81,7 +81,7 @@ struct Args {
     /// PCG iterations before refactorizing (default: the solver's).
     #[arg(long)]
     reuse_cg: Option<usize>,
-    /// Threads of the numeric Cholesky factorization (default: the solver's, 1).
+    /// Threads of the numeric Cholesky factorization (default: the solver's, 2: tree-parallel; 1: faer's sequential).
     #[arg(long)]
     factorization_threads: Option<usize>,
     /// Extrapolate the warm start from the last frame's correction (default: the runtime's, on).

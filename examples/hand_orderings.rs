@@ -1,6 +1,7 @@
 //! Fill and factorization time of the combined hand body's Hessian for each
 //! fill-reducing ordering (one numeric factorization, median of 5), then the
-//! ordering the solver picks factored on one thread and on all of rayon's,
+//! ordering the solver picks factored by faer on one thread and by the
+//! tree-parallel factorization on two (`solver::tree_cholesky`), alternately,
 //! with the triangular solve.
 //!
 //! Run: `cargo run --release --example hand_orderings [-- LOD]`
@@ -49,16 +50,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let pattern = HessianPattern::new(&body.problem.mesh, &body.problem.attachments, FillOrdering::Auto)?;
     let mut buffers = AssemblyBuffers::default();
     body.problem.assemble(&x, &pattern, true, &mut buffers);
-    println!("\n| ordering Auto | threads | numeric factorization ms | triangular solve ms |");
+    println!("\n| ordering Auto | factorization | numeric factorization ms | triangular solve ms |");
     println!("|---|---|---|---|");
-    for (threads, par) in [(1, faer::Par::Seq), (rayon::current_num_threads(), faer::Par::rayon(0))] {
-        let mut chol = SparseCholesky::new(&pattern, par)?;
-        let factor_ms = median_ms(5, || {
-            chol.factorize(&pattern, buffers.values()).expect("factorize");
-        });
-        let mut rhs = vec![1.0; x.len() * 3];
-        let solve_ms = median_ms(9, || chol.solve_in_place(&mut rhs));
-        println!("| | {threads} | {factor_ms:.1} | {solve_ms:.2} |");
+    let mut seq = SparseCholesky::new(&pattern, faer::Par::Seq)?;
+    let mut tree = SparseCholesky::new(&pattern, faer::Par::rayon(2))?;
+    let mut rhs = vec![1.0; x.len() * 3];
+    for round in 0..2 {
+        for (name, chol) in [("faer, sequential", &mut seq), ("tree-parallel, 2 workers", &mut tree)] {
+            if round == 0 && name.starts_with("tree") && !chol.is_tree_parallel() {
+                println!("(the elimination tree does not split: faer's parallel factorization below)");
+            }
+            let factor_ms = median_ms(5, || {
+                chol.factorize(&pattern, buffers.values()).expect("factorize");
+            });
+            let solve_ms = median_ms(9, || chol.solve_in_place(&mut rhs));
+            println!("| | {name} | {factor_ms:.1} | {solve_ms:.2} |");
+        }
     }
     Ok(())
 }

@@ -17,6 +17,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 use super::pattern::HessianPattern;
+use super::tree_cholesky::TreeCholesky;
 
 /// The symbolic analysis failed (out of memory, or an index overflow).
 #[derive(Debug, thiserror::Error)]
@@ -54,6 +55,9 @@ pub struct SparseCholesky {
     shifted: Vec<f64>,
     mem: MemBuffer,
     par: Par,
+    /// The tree-parallel numeric factorization, used when `par` asks for
+    /// threads and the elimination tree splits (see [`super::tree_cholesky`]).
+    tree: Option<TreeCholesky>,
 }
 
 impl std::fmt::Debug for SparseCholesky {
@@ -94,13 +98,30 @@ impl SparseCholesky {
         ]);
         let mem = MemBuffer::try_new(req).map_err(|e| SymbolicError(format!("{e:?}")))?;
         let l_values = vec![0.0; symbolic.len_val()];
+        let tree = match par {
+            Par::Seq => None,
+            _ => TreeCholesky::new(&symbolic, col_ptr, row_idx),
+        };
         Ok(Self {
             symbolic,
             l_values,
             shifted: Vec::new(),
             mem,
-            par,
+            par: if tree.is_some() { Par::Seq } else { par },
+            tree,
         })
+    }
+
+    /// Whether the numeric factorization is the tree-parallel one
+    /// ([`super::tree_cholesky`]; asked for by a parallel `par`, and used when
+    /// the elimination tree splits).
+    pub fn is_tree_parallel(&self) -> bool {
+        self.tree.is_some()
+    }
+
+    /// The factor's values (faer's supernodal or simplicial layout).
+    pub fn factor_values(&self) -> &[f64] {
+        &self.l_values
     }
 
     /// Number of stored values of the factor $L$ (its fill).
@@ -193,6 +214,9 @@ impl SparseCholesky {
     }
 
     fn try_factorize(&mut self, a: SparseColMatRef<'_, u32, f64>) -> Result<(), usize> {
+        if let Some(tree) = &mut self.tree {
+            return tree.factorize(a.val(), &mut self.l_values);
+        }
         let stack = MemStack::new(&mut self.mem);
         self.symbolic
             .factorize_numeric_llt(

@@ -11,6 +11,7 @@ pub mod ordering;
 pub mod pattern;
 pub mod problem;
 pub mod reuse;
+pub mod tree_cholesky;
 
 pub use frozen::FrozenVertices;
 pub use newton::{FactorReuse, NewtonReport, NewtonSettings, NewtonSolver, SolveSeconds, SolverError};

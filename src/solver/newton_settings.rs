@@ -25,9 +25,13 @@ pub struct NewtonSettings {
     /// and reverse Cuthill–McKee with less fill: RCM wins on slender meshes,
     /// AMD on the whole hand).
     pub ordering: FillOrdering,
-    /// Threads for the numeric factorization (0: all of rayon's). Default 1:
-    /// on the 2-core benchmark machine faer's sequential supernodal
-    /// factorization was twice as fast as its parallel one for these sizes.
+    /// Threads for the numeric factorization: 1 is faer's sequential
+    /// supernodal factorization; any other value (0: all of rayon's) the
+    /// tree-parallel one of [`super::tree_cholesky`] on two workers, or faer's
+    /// parallel one where the elimination tree does not split. Default 2: on
+    /// the shipped hand's Hessian the tree-parallel factorization takes
+    /// 20–30 ms against 36–41 ms for faer's sequential one on the 2-core
+    /// benchmark machine (faer's own parallel one: 112 ms).
     pub factorization_threads: usize,
     /// Below this relative residual, try the exact (unprojected) Hessian: at a
     /// stable equilibrium it is positive definite while per-element projection
@@ -149,7 +153,7 @@ impl Default for NewtonSettings {
             max_backtracks: 30,
             line_search: true,
             ordering: FillOrdering::default(),
-            factorization_threads: 1,
+            factorization_threads: 2,
             exact_hessian_below: 1e-2,
             exact_first: true,
             exact_hessian_retry: 0.1,

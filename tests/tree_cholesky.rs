@@ -1,0 +1,166 @@
+//! The tree-parallel supernodal Cholesky (`solver::tree_cholesky`) against
+//! faer's sequential one and against dense solves.
+
+use handsim::solver::cholesky::SparseCholesky;
+
+/// Upper-triangular CSC pattern and values of an SPD matrix: the 7-point
+/// Laplacian of an `nx × ny × nz` grid with 3 DOFs per node coupled by dense
+/// 3×3 blocks (like an elasticity Hessian), plus a diagonal shift.
+fn grid_matrix(nx: usize, ny: usize, nz: usize) -> (Vec<u32>, Vec<u32>, Vec<f64>) {
+    let node = |i: usize, j: usize, k: usize| (k * ny + j) * nx + i;
+    let nn = nx * ny * nz;
+    let n = 3 * nn;
+    let mut cols: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
+    let mut push = |r: usize, c: usize, v: f64| {
+        let (r, c) = (r.min(c), r.max(c));
+        cols[c].push((r as u32, v));
+    };
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let a = node(i, j, k);
+                let mut nbrs = Vec::new();
+                if i + 1 < nx {
+                    nbrs.push(node(i + 1, j, k));
+                }
+                if j + 1 < ny {
+                    nbrs.push(node(i, j + 1, k));
+                }
+                if k + 1 < nz {
+                    nbrs.push(node(i, j, k + 1));
+                }
+                for p in 0..3 {
+                    for q in p..3 {
+                        let v = if p == q { 7.0 + (a % 5) as f64 * 0.1 } else { 0.3 };
+                        push(3 * a + p, 3 * a + q, v);
+                    }
+                }
+                for &b in &nbrs {
+                    for p in 0..3 {
+                        for q in 0..3 {
+                            let v = if p == q {
+                                -1.0
+                            } else {
+                                0.05 * ((p + 2 * q + a) % 3) as f64
+                            };
+                            push(3 * a + p, 3 * b + q, v);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let mut col_ptr = vec![0u32];
+    let mut row_idx = Vec::new();
+    let mut values = Vec::new();
+    for mut c in cols {
+        c.sort_by_key(|e| e.0);
+        for (r, v) in c {
+            row_idx.push(r);
+            values.push(v);
+        }
+        col_ptr.push(row_idx.len() as u32);
+    }
+    (col_ptr, row_idx, values)
+}
+
+fn matvec(col_ptr: &[u32], row_idx: &[u32], values: &[f64], x: &[f64]) -> Vec<f64> {
+    let n = col_ptr.len() - 1;
+    let mut y = vec![0.0; n];
+    for c in 0..n {
+        for k in col_ptr[c] as usize..col_ptr[c + 1] as usize {
+            let r = row_idx[k] as usize;
+            y[r] += values[k] * x[c];
+            if r != c {
+                y[c] += values[k] * x[r];
+            }
+        }
+    }
+    y
+}
+
+#[test]
+fn tree_parallel_factor_solves_like_faer() {
+    let (col_ptr, row_idx, values) = grid_matrix(14, 9, 7);
+    let n = col_ptr.len() - 1;
+    let mut seq = SparseCholesky::from_upper(&col_ptr, &row_idx, true, faer::Par::Seq).unwrap();
+    let mut tree = SparseCholesky::from_upper(&col_ptr, &row_idx, true, faer::Par::rayon(2)).unwrap();
+    assert!(tree.is_tree_parallel(), "the grid's elimination tree splits");
+    seq.factorize_upper(&col_ptr, &row_idx, &values).unwrap();
+    tree.factorize_upper(&col_ptr, &row_idx, &values).unwrap();
+    let b: Vec<f64> = (0..n).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
+    let mut xs = b.clone();
+    seq.solve_in_place(&mut xs);
+    let mut xt = b.clone();
+    tree.solve_in_place(&mut xt);
+    let r = matvec(&col_ptr, &row_idx, &values, &xt);
+    let res = r.iter().zip(&b).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+    let diff = xs.iter().zip(&xt).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+    assert!(res < 1e-9, "residual {res}");
+    assert!(diff < 1e-10, "solutions differ by {diff}");
+}
+
+#[test]
+fn tree_parallel_factor_reports_an_indefinite_matrix() {
+    let (col_ptr, row_idx, mut values) = grid_matrix(12, 8, 6);
+    let n = col_ptr.len() - 1;
+    // one diagonal entry far below zero: not positive definite
+    let c = n / 3;
+    let diag = col_ptr[c + 1] as usize - 1;
+    assert_eq!(row_idx[diag] as usize, c);
+    values[diag] = -50.0;
+    let mut tree = SparseCholesky::from_upper(&col_ptr, &row_idx, true, faer::Par::rayon(2)).unwrap();
+    assert!(tree.is_tree_parallel());
+    let pivot = tree.factorize_upper(&col_ptr, &row_idx, &values).unwrap_err();
+    assert!(pivot < n, "pivot {pivot} is a permuted index");
+    let mut seq = SparseCholesky::from_upper(&col_ptr, &row_idx, true, faer::Par::Seq).unwrap();
+    assert!(seq.factorize_upper(&col_ptr, &row_idx, &values).is_err());
+}
+
+#[test]
+fn tree_parallel_factor_of_the_hand_hessian_matches_faer() {
+    use handsim::body::{BodySettings, HandBody};
+    use handsim::model::HandModel;
+    use handsim::solver::{AssemblyBuffers, FillOrdering, HessianPattern};
+    let model = HandModel::load("assets/hand".as_ref()).expect("shipped hand");
+    let body = HandBody::new(&model, &BodySettings::default()).unwrap();
+    let x = body.problem.mesh.vertices.clone();
+    for ordering in [FillOrdering::Amd, FillOrdering::VertexAmd] {
+        let pattern = HessianPattern::new(&body.problem.mesh, &body.problem.attachments, ordering).unwrap();
+        let mut buffers = AssemblyBuffers::default();
+        body.problem.assemble(&x, &pattern, true, &mut buffers);
+        // the rest-pose Hessian is nearly singular (solutions of the two
+        // factorizations differ along its soft modes by far more than
+        // round-off): a small shift makes the comparison well posed
+        let mut values = buffers.values().to_vec();
+        let max_diag = pattern.diagonal.iter().map(|&d| values[d as usize]).fold(0.0, f64::max);
+        for &d in &pattern.diagonal {
+            values[d as usize] += 1e-6 * max_diag;
+        }
+        let mut seq = SparseCholesky::new(&pattern, faer::Par::Seq).unwrap();
+        let mut tree = SparseCholesky::new(&pattern, faer::Par::rayon(2)).unwrap();
+        assert!(
+            tree.is_tree_parallel(),
+            "{ordering:?}: the hand's elimination tree splits"
+        );
+        seq.factorize(&pattern, &values).unwrap();
+        tree.factorize(&pattern, &values).unwrap();
+        let n = pattern.n_dofs;
+        let b: Vec<f64> = (0..n).map(|i| ((i * 13) % 7) as f64 - 3.0).collect();
+        let (mut xs, mut xt) = (b.clone(), b.clone());
+        seq.solve_in_place(&mut xs);
+        tree.solve_in_place(&mut xt);
+        let r = matvec(&pattern.col_ptr, &pattern.row_idx, &values, &xt);
+        let scale = xs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let res = r.iter().zip(&b).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+        let diff = xs.iter().zip(&xt).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+        assert!(
+            res < 1e-8 * b.iter().fold(0.0f64, |m, v| m.max(v.abs())),
+            "{ordering:?}: residual {res}"
+        );
+        assert!(
+            diff < 1e-10 * scale,
+            "{ordering:?}: solutions differ by {diff} (scale {scale})"
+        );
+    }
+}
