@@ -4,14 +4,15 @@
 //! far each tolerance's final shape is from the tightest one's (the accuracy
 //! a looser tolerance costs).
 //!
-//! Run: `cargo bench --bench hand_pose [-- FRAMES [TOLERANCES...] [--runtime [--no-extrapolate]]]`,
+//! Run: `cargo bench --bench hand_pose [-- FRAMES [TOLERANCES...] [--runtime [--no-extrapolate]] [--sequential-factorization]]`,
 //! e.g. `cargo bench --bench hand_pose -- 30 1e-8 1e-6 1e-4 1e-3`. By
 //! default the solver's and the body's own defaults (no factor reuse, two
 //! contact rounds, the exact Hessian below a residual of 1e-2); with
 //! `--runtime` the runtime's ([`RuntimeSettings::default`]: no factor
 //! reuse, no contact rounds, the exact Hessian from the second step, the
 //! extrapolated warm start; `--no-extrapolate` leaves that out) at each
-//! tolerance.
+//! tolerance. `--sequential-factorization` factors with faer on one thread
+//! instead of the tree-parallel default (`solver::tree_cholesky`).
 
 use std::time::Instant;
 
@@ -51,6 +52,15 @@ fn run(model: &HandModel, frames: usize, tolerance: f64, runtime: bool) -> Run {
             ..Default::default()
         };
         (BodySettings::default(), s)
+    };
+    // faer's sequential factorization instead of the tree-parallel default, for comparison
+    let settings = if std::env::args().any(|a| a == "--sequential-factorization") {
+        NewtonSettings {
+            factorization_threads: 1,
+            ..settings
+        }
+    } else {
+        settings
     };
     let mut body = HandBody::new(model, &body_settings).expect("body");
     let mut skeleton = Skeleton::new(model.skeleton.clone());

@@ -18,12 +18,13 @@
 //!   runtime's, off); `--reuse-tolerance ETA`, `--reuse-exact-tolerance ETA`,
 //!   `--reuse-cg N`: the PCG tolerances (projected; exact and damped steps)
 //!   and iteration cap;
-//! - `--factorization-threads N`: threads of the numeric Cholesky (default 1);
+//! - `--factorization-threads N`: threads of the numeric Cholesky (default 2:
+//!   the tree-parallel factorization; 1: faer's sequential one);
 //! - `--refresh-steps N`: Newton steps after which the sheaths are re-seated
 //!   and the contact planes re-placed (`BodySettings::refresh_steps`; default 1);
 //! - `--exact-first on|off`: try the exact Hessian at a solve's first step
 //!   after a solve that ended on exact steps (`NewtonSettings::exact_first`;
-//!   default: the runtime's, on);
+//!   default: the runtime's, off);
 //! - `--extrapolate on|off`: add the last frame's correction to the warm
 //!   start (`RuntimeSettings::extrapolate`; default on);
 //! - `--per-frame`: print every frame's statistics (with `HANDSIM_HISTORY=1`,
@@ -99,7 +100,7 @@ struct Args {
     #[arg(long)]
     exact_below: Option<f64>,
     /// Try the exact Hessian at a solve's first step when the last solve
-    /// ended on exact steps (default: the runtime's, on).
+    /// ended on exact steps (default: the runtime's, off).
     #[arg(long)]
     exact_first: Option<Toggle>,
     /// Print every frame's statistics.
