@@ -24,7 +24,7 @@
 //!   and the contact planes re-placed (`BodySettings::refresh_steps`; default 1);
 //! - `--exact-first on|off`: try the exact Hessian at a solve's first step
 //!   after a solve that ended on exact steps (`NewtonSettings::exact_first`;
-//!   default: the runtime's, off);
+//!   default: the runtime's, on);
 //! - `--extrapolate on|off`: add the last frame's correction to the warm
 //!   start (`RuntimeSettings::extrapolate`; default on);
 //! - `--per-frame`: print every frame's statistics (with `HANDSIM_HISTORY=1`,
@@ -100,7 +100,7 @@ struct Args {
     #[arg(long)]
     exact_below: Option<f64>,
     /// Try the exact Hessian at a solve's first step when the last solve
-    /// ended on exact steps (default: the runtime's, off).
+    /// ended on exact steps (default: the runtime's, on).
     #[arg(long)]
     exact_first: Option<Toggle>,
     /// Print every frame's statistics.

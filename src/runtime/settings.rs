@@ -78,19 +78,20 @@ pub struct RuntimeSettings {
     /// definite from a residual of about 1 on, where projected Newton creeps
     /// at a rate of about 0.3 per step; the first 40 frames took 175 Newton
     /// iterations instead of 316, and 159 factorizations instead of 143
-    /// (`examples/runtime_exact.rs`). But not at a solve's first step
-    /// ([`NewtonSettings::exact_first`] off, since session 12): a frame starts
-    /// where the bones just moved, and there the exact Hessian was indefinite
-    /// at 22 of the 33 first steps it was tried at in the first 40 frames,
-    /// each a wasted factorization. The whole demo (`hand_animation --
-    /// --no-record --exact-first off|on`, alternately, session 12): 460
-    /// Newton iterations and 469 factorizations against 485 and 554, median
-    /// frame 184–189 against 207–220 ms. In session 11 (faer's sequential
-    /// factorization) the changed path left the key pinch of
-    /// `tests/runtime_examples.rs` 436 µm from its tight equilibrium along a
-    /// soft mode at skin vertex 1577 (a thumb-tip vertex); with the
-    /// tree-parallel factorization's path it ends 53 µm away, of the 100 µm
-    /// the test allows (49 µm with the exact first step). No chord steps
+    /// (`examples/runtime_exact.rs`); also at a solve's first step after a
+    /// solve that ended on exact steps ([`NewtonSettings::exact_first`]).
+    /// Projecting every first step instead saves factorizations: a frame
+    /// starts where the bones just moved, and there the exact Hessian was
+    /// indefinite at 22 of the 33 first steps it was tried at in the first
+    /// 40 frames. The whole demo (`hand_animation -- --no-record
+    /// --exact-first off|on`, alternately, session 12, tree-parallel
+    /// factorization): 460 Newton iterations and 469 factorizations against
+    /// 485 and 554, median frame 184–189 against 207–220 ms. But the changed
+    /// path leaves skin vertex 1577 (a thumb-tip vertex on a mode so soft
+    /// that tight solves from the same start end up to 150 µm apart) too far
+    /// from the tight equilibrium that `tests/runtime_examples.rs` computes:
+    /// the tripod 150 µm (session 12; the key pinch 436 µm in session 11),
+    /// against the 100 µm the test allows, so it stays on. No chord steps
     /// ([`NewtonSettings::chord_window`] 0; session 10): within 5
     /// tolerances they saved factorizations on the first 40 frames of the
     /// hand animation (162 instead of 177; 12 of the 147 steps were chord
@@ -146,7 +147,6 @@ impl Default for RuntimeSettings {
                 reuse: crate::solver::FactorReuse::OFF,
                 exact_hessian_below: f64::INFINITY,
                 exact_hessian_retry: 1.0,
-                exact_first: false,
                 ..Default::default()
             },
             extrapolate: true,

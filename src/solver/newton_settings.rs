@@ -43,9 +43,9 @@ pub struct NewtonSettings {
     /// (the runtime's default, [`crate::runtime::RuntimeSettings`]). Default 1e-2.
     pub exact_hessian_below: f64,
     /// Whether a solve whose previous solve ended on exact steps tries the
-    /// exact Hessian at its first step too. Default true; the runtime's is
-    /// false ([`crate::runtime::RuntimeSettings`] gives what that saved on
-    /// the hand animation).
+    /// exact Hessian at its first step too. Default true (the runtime's
+    /// too; [`crate::runtime::RuntimeSettings`] gives what turning it off
+    /// saved and cost on the hand animation).
     pub exact_first: bool,
     /// After the exact Hessian was found indefinite at residual $r$, it is
     /// tried again below $r$ times this (0: never again in this solve; 1: at
