@@ -54,9 +54,9 @@ pub struct SparseCholesky {
     l_values: Vec<f64>,
     shifted: Vec<f64>,
     mem: MemBuffer,
-    par: Par,
     /// The tree-parallel numeric factorization, used when `par` asks for
-    /// threads and the elimination tree splits (see [`super::tree_cholesky`]).
+    /// threads and the elimination tree splits (see [`super::tree_cholesky`]);
+    /// otherwise faer's sequential one.
     tree: Option<TreeCholesky>,
 }
 
@@ -70,7 +70,7 @@ impl std::fmt::Debug for SparseCholesky {
 }
 
 impl SparseCholesky {
-    /// Symbolic analysis of `pattern` (once per model).
+    /// Symbolic analysis of `pattern` (once per model); `par` as for [`SparseCholesky::from_upper`].
     pub fn new(pattern: &HessianPattern, par: Par) -> Result<Self, SymbolicError> {
         Self::from_upper(&pattern.col_ptr, &pattern.row_idx, pattern.faer_amd, par)
     }
@@ -79,7 +79,10 @@ impl SparseCholesky {
     /// upper triangle in CSC form: `col_ptr` (n + 1 offsets) and `row_idx`
     /// (rows sorted within each column, diagonal included), with faer's AMD
     /// ordering when `amd` (else the natural order). Used for the scalar
-    /// (one DOF per vertex) Laplacian systems of the offline fit.
+    /// (one DOF per vertex) Laplacian systems of the offline fit. A parallel
+    /// `par` asks for the tree-parallel numeric factorization
+    /// ([`super::tree_cholesky`]); `Par::Seq`, or a tree that does not split,
+    /// gets faer's sequential one. Solves are faer's, sequential.
     ///
     /// Panics if the pattern is not a valid CSC structure.
     pub fn from_upper(col_ptr: &[u32], row_idx: &[u32], amd: bool, par: Par) -> Result<Self, SymbolicError> {
@@ -93,11 +96,14 @@ impl SparseCholesky {
         let symbolic = factorize_symbolic_cholesky(sym, Side::Upper, ordering, CholeskySymbolicParams::default())
             .map_err(|e| SymbolicError(format!("{e:?}")))?;
         let req = StackReq::any_of(&[
-            symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
-            symbolic.solve_in_place_scratch::<f64>(1, par),
+            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
         ]);
         let mem = MemBuffer::try_new(req).map_err(|e| SymbolicError(format!("{e:?}")))?;
         let l_values = vec![0.0; symbolic.len_val()];
+        // faer's own parallel factorization was slower than its sequential
+        // one on every mesh measured here (README, Speed), so a tree that
+        // does not split falls back to the sequential one
         let tree = match par {
             Par::Seq => None,
             _ => TreeCholesky::new(&symbolic, col_ptr, row_idx),
@@ -107,7 +113,6 @@ impl SparseCholesky {
             l_values,
             shifted: Vec::new(),
             mem,
-            par: if tree.is_some() { Par::Seq } else { par },
             tree,
         })
     }
@@ -224,7 +229,7 @@ impl SparseCholesky {
                 a,
                 Side::Upper,
                 LltRegularization::default(),
-                self.par,
+                Par::Seq,
                 stack,
                 Default::default(),
             )
@@ -242,7 +247,7 @@ impl SparseCholesky {
         llt.solve_in_place_with_conj(
             Conj::No,
             MatMut::from_column_major_slice_mut(rhs, n, 1),
-            self.par,
+            Par::Seq,
             stack,
         );
     }

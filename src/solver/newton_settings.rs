@@ -27,8 +27,9 @@ pub struct NewtonSettings {
     pub ordering: FillOrdering,
     /// Threads for the numeric factorization: 1 is faer's sequential
     /// supernodal factorization; any other value (0: all of rayon's) the
-    /// tree-parallel one of [`super::tree_cholesky`] on two workers, or faer's
-    /// parallel one where the elimination tree does not split. Default 2: on
+    /// tree-parallel one of [`super::tree_cholesky`] on two workers, or
+    /// faer's sequential one where the elimination tree does not split (a
+    /// band from reverse Cuthill–McKee). Default 2: on
     /// the shipped hand's Hessian the tree-parallel factorization takes
     /// 20–30 ms against 36–41 ms for faer's sequential one on the 2-core
     /// benchmark machine (faer's own parallel one: 112 ms).

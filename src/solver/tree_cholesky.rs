@@ -12,8 +12,10 @@
 //! left-looking way, and the top supernodes, the largest dense blocks, are then
 //! factored after them. Every dense kernel is faer's, sequential: with faer's
 //! parallel kernels in the top the factorization was slower, and so was the
-//! rayon-parallel work after it. The second worker is a scoped thread, not
-//! rayon's pool, for the same reason.
+//! rayon-parallel work after it (the strain interpolation took 0.60 s
+//! against 0.40 s on 40 frames of the demo). The second worker is a scoped
+//! thread of its own (about 50 µs to start, against 20 ms of work), so the
+//! factorization does not depend on what rayon's pool is doing.
 //!
 //! For every supernode $s$ with columns $J_s$ and off-diagonal rows $R_s$
 //! (the symbolic analysis gives both), in elimination order:
