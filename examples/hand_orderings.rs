@@ -58,7 +58,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for round in 0..2 {
         for (name, chol) in [("faer, sequential", &mut seq), ("tree-parallel, 2 workers", &mut tree)] {
             if round == 0 && name.starts_with("tree") && !chol.is_tree_parallel() {
-                println!("(the elimination tree does not split: faer's parallel factorization below)");
+                println!("(the elimination tree does not split: faer's sequential factorization below)");
             }
             let factor_ms = median_ms(5, || {
                 chol.factorize(&pattern, buffers.values()).expect("factorize");

@@ -101,20 +101,27 @@ impl SparseCholesky {
         ]);
         let mem = MemBuffer::try_new(req).map_err(|e| SymbolicError(format!("{e:?}")))?;
         let l_values = vec![0.0; symbolic.len_val()];
-        // faer's own parallel factorization was slower than its sequential
-        // one on every mesh measured here (README, Speed), so a tree that
-        // does not split falls back to the sequential one
-        let tree = match par {
-            Par::Seq => None,
-            _ => TreeCholesky::new(&symbolic, col_ptr, row_idx),
-        };
-        Ok(Self {
+        let analysis = Self {
             symbolic,
             l_values,
             shifted: Vec::new(),
             mem,
-            tree,
+            tree: None,
+        };
+        Ok(match par {
+            Par::Seq => analysis,
+            _ => analysis.tree_parallel(col_ptr, row_idx),
         })
+    }
+
+    /// Switches the numeric factorization to the tree-parallel one
+    /// ([`super::tree_cholesky`]) for the pattern this analysis was made
+    /// from, where its elimination tree splits; elsewhere it stays faer's
+    /// sequential one (faer's own parallel factorization was slower than
+    /// its sequential one on every mesh measured here: README, Speed).
+    pub fn tree_parallel(mut self, col_ptr: &[u32], row_idx: &[u32]) -> Self {
+        self.tree = TreeCholesky::new(&self.symbolic, col_ptr, row_idx);
+        self
     }
 
     /// Whether the numeric factorization is the tree-parallel one

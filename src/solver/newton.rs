@@ -111,15 +111,10 @@ pub struct NewtonSolver {
 impl NewtonSolver {
     /// Builds the Hessian pattern and the symbolic factorization.
     pub fn new(problem: &QuasistaticProblem, settings: NewtonSettings) -> Result<Self, SolverError> {
-        let par = if settings.factorization_threads == 1 {
-            Par::Seq
-        } else {
-            Par::rayon(settings.factorization_threads)
-        };
         let build = |ordering| -> Result<(HessianPattern, SparseCholesky), SolverError> {
             let frozen = problem.frozen().map(|f| f.mask());
             let pattern = HessianPattern::with_frozen(&problem.mesh, &problem.attachments, frozen, ordering)?;
-            let cholesky = SparseCholesky::new(&pattern, par)?;
+            let cholesky = SparseCholesky::new(&pattern, Par::Seq)?;
             Ok((pattern, cholesky))
         };
         let (pattern, cholesky) = match settings.ordering {
@@ -134,6 +129,11 @@ impl NewtonSolver {
                 }
             }
             ordering => build(ordering)?,
+        };
+        let cholesky = if settings.factorization_threads == 1 {
+            cholesky
+        } else {
+            cholesky.tree_parallel(&pattern.col_ptr, &pattern.row_idx)
         };
         let n = pattern.n_dofs;
         Ok(Self {

@@ -26,8 +26,8 @@ pub struct NewtonSettings {
     /// AMD on the whole hand).
     pub ordering: FillOrdering,
     /// Threads for the numeric factorization: 1 is faer's sequential
-    /// supernodal factorization; any other value (0: all of rayon's) the
-    /// tree-parallel one of [`super::tree_cholesky`] on two workers, or
+    /// supernodal factorization; any other value the tree-parallel one of
+    /// [`super::tree_cholesky`], which always uses two workers, or
     /// faer's sequential one where the elimination tree does not split (a
     /// band from reverse Cuthill–McKee). Default 2: on
     /// the shipped hand's Hessian the tree-parallel factorization takes
