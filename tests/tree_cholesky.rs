@@ -64,6 +64,16 @@ fn grid_matrix(nx: usize, ny: usize, nz: usize) -> (Vec<u32>, Vec<u32>, Vec<f64>
     (col_ptr, row_idx, values)
 }
 
+/// Largest |a_i - b_i|.
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max)
+}
+
+/// Largest |a_i|.
+fn max_abs(a: &[f64]) -> f64 {
+    a.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
 fn matvec(col_ptr: &[u32], row_idx: &[u32], values: &[f64], x: &[f64]) -> Vec<f64> {
     let n = col_ptr.len() - 1;
     let mut y = vec![0.0; n];
@@ -94,8 +104,8 @@ fn tree_parallel_factor_solves_like_faer() {
     let mut xt = b.clone();
     tree.solve_in_place(&mut xt);
     let r = matvec(&col_ptr, &row_idx, &values, &xt);
-    let res = r.iter().zip(&b).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
-    let diff = xs.iter().zip(&xt).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+    let res = max_diff(&r, &b);
+    let diff = max_diff(&xs, &xt);
     assert!(res < 1e-9, "residual {res}");
     assert!(diff < 1e-10, "solutions differ by {diff}");
 }
@@ -151,13 +161,10 @@ fn tree_parallel_factor_of_the_hand_hessian_matches_faer() {
         seq.solve_in_place(&mut xs);
         tree.solve_in_place(&mut xt);
         let r = matvec(&pattern.col_ptr, &pattern.row_idx, &values, &xt);
-        let scale = xs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let res = r.iter().zip(&b).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
-        let diff = xs.iter().zip(&xt).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
-        assert!(
-            res < 1e-8 * b.iter().fold(0.0f64, |m, v| m.max(v.abs())),
-            "{ordering:?}: residual {res}"
-        );
+        let scale = max_abs(&xs);
+        let res = max_diff(&r, &b);
+        let diff = max_diff(&xs, &xt);
+        assert!(res < 1e-8 * max_abs(&b), "{ordering:?}: residual {res}");
         assert!(
             diff < 1e-10 * scale,
             "{ordering:?}: solutions differ by {diff} (scale {scale})"

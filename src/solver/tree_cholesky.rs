@@ -81,8 +81,8 @@ pub struct TreeCholesky {
     workers: [Vec<u32>; 2],
     /// Supernodes factored after both workers (increasing).
     top: Vec<u32>,
-    /// Work (multiply-adds) of each worker's share and of the top, for reports.
-    pub work: [f64; 3],
+    /// Estimated work (multiply-adds) of each worker's share and of the top.
+    work: [f64; 3],
     scratch: [Workspace; 2],
 }
 
@@ -140,8 +140,7 @@ impl TreeCholesky {
         for (s, node) in supernodes.iter().enumerate() {
             super_of[node.start..node.end].fill(s as u32);
         }
-        let l_rows = sn.row_idx();
-        let factor_rows: Vec<u32> = l_rows.to_vec();
+        let factor_rows: Vec<u32> = sn.row_idx().to_vec();
         // descendants that update each supernode, in increasing order
         for d in 0..ns {
             let rows = &factor_rows[supernodes[d].rows.clone()];
@@ -157,14 +156,12 @@ impl TreeCholesky {
             }
         }
         // the entries of A: permuted to the factor's order, lower triangle
-        let inv: Vec<usize> = match symbolic.perm() {
-            Some(p) => p.arrays().1.iter().map(|&i| i as usize).collect(),
-            None => (0..n).collect(),
-        };
+        let perm = symbolic.perm();
+        let inv = |i: usize| perm.map_or(i, |p| p.arrays().1[i] as usize);
         let mut by_super: Vec<(u32, u32, u32)> = Vec::with_capacity(row_idx.len());
         for c in 0..n {
             for k in col_ptr[c] as usize..col_ptr[c + 1] as usize {
-                let (pi, pj) = (inv[row_idx[k] as usize], inv[c]);
+                let (pi, pj) = (inv(row_idx[k] as usize), inv(c));
                 let (row, col) = (pi.max(pj), pi.min(pj));
                 let s = super_of[col] as usize;
                 let node = &supernodes[s];
@@ -233,12 +230,14 @@ impl TreeCholesky {
         // SAFETY: the two workers' supernodes are disjoint whole subtrees, so
         // each writes only its own supernodes' values and reads only those of
         // its own descendants (see `split`); the top runs after both, alone.
-        // a scoped thread rather than rayon's pool: rayon's idle workers spin
-        // after a join and slowed the sequential work that follows
         let (r0, r1) = std::thread::scope(|scope| {
             let other = scope.spawn(|| unsafe { factor_all(tree, &workers[1], values, factor, w1) });
             let r0 = unsafe { factor_all(tree, &workers[0], values, factor, w0) };
-            (r0, other.join().unwrap_or(Err(usize::MAX)))
+            // a panic in the worker is a bug here, not a pivot: pass it on
+            (
+                r0,
+                other.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)),
+            )
         });
         r0?;
         r1?;
