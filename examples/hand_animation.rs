@@ -25,6 +25,9 @@
 //! - `--exact-first on|off`: try the exact Hessian at a solve's first step
 //!   after a solve that ended on exact steps (`NewtonSettings::exact_first`;
 //!   default: the runtime's, on);
+//! - `--pieces C`: tie the organs' loose pieces (joined to the rest only at
+//!   an edge or a vertex) to the rest with $C \mu \bar h$
+//!   (`BodySettings::pieces`; default 5; 0: not tied);
 //! - `--extrapolate on|off`: add the last frame's correction to the warm
 //!   start (`RuntimeSettings::extrapolate`; default on);
 //! - `--per-frame`: print every frame's statistics (with `HANDSIM_HISTORY=1`,
@@ -103,6 +106,9 @@ struct Args {
     /// ended on exact steps (default: the runtime's, on).
     #[arg(long)]
     exact_first: Option<Toggle>,
+    /// Ties of the organs' loose pieces, as a multiple of their μ h̄ (default: the body's, 5; 0: none).
+    #[arg(long)]
+    pieces: Option<f64>,
     /// Print every frame's statistics.
     #[arg(long)]
     per_frame: bool,
@@ -164,6 +170,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(w) = args.chord_window {
         settings.newton.chord_window = w;
+    }
+    if let Some(c) = args.pieces {
+        settings.body.pieces = c;
     }
     if let Some(r) = args.contact_rounds {
         settings.body.contact_rounds = r;

@@ -34,6 +34,7 @@ pub mod checks;
 pub mod contact;
 pub mod coupling;
 pub mod extrapolate;
+pub mod pieces;
 pub mod sheath;
 
 use std::ops::Range;
@@ -65,6 +66,10 @@ pub struct BodySettings {
     pub joint_free: f64,
     /// Muscle-to-envelope ties, as a multiple of the muscle's $\mu \bar h$. Default 5.
     pub coupling: f64,
+    /// Ties of an organ's loose pieces (joined to the rest of it only at
+    /// edges or vertices) to the rest, as a multiple of the organ's
+    /// $\mu \bar h$ (0: none; see [`pieces`]). Default 5.
+    pub pieces: f64,
     /// Tissue-on-bone contact springs, as a multiple of the organ's $\mu \bar h$
     /// (0: off). Default 50 (see [`contact`]).
     pub contact: f64,
@@ -114,6 +119,7 @@ impl Default for BodySettings {
             tendon_end: 5e-3,
             joint_free: 2.0,
             coupling: 5.0,
+            pieces: 5.0,
             contact: 50.0,
             contact_margin: 1e-3,
             contact_depth: 0.25e-3,
@@ -184,6 +190,8 @@ pub struct HandBody {
     pub couplings: Range<usize>,
     /// How many muscle vertices were tied to the envelope.
     pub coupling: coupling::CouplingReport,
+    /// The organs' loose pieces and how they were tied ([`pieces`]).
+    pub pieces: pieces::PieceReport,
     ties: Vec<BoneTie>,
     sheaths: Vec<SheathTie>,
     /// Per tendon group: its sheath path.
@@ -384,12 +392,18 @@ impl HandBody {
         let c0 = problem.attachments.len();
         let coupling = coupling::tie_muscles_to_envelope(&mut problem, &organs, &model.organs, settings.coupling)?;
         let couplings = c0..problem.attachments.len();
+        let pieces = if settings.pieces > 0.0 {
+            pieces::tie_loose_pieces(&mut problem, &organs, &model.organs, settings.pieces)?
+        } else {
+            pieces::PieceReport::default()
+        };
         let mut body = Self {
             problem,
             organs,
             tendon_ends,
             couplings,
             coupling,
+            pieces,
             ties,
             sheaths,
             sheath_paths,

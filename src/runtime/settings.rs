@@ -147,6 +147,7 @@ impl Default for RuntimeSettings {
                 reuse: crate::solver::FactorReuse::OFF,
                 exact_hessian_below: f64::INFINITY,
                 exact_hessian_retry: 1.0,
+                exact_first: false,
                 ..Default::default()
             },
             extrapolate: true,
