@@ -34,6 +34,7 @@
 //! needed 4–8× the iterations.
 
 use nalgebra::{Isometry3, Vector3};
+use rayon::prelude::*;
 
 use super::BodySettings;
 use crate::fem::Attachment;
@@ -87,26 +88,35 @@ pub(super) fn place(
         .map(|b| bone_sdf(b, &transforms[b.id.0 as usize]))
         .collect();
     let margin = settings.contact_margin;
+    // the nearest bone of every contact vertex, in parallel; the planes after
+    let planes: Vec<Option<(Vector3<f64>, f64)>> = contacts
+        .par_iter()
+        .map(|c| {
+            let p = x[c.vertex];
+            let (bone, d) = bones
+                .iter()
+                .enumerate()
+                .map(|(i, s)| (i, s.distance(&p)))
+                .fold((0, f64::INFINITY), |acc, v| if v.1 < acc.1 { v } else { acc });
+            if d >= margin {
+                return None;
+            }
+            gradient(bones[bone].as_ref(), &p).try_normalize(1e-12).map(|n| (n, d))
+        })
+        .collect();
     let mut near = 0;
-    for c in contacts {
-        let p = x[c.vertex];
-        let (bone, d) = bones
-            .iter()
-            .enumerate()
-            .map(|(i, s)| (i, s.distance(&p)))
-            .fold((0, f64::INFINITY), |acc, v| if v.1 < acc.1 { v } else { acc });
+    for (c, plane) in contacts.iter().zip(planes) {
         let att = &mut atts[c.attachment];
-        if d < margin {
-            let n = gradient(bones[bone].as_ref(), &p);
-            if let Some(n) = n.try_normalize(1e-12) {
+        match plane {
+            Some((n, d)) => {
+                let p = x[c.vertex];
                 att.normal = Some(n);
                 att.target = p - n * (d + settings.contact_depth.max(c.rest_depth));
                 att.stiffness = c.stiffness;
                 near += 1;
-                continue;
             }
+            None => att.stiffness = 0.0,
         }
-        att.stiffness = 0.0;
     }
     near
 }

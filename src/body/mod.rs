@@ -575,9 +575,14 @@ impl HandBody {
 
 /// Re-seats every sheathed vertex on the posed path segment nearest to it at `x`.
 fn reseat(sheaths: &[SheathTie], posed: &[sheath::PosedPath], atts: &mut [Attachment], x: &[Vector3<f64>]) {
-    for sh in sheaths {
-        let path = &posed[sh.line];
-        if let Some((target, slide)) = path.seat(&x[sh.vertex], &sh.offset) {
+    use rayon::prelude::*;
+    // the seats in parallel (a nearest-point search along the path each), then set
+    let seats: Vec<_> = sheaths
+        .par_iter()
+        .map(|sh| posed[sh.line].seat(&x[sh.vertex], &sh.offset))
+        .collect();
+    for (sh, seat) in sheaths.iter().zip(seats) {
+        if let Some((target, slide)) = seat {
             let att = &mut atts[sh.attachment];
             att.target = target;
             att.slide = Some(slide);

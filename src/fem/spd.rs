@@ -105,10 +105,19 @@ impl PlasticStrain {
         e
     }
 
-    /// Checks that the strain is finite and positive definite.
+    /// Checks that the strain is finite and positive definite: Sylvester's
+    /// criterion (the three leading principal minors positive), and only
+    /// where that fails the eigenvalues, to report the smallest (the runtime
+    /// validates every tet's strain every frame).
     pub fn validate(&self) -> Result<(), SpdError> {
         if !self.0.iter().all(|v| v.is_finite()) {
             return Err(SpdError::NonFinite);
+        }
+        let [a, b, c, ab, ac, bc] = self.0;
+        let minor2 = a * b - ab * ab;
+        let det = a * (b * c - bc * bc) - ab * (ab * c - bc * ac) + ac * (ab * bc - b * ac);
+        if a > 0.0 && minor2 > 0.0 && det > 0.0 {
+            return Ok(());
         }
         let min_eigenvalue = self.eigenvalues()[0];
         if min_eigenvalue <= 0.0 {

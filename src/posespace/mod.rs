@@ -57,7 +57,7 @@ pub mod hand;
 pub mod interpolator;
 pub mod organ_joints;
 pub mod source;
-mod sym3;
+pub(crate) mod sym3;
 mod tet_strain;
 pub mod weights;
 

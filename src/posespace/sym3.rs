@@ -31,7 +31,7 @@ use crate::fem::PlasticStrain;
 pub(super) const EIGENVALUE_GUARD: f64 = 1e-6;
 
 /// Eigenvalues of the symmetric matrix `s`, ascending (closed form).
-pub(super) fn eigenvalues(s: &[f64; 6]) -> [f64; 3] {
+pub(crate) fn eigenvalues(s: &[f64; 6]) -> [f64; 3] {
     let [a, b, c, d, e, f] = *s;
     let p1 = d * d + e * e + f * f;
     if p1 == 0.0 {

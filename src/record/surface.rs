@@ -19,17 +19,26 @@ use rayon::prelude::*;
 use super::{OrganFrame, OrganKind, OrganSurface};
 use crate::fem::element::TetElement;
 use crate::fem::mesh::Tet4;
-use crate::fem::svd3::rotation_variant_svd;
 use crate::fem::topology::surface_vertex_normals;
 use crate::model::EmbeddedSurface;
+use crate::posespace::sym3::eigenvalues;
 use crate::solver::QuasistaticProblem;
 
 /// Elastic strain magnitude $\|F_e - R_e\|_F = (\sum_i (\sigma_i - 1)^2)^{1/2}$ of one tet
 /// at positions `x` (rotation-variant singular values: an inverted tet has $\sigma_3 < 0$).
+/// The singular values are the square roots of the closed-form eigenvalues
+/// of $F^T F$ (Smith 1961; no SVD: this colours every surface tet of every
+/// frame), the smallest negated where $\det F < 0$.
 pub fn elastic_strain(element: &TetElement, x: &[Vector3<f64>], tet: &Tet4) -> f64 {
     let f: Matrix3<f64> = element.deformation_gradient(x, tet);
-    let (_, sigma, _) = rotation_variant_svd(&f);
-    sigma.map(|s| (s - 1.0) * (s - 1.0)).sum().sqrt()
+    let c = f.transpose() * f;
+    let [lo, mid, hi] = eigenvalues(&[c[(0, 0)], c[(1, 1)], c[(2, 2)], c[(0, 1)], c[(0, 2)], c[(1, 2)]]);
+    let smallest = lo.max(0.0).sqrt() * if f.determinant() < 0.0 { -1.0 } else { 1.0 };
+    [smallest, mid.max(0.0).sqrt(), hi.max(0.0).sqrt()]
+        .iter()
+        .map(|s| (s - 1.0) * (s - 1.0))
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// One organ's surface in a (possibly combined) tet mesh.
@@ -182,6 +191,41 @@ impl SurfaceMap {
             positions: pos.iter().map(f32s).collect(),
             normals: normals.iter().map(f32s).collect(),
             strain,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fem::PlasticStrain;
+    use crate::fem::svd3::rotation_variant_svd;
+
+    #[test]
+    fn elastic_strain_matches_the_svd_for_stretched_sheared_and_inverted_tets() {
+        let x: Vec<Vector3<f64>> = vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::z()];
+        let tet: Tet4 = [0, 1, 2, 3];
+        let element = TetElement::new(&Matrix3::identity(), 1.0 / 6.0, &PlasticStrain::IDENTITY);
+        let mut seed = 7u64;
+        let mut rand = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut cases: Vec<Matrix3<f64>> = (0..200)
+            .map(|_| Matrix3::identity() + Matrix3::from_fn(|_, _| rand()))
+            .collect();
+        cases.push(Matrix3::identity());
+        cases.push(Matrix3::from_diagonal(&Vector3::new(1.2, 0.9, -0.5)));
+        cases.push(Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 1.0 + 1e-9)));
+        for f in cases {
+            let moved: Vec<Vector3<f64>> = x.iter().map(|p| f * p).collect();
+            let (_, sigma, _) = rotation_variant_svd(&f);
+            let expected = sigma.map(|s| (s - 1.0) * (s - 1.0)).sum().sqrt();
+            let got = elastic_strain(&element, &moved, &tet);
+            assert!(
+                (got - expected).abs() < 1e-7 * (1.0 + expected),
+                "F = {f}: {got} against {expected}"
+            );
         }
     }
 }
