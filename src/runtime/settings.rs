@@ -54,7 +54,7 @@ pub struct RuntimeSettings {
     /// iterations and changed the held-out skin error by 3 µm.
     pub body: BodySettings,
     /// The quasistatic solve. Default: [`NewtonSettings::default`] with
-    /// tolerance 1e-3 ([`RuntimeSettings::TOLERANCE`], not the solver's 1e-6),
+    /// tolerance 1e-2 ([`RuntimeSettings::TOLERANCE`], not the solver's 1e-6),
     /// at most 100 iterations, and a factorization per step (no
     /// [`crate::solver::FactorReuse`]: since the exact Hessian is tried from
     /// the second step, most steps factorize anyway, and the PCG solves that
@@ -64,12 +64,19 @@ pub struct RuntimeSettings {
     /// iterations with it, 10 % less Newton time, median frame 410–418 ms
     /// against 450 ms, the slowest frame 606 ms against 1030 ms; session 8,
     /// `hand_animation -- --frames 40 --no-record --reuse off|on`,
-    /// alternating). The runtime's fast
-    /// default, chosen from the speed-against-accuracy chart (README): at the
-    /// held-out poses every converging tolerance from 1e-6 to 1e-2 gives the
-    /// same skin error (the level of detail sets it), but at 1e-2 a tight
-    /// solve still moved the example-pose shapes by up to 0.38 mm
-    /// (`tests/runtime_examples.rs`), so the default stops a decade later.
+    /// alternating). The runtime's fast default, chosen from the
+    /// speed-against-accuracy chart (README): at the held-out poses every
+    /// converging tolerance from 1e-6 to 1e-2 gives the same skin error (the
+    /// level of detail sets it). Until session 13 it was 1e-3, because at
+    /// 1e-2 a tight solve moved the example-pose shapes by up to 0.38 mm
+    /// (`tests/runtime_examples.rs`); that was a loose piece of the envelope
+    /// turning about an edge ([`crate::body::pieces`]). With it tied, a tight
+    /// solve moves the 1e-2 shapes by at most 76 µm (the tripod, which ends
+    /// at a residual of 1.4e-3 at either tolerance; 1e-3: 13 µm), and the
+    /// whole demo takes 399 Newton iterations and 401 factorizations instead
+    /// of 485 and 487 (session 13, `hand_animation -- --tolerance
+    /// 1e-2|1e-3`, alternating: median frame 188–202 against 214–219 ms on a
+    /// slow hour).
     /// The exact (unprojected) Hessian is tried from the second step of
     /// every solve on ([`NewtonSettings::exact_hessian_below`] infinite) and
     /// again after every step that lowered the residual when it was found
@@ -78,21 +85,17 @@ pub struct RuntimeSettings {
     /// definite from a residual of about 1 on, where projected Newton creeps
     /// at a rate of about 0.3 per step; the first 40 frames took 175 Newton
     /// iterations instead of 316, and 159 factorizations instead of 143
-    /// (`examples/runtime_exact.rs`); also at a solve's first step after a
-    /// solve that ended on exact steps ([`NewtonSettings::exact_first`]).
-    /// Projecting every first step instead saves factorizations: a frame
+    /// (`examples/runtime_exact.rs`). Not at a solve's first step
+    /// ([`NewtonSettings::exact_first`] off, since session 13): a frame
     /// starts where the bones just moved, and there the exact Hessian was
     /// indefinite at 22 of the 33 first steps it was tried at in the first
-    /// 40 frames. The whole demo (`hand_animation -- --no-record
-    /// --exact-first off|on`, alternately, session 12, tree-parallel
-    /// factorization): 460 Newton iterations and 469 factorizations against
-    /// 485 and 554, median frame 184–189 against 207–220 ms. But the changed
-    /// path leaves skin vertex 1577 (a thumb-tip vertex on a mode so soft
-    /// that tight solves from the same start end up to 150 µm apart) too far
-    /// from the tight equilibrium that `tests/runtime_examples.rs` computes:
-    /// the tripod 150 µm (session 12; the key pinch 436 µm in session 11),
-    /// against the 100 µm the test allows, so it stays on. No chord steps
-    /// ([`NewtonSettings::chord_window`] 0; session 10): within 5
+    /// 40 frames, a factorization wasted each; with the loose pieces tied,
+    /// the whole demo at tolerance 1e-3 took 486 Newton iterations and 489
+    /// factorizations with it off against 530 and 550 with it on. (Before
+    /// the pieces were tied it stayed on: a piece's free turn left skin
+    /// vertex 1577 up to 150 µm from the tight equilibrium of
+    /// `tests/runtime_examples.rs` when the first step was projected.) No
+    /// chord steps ([`NewtonSettings::chord_window`] 0; session 10): within 5
     /// tolerances they saved factorizations on the first 40 frames of the
     /// hand animation (162 instead of 177; 12 of the 147 steps were chord
     /// steps; `hand_animation -- --frames 40 --no-record --chord-window
@@ -100,11 +103,7 @@ pub struct RuntimeSettings {
     /// far from its equilibrium along a soft mode, where a stale factor
     /// corrects little: in `tests/runtime_examples.rs` the key pinch then
     /// ended 245 µm (a skin vertex) from its tight equilibrium, against the
-    /// 100 µm the test allows. Letting a solve end on a chord step only a
-    /// decade below the tolerance brought the key pinch to 11 µm, but the
-    /// changed path ended the spread pose on a Newton step at a residual of
-    /// 8e-4, 122 µm from its equilibrium at a thumb-extensor vertex (88 µm
-    /// without chord steps): at this tolerance the soft modes decide.
+    /// 100 µm the test allows.
     pub newton: NewtonSettings,
     /// Extrapolate the warm start: add the last frame's correction of its
     /// carried start (the solved positions minus the carried ones, turned
@@ -131,7 +130,7 @@ pub struct RuntimeSettings {
 
 impl RuntimeSettings {
     /// The runtime's default Newton tolerance, relative residual.
-    pub const TOLERANCE: f64 = 1e-3;
+    pub const TOLERANCE: f64 = 1e-2;
 }
 
 impl Default for RuntimeSettings {
