@@ -108,22 +108,48 @@ impl TetElement {
     }
 
     /// $\partial^2 E / \partial x^2$ from the stress derivative $\partial P/\partial F$.
+    ///
+    /// The blocks of vertices 1–3 first, $H_{(a,i),(c,k)} = W \sum_j b_{a,j}
+    /// M_{(i,j),c,k}$ with $M_{(i,j),c,k} = \sum_l \frac{\partial P_{ij}}{\partial
+    /// F_{kl}} b_{c,l}$ (about 500 multiply-adds, the upper half mirrored);
+    /// vertex 0's rows and columns are then minus the sums of the others',
+    /// as $b_0 = -(b_1 + b_2 + b_3)$.
     #[inline]
     pub fn hessian_from_stress_derivative(&self, dpdf: &SMatrix<f64, 9, 9>) -> Mat12 {
-        let beta = self.beta();
+        let b = &self.b;
+        // m[r][3c + k], r = i + 3j the vec index of P_ij
+        let mut m = [[0.0f64; 9]; 9];
+        for (r, row) in m.iter_mut().enumerate() {
+            for c in 0..3 {
+                for k in 0..3 {
+                    row[3 * c + k] =
+                        dpdf[(r, k)] * b[(c, 0)] + dpdf[(r, k + 3)] * b[(c, 1)] + dpdf[(r, k + 6)] * b[(c, 2)];
+                }
+            }
+        }
+        let w = self.weight;
         let mut h = Mat12::zeros();
-        // H is symmetric: block (k, i) is the transpose of block (i, k)
+        for p in 0..9 {
+            let (a, i) = (p / 3, p % 3);
+            let (ba0, ba1, ba2) = (w * b[(a, 0)], w * b[(a, 1)], w * b[(a, 2)]);
+            for q in p..9 {
+                let v = ba0 * m[i][q] + ba1 * m[i + 3][q] + ba2 * m[i + 6][q];
+                h[(3 + p, 3 + q)] = v;
+                h[(3 + q, 3 + p)] = v;
+            }
+        }
+        for i in 0..3 {
+            for q in 3..12 {
+                let v = -(h[(3 + i, q)] + h[(6 + i, q)] + h[(9 + i, q)]);
+                h[(i, q)] = v;
+                h[(q, i)] = v;
+            }
+        }
         for i in 0..3 {
             for k in i..3 {
-                // K_ik[j][l] = dP_ij / dF_kl ; vec index of (i, j) is i + 3j
-                let kik = Matrix3::from_fn(|j, l| dpdf[(i + 3 * j, k + 3 * l)]);
-                let block = beta * kik * beta.transpose() * self.weight;
-                for a in 0..4 {
-                    for b in 0..4 {
-                        h[(3 * a + i, 3 * b + k)] = block[(a, b)];
-                        h[(3 * b + k, 3 * a + i)] = block[(a, b)];
-                    }
-                }
+                let v = -(h[(i, 3 + k)] + h[(i, 6 + k)] + h[(i, 9 + k)]);
+                h[(i, k)] = v;
+                h[(k, i)] = v;
             }
         }
         h
@@ -207,4 +233,45 @@ pub fn gradient_strain_derivative(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The element Hessian against the formula of the module docs, term by term.
+    #[test]
+    fn hessian_from_stress_derivative_matches_the_definition() {
+        let mut seed = 3u64;
+        let mut rand = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for _ in 0..20 {
+            let element = TetElement {
+                b: Matrix3::identity() * 40.0 + Matrix3::from_fn(|_, _| 30.0 * rand()),
+                weight: 1e-7 * (1.0 + rand()),
+            };
+            let a = SMatrix::<f64, 9, 9>::from_fn(|_, _| rand());
+            let dpdf = a + a.transpose();
+            let beta = element.beta();
+            let h = element.hessian_from_stress_derivative(&dpdf);
+            let scale = h.amax();
+            for (va, vb, i, k) in
+                (0..4).flat_map(|va| (0..4).flat_map(move |vb| (0..9).map(move |ik| (va, vb, ik / 3, ik % 3))))
+            {
+                let mut expected = 0.0;
+                for j in 0..3 {
+                    for l in 0..3 {
+                        expected += element.weight * beta[(va, j)] * dpdf[(i + 3 * j, k + 3 * l)] * beta[(vb, l)];
+                    }
+                }
+                let got = h[(3 * va + i, 3 * vb + k)];
+                assert!(
+                    (got - expected).abs() <= 1e-12 * scale,
+                    "({va},{i}),({vb},{k}): {got} against {expected}"
+                );
+            }
+        }
+    }
 }
