@@ -11,19 +11,18 @@
 //! runtime's shape with exact Newton steps from the second step on (as the
 //! runtime solves). The runtime's shape must already be that equilibrium
 //! within the runtime's tolerance, so the tight solve moves it by at most a
-//! few tens of micrometres. Measured 2026-12-14 (session 8: the refitted
-//! hand, the runtime's default of tolerance 1e-3, exact Hessian from the
-//! second step, no factor reuse): at most 89 µm, at the `point` pose (the
-//! test allows 100 µm). Every move above 12 µm (25–89 µm, at three poses)
-//! is at skin vertex 1577, a boundary vertex of the thumb with four tets on
-//! one edge, which moves along a soft mode (the energy changes by at most
-//! 2e-9 J); the other poses move at most 11 µm (the fist). In session 7,
-//! with factor reuse, the largest move was 54 µm. A reference that
-//! projects the Hessian on its first step took a step along that mode at
-//! `key_pinch` (148 µm) that the exact step does not (0.00 µm). Before the
-//! runtime tried the exact Hessian early (exact below a residual of 1e-2) the
-//! runtime's shapes were 4–51 µm from the reference; at tolerance 1e-2 up
-//! to 384 µm, which fails.
+//! few tens of micrometres. Measured 2026-12-15 (session 13: the loose
+//! pieces of the envelope tied, `body::pieces`, the strains refitted; the
+//! runtime's default of tolerance 1e-2, projected first steps, exact Hessian
+//! from the second step): at most 76 µm, the tripod (which ends at a
+//! residual of 1.4e-3), the fist 30 µm, the others at most 29 µm; at
+//! tolerance 1e-3, 13 µm. Before the pieces were tied (session 8, tolerance
+//! 1e-3) it was 89 µm, every move above 12 µm at skin vertex 1577, which
+//! turned with a 24-tet piece about the one edge joining it to the rest of
+//! the envelope (an exact-Hessian eigenvalue of 1e-13 N/m,
+//! `examples/soft_modes.rs`); a reference that projected its first step
+//! then moved the key pinch 148 µm along it, and at tolerance 1e-2 the
+//! shapes were up to 384 µm off, which fails.
 
 use handsim::body::HandBody;
 use handsim::fem::PlasticStrain;
