@@ -380,16 +380,18 @@ fn check_model(dir: &std::path::Path) -> ExitCode {
 
 fn print_model(model: &handsim::model::HandModel) {
     println!("{} bones; organs:", model.skeleton.len());
-    println!("| organ | kind | tets | vertices | E (Pa) |");
-    println!("|---|---|---|---|---|");
+    println!("| organ | kind | tets | vertices | E (Pa) | loose pieces (tied by the body) |");
+    println!("|---|---|---|---|---|---|");
     for o in &model.organs {
+        let report = o.mesh.report();
         println!(
-            "| {} | {:?} | {} | {} | {:.3e} |",
+            "| {} | {:?} | {} | {} | {:.3e} | {} |",
             o.name,
             o.kind,
             o.mesh.n_tets(),
             o.mesh.n_vertices(),
-            o.material.lame.young()
+            o.material.lame.young(),
+            report.face_components.saturating_sub(report.components)
         );
     }
     println!("total: {} tets", model.n_tets());
@@ -453,9 +455,10 @@ fn check(path: PathBuf) -> ExitCode {
             println!("  bounding box {:?} .. {:?} m", lo.as_slice(), hi.as_slice());
             let faces = handsim::fem::topology::boundary_faces(&mesh.tets);
             println!(
-                "  {} boundary triangles, {} connected pieces",
+                "  {} boundary triangles, {} connected pieces, {} face-connected",
                 faces.len(),
-                report.components
+                report.components,
+                report.face_components
             );
             for w in report.warnings() {
                 println!("  warning: {w}");

@@ -3,7 +3,8 @@
 //! by face connectivity and ties them to the rest, which removes the mode
 //! and leaves the rest state an equilibrium.
 
-use handsim::body::pieces::{face_components, tie_pieces};
+use handsim::body::pieces::tie_pieces;
+use handsim::fem::topology::face_components;
 use handsim::fem::{Attachment, Material, Tet4, Tet4Mesh};
 use handsim::solver::{AssemblyBuffers, HessianPattern, QuasistaticProblem};
 use nalgebra::{Rotation3, Vector3};
@@ -124,5 +125,20 @@ fn the_ties_turn_with_the_tissue() {
     assert!(
         problem.energy(&turned) > 1e-3,
         "turning the piece should stretch its ties"
+    );
+}
+
+#[test]
+fn the_mesh_report_counts_and_warns_about_hinged_pieces() {
+    let report = cube_with_hinged_tet().report();
+    assert_eq!(report.components, 1);
+    assert_eq!(report.face_components, 2);
+    assert!(
+        report
+            .warnings()
+            .iter()
+            .any(|w| w.contains("1 pieces joined to the rest only at an edge")),
+        "{:?}",
+        report.warnings()
     );
 }

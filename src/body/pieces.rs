@@ -28,6 +28,7 @@ use super::OrganSlice;
 use nalgebra::Vector3;
 
 use crate::fem::attachment::barycentric;
+use crate::fem::topology::face_components;
 use crate::fem::{Attachment, Tet4};
 use crate::model::Organ;
 use crate::solver::{ProblemError, QuasistaticProblem};
@@ -49,56 +50,6 @@ pub struct PieceReport {
     pub unreached: usize,
     /// Pieces none of whose vertices could be tied (still loose).
     pub loose: usize,
-}
-
-/// The face-connected components of `tets`: a label per tet, the largest
-/// component labelled 0 (ties broken by the lowest tet index).
-pub fn face_components(tets: &[Tet4]) -> Vec<usize> {
-    let mut faces: Vec<([u32; 3], usize)> = Vec::with_capacity(4 * tets.len());
-    for (i, t) in tets.iter().enumerate() {
-        for skip in 0..4 {
-            let mut f = [0u32; 3];
-            let mut k = 0;
-            for (j, &v) in t.iter().enumerate() {
-                if j != skip {
-                    f[k] = v;
-                    k += 1;
-                }
-            }
-            f.sort_unstable();
-            faces.push((f, i));
-        }
-    }
-    faces.sort_unstable();
-    let mut parent: Vec<usize> = (0..tets.len()).collect();
-    fn root(parent: &mut [usize], mut i: usize) -> usize {
-        while parent[i] != i {
-            parent[i] = parent[parent[i]];
-            i = parent[i];
-        }
-        i
-    }
-    for pair in faces.windows(2) {
-        if pair[0].0 == pair[1].0 {
-            let (a, b) = (root(&mut parent, pair[0].1), root(&mut parent, pair[1].1));
-            if a != b {
-                parent[a.max(b)] = a.min(b);
-            }
-        }
-    }
-    let roots: Vec<usize> = (0..tets.len()).map(|i| root(&mut parent, i)).collect();
-    let mut sizes = vec![0usize; tets.len()];
-    for &r in &roots {
-        sizes[r] += 1;
-    }
-    // largest first, then by first tet
-    let mut order: Vec<usize> = (0..tets.len()).filter(|&r| sizes[r] > 0).collect();
-    order.sort_by(|&a, &b| sizes[b].cmp(&sizes[a]).then(a.cmp(&b)));
-    let mut label = vec![0usize; tets.len()];
-    for (l, &r) in order.iter().enumerate() {
-        label[r] = l;
-    }
-    roots.iter().map(|&r| label[r]).collect()
 }
 
 /// Ties the loose pieces of every organ to the rest of it (module docs);

@@ -47,6 +47,10 @@ pub struct MeshReport {
     pub unused_vertices: Vec<usize>,
     /// Number of connected pieces (tets connected through shared vertices).
     pub components: usize,
+    /// Number of face-connected pieces (tets connected through shared
+    /// faces, [`super::topology::face_components`]): more than `components`
+    /// when pieces hang on the rest by an edge or a vertex.
+    pub face_components: usize,
     /// Smallest rest tet volume, cubic metres.
     pub min_volume: f64,
     /// Largest rest tet volume, cubic metres.
@@ -66,6 +70,12 @@ impl MeshReport {
         }
         if self.components > 1 {
             w.push(format!("mesh has {} disconnected pieces", self.components));
+        }
+        if self.face_components > self.components {
+            w.push(format!(
+                "{} pieces joined to the rest only at an edge or a vertex (they turn freely unless tied, as the hand body ties them)",
+                self.face_components - self.components
+            ));
         }
         w
     }
@@ -165,6 +175,10 @@ impl Tet4Mesh {
         Ok(MeshReport {
             unused_vertices,
             components: super::topology::count_components(n, tets),
+            face_components: super::topology::face_components(tets)
+                .into_iter()
+                .max()
+                .map_or(0, |l| l + 1),
             min_volume,
             max_volume,
         })
