@@ -5,6 +5,7 @@ use handsim::mesher::Sdf;
 use handsim::procedural::hand::{LevelOfDetail, mesh_organs};
 use handsim::procedural::organs::{OrganKind, Side, bones_sdf, hand_organs};
 use handsim::skeleton::{Digit, HandSkeleton, Pose};
+use nalgebra::Vector3;
 
 #[test]
 fn organs_cover_the_required_anatomy() {
@@ -91,4 +92,38 @@ fn organs_mesh_into_valid_connected_meshes() {
     let skin = meshes.iter().find(|m| m.kind == OrganKind::Envelope).unwrap();
     let ml = skin.mesh.total_volume() * 1e6;
     assert!(ml > 150.0 && ml < 600.0, "envelope volume {ml} ml");
+}
+
+/// The contact search skips a bone whose bounding ball is far: the ball must
+/// hold the bone, i.e. bound its distance from below, at any pose.
+#[test]
+fn bone_bounds_bound_the_bone_distance_from_below() {
+    use handsim::procedural::organs::{bone_bounds, bone_sdf};
+    let sk = HandSkeleton::procedural_right_hand();
+    let mut seed = 11u64;
+    let mut rand = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for pose in [Pose::default(), Pose::fist(), Pose::pinch()] {
+        let transforms = sk.forward_kinematics(&pose);
+        for b in &sk.bones {
+            let t = &transforms[b.id.0 as usize];
+            let Some((centre, radius)) = bone_bounds(b, t) else {
+                continue;
+            };
+            let sdf = bone_sdf(b, t);
+            for _ in 0..400 {
+                // points around and inside the ball
+                let p = centre + Vector3::new(rand(), rand(), rand()) * (3.0 * radius);
+                let d = sdf.distance(&p);
+                assert!(
+                    d >= (p - centre).norm() - radius - 1e-12,
+                    "{}: distance {d} below the bound {}",
+                    b.name,
+                    (p - centre).norm() - radius
+                );
+            }
+        }
+    }
 }

@@ -39,7 +39,7 @@ use rayon::prelude::*;
 use super::BodySettings;
 use crate::fem::Attachment;
 use crate::mesher::Sdf;
-use crate::procedural::organs::bone_sdf;
+use crate::procedural::organs::{bone_bounds, bone_sdf};
 use crate::skeleton::HandSkeleton;
 
 /// Step of the central differences for the SDF gradient, m.
@@ -68,6 +68,10 @@ fn gradient(sdf: &dyn Sdf, p: &Vector3<f64>) -> Vector3<f64> {
     })
 }
 
+/// Slack of the bounding-ball test of [`place`], m: a bone whose ball is
+/// farther than the contact margin plus this is not evaluated.
+const CULL_SLACK: f64 = 1e-3;
+
 /// Places the contact planes for the bones at `transforms` and the tissue at
 /// `x` (see the module docs); returns how many vertices are near a bone.
 pub(super) fn place(
@@ -88,6 +92,14 @@ pub(super) fn place(
         .map(|b| bone_sdf(b, &transforms[b.id.0 as usize]))
         .collect();
     let margin = settings.contact_margin;
+    // bones whose bounding ball lies farther than the margin (and a slack for
+    // the SDFs' rounding) cannot be in contact: their distance is not needed
+    let bounds: Vec<_> = skeleton
+        .bones
+        .iter()
+        .map(|b| bone_bounds(b, &transforms[b.id.0 as usize]))
+        .collect();
+    let reach = margin + CULL_SLACK;
     // the nearest bone of every contact vertex, in parallel; the planes after
     let planes: Vec<Option<(Vector3<f64>, f64)>> = contacts
         .par_iter()
@@ -95,8 +107,10 @@ pub(super) fn place(
             let p = x[c.vertex];
             let (bone, d) = bones
                 .iter()
+                .zip(&bounds)
                 .enumerate()
-                .map(|(i, s)| (i, s.distance(&p)))
+                .filter(|(_, (_, bound))| bound.is_none_or(|(centre, r)| (p - centre).norm() - r < reach))
+                .map(|(i, (s, _))| (i, s.distance(&p)))
                 .fold((0, f64::INFINITY), |acc, v| if v.1 < acc.1 { v } else { acc });
             if d >= margin {
                 return None;

@@ -198,6 +198,23 @@ pub fn bone_sdf(b: &crate::skeleton::Bone, t: &Isometry3<f64>) -> BoxSdf {
     }
 }
 
+/// A ball (centre, radius) that holds the shape of [`bone_sdf`] posed at `t`,
+/// so that the bone's distance from a point `p` is at least
+/// $|p - c| - R$ (its round cones and ball are exact distances): the contact
+/// search skips the bones farther than that. `None` for the carpus, whose
+/// ellipsoid distance is only approximate.
+pub fn bone_bounds(b: &crate::skeleton::Bone, t: &Isometry3<f64>) -> Option<(Vector3<f64>, f64)> {
+    if b.segment == Segment::Carpus {
+        return None;
+    }
+    let g = crate::skeleton::bone_mesh::JOINT_GAP;
+    let (r0, r1) = b.radii;
+    let half = 0.5 * b.length;
+    let shaft = ((half - (g + r0 * 0.6)).abs() + r0).max((b.length - g - r1 * 0.6 - half).abs() + r1);
+    let ball = half + JOINT_BALL * r0;
+    Some(((t * Point3::new(0.0, half, 0.0)).coords, shaft.max(ball)))
+}
+
 /// The region whose ball comes nearest to `p` (the deepest inside, if `p` is
 /// in several); `None` for no regions.
 pub fn nearest_region<'a>(regions: &'a [BoneRegion], p: &Vector3<f64>) -> Option<&'a BoneRegion> {
