@@ -17,7 +17,6 @@
 //! there.
 
 use handsim::body::HandBody;
-use handsim::fem::PlasticStrain;
 use handsim::model::HandModel;
 use handsim::runtime::{Runtime, RuntimeSettings};
 use handsim::skeleton::Pose;
@@ -65,15 +64,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if !wanted.is_empty() && !wanted.contains(&example.name) {
             continue;
         }
-        let strains: Vec<PlasticStrain> = model
-            .organs
-            .iter()
-            .zip(&assets.strains)
-            .flat_map(|(o, s)| match s {
-                Some(fields) => fields[e].clone(),
-                None => vec![PlasticStrain::IDENTITY; o.mesh.n_tets()],
-            })
-            .collect();
+        let strains = assets.example_strains(&model.organs, e);
         reference.problem.set_strains(&strains)?;
         reference
             .problem

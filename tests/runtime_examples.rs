@@ -25,7 +25,6 @@
 //! shapes were up to 384 µm off, which fails.
 
 use handsim::body::HandBody;
-use handsim::fem::PlasticStrain;
 use handsim::model::HandModel;
 use handsim::runtime::{Runtime, RuntimeSettings};
 use handsim::skeleton::{Pose, Skeleton};
@@ -64,15 +63,7 @@ fn a_sequence_through_the_example_poses_reproduces_their_equilibrium_shapes() {
         previous = example.pose;
         let stats = *runtime.frame().expect("a frame").stats();
         // the stored strains of this example, body order
-        let strains: Vec<PlasticStrain> = model
-            .organs
-            .iter()
-            .zip(&assets.strains)
-            .flat_map(|(o, s)| match s {
-                Some(fields) => fields[e].clone(),
-                None => vec![PlasticStrain::IDENTITY; o.mesh.n_tets()],
-            })
-            .collect();
+        let strains = assets.example_strains(&model.organs, e);
         reference.problem.set_strains(&strains).expect("valid strains");
         // the bones are at the example pose
         skeleton.set_pose(&example.pose);

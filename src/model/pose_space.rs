@@ -112,6 +112,21 @@ impl PoseSpaceAssets {
         self.examples.iter().map(|e| e.pose).collect()
     }
 
+    /// Every tet's strain at example `example`, organ after organ in model
+    /// order (the order of the combined body, `body::HandBody`): the
+    /// stored field, or the identity for an organ without strains.
+    /// `organs` gives each organ's tet count.
+    pub fn example_strains(&self, organs: &[super::Organ], example: usize) -> Vec<PlasticStrain> {
+        organs
+            .iter()
+            .zip(&self.strains)
+            .flat_map(|(o, s)| match s {
+                Some(fields) => fields[example].clone(),
+                None => vec![PlasticStrain::IDENTITY; o.mesh.n_tets()],
+            })
+            .collect()
+    }
+
     /// `origin` for every field of `strains` (the `field_origins` of assets
     /// whose strains all come from one place).
     pub fn uniform_origins(
