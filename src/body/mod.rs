@@ -26,6 +26,8 @@
 //! the envelope's vertices inside a tendon's tube get the same sliding sheath
 //! springs as the tendon (the fat the sheath runs through moves with it), so
 //! tendon and envelope follow the same path around the joints.
+//! An organ's pieces that its mesh joins to the rest only at an edge or a
+//! vertex are tied to the rest ([`pieces`]), or they would turn freely.
 //! [`checks`] measures what the ties are meant to ensure: tissue inside bones,
 //! organs outside the envelope, tendons out of their sheaths.
 
@@ -35,7 +37,10 @@ pub mod contact;
 pub mod coupling;
 pub mod extrapolate;
 pub mod pieces;
+pub mod settings;
 pub mod sheath;
+
+pub use settings::BodySettings;
 
 use std::ops::Range;
 
@@ -48,88 +53,6 @@ use crate::model::HandModel;
 use crate::procedural::organs::{OrganKind, bone_sdf, region_tie_bone};
 use crate::skeleton::{BoneId, HandSkeleton, Pose};
 use crate::solver::{NewtonReport, NewtonSolver, ProblemError, QuasistaticProblem, SolverError};
-
-/// Spring stiffnesses, as multiples of an organ's shear modulus times its
-/// mean edge length ($k = c\,\mu\,\bar h$, N/m).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BodySettings {
-    /// Tissue-to-bone ties. Default 50.
-    pub bone_tie: f64,
-    /// Tendon sheaths (across the tendon). Default 5.
-    pub sheath: f64,
-    /// A vertex is on a bone surface when its bone SDF is below this, m. Default 1e-4.
-    pub on_bone: f64,
-    /// Tendon vertices within this of the wrist end are its proximal end, m. Default 5e-3.
-    pub tendon_end: f64,
-    /// Envelope vertices closer to a joint centre than this many bone radii are
-    /// not tied to the bones. Default 2.0.
-    pub joint_free: f64,
-    /// Muscle-to-envelope ties, as a multiple of the muscle's $\mu \bar h$. Default 5.
-    pub coupling: f64,
-    /// Ties of an organ's loose pieces (joined to the rest of it only at
-    /// edges or vertices) to the rest, as a multiple of the organ's
-    /// $\mu \bar h$ (0: none; see [`pieces`]). Default 5.
-    pub pieces: f64,
-    /// Tissue-on-bone contact springs, as a multiple of the organ's $\mu \bar h$
-    /// (0: off). Default 50 (see [`contact`]).
-    pub contact: f64,
-    /// Vertices closer to a bone than this get a contact plane for the step, m. Default 1e-3.
-    pub contact_margin: f64,
-    /// The contact plane lies this far below the bone surface, m (the organ
-    /// meshes and the bone capsules approximate the same surfaces differently,
-    /// by up to about half a millimetre at rest; a vertex that lies deeper at
-    /// rest gets its plane at its rest depth, see [`contact`]). Default
-    /// 0.25e-3: the deepest
-    /// skin vertex of the level-0 fist (30 frames, fat ν = 0.48) ends 1.48 mm
-    /// inside a phalanx at 0.5e-3, 1.38 mm at 0 and 0.73 mm at 0.25e-3 (one
-    /// vertex in the fold, so not monotonic; `HANDSIM_CONTACT_DEPTH` of
-    /// `examples/pose_hand.rs`).
-    pub contact_depth: f64,
-    /// [`HandBody::solve`] re-seats the sheaths and re-places the contact planes
-    /// after each of the first this many Newton steps, then keeps them for the
-    /// rest of the solve, so that the tail of the solve converges as fast as
-    /// Newton on a fixed problem. Default 1. Re-seating after every step
-    /// converges only linearly (the Newton Hessian does not see the seat move)
-    /// and, on the level-0 fist, cycled between neighbouring seats.
-    pub refresh_steps: usize,
-    /// [`HandBody::move_bones`] carries the tissue with the bones
-    /// ([`carry`]) before the solve, so that it starts near the new
-    /// equilibrium. Default true.
-    pub carry: bool,
-    /// After [`HandBody::solve`] converges, the contact planes are re-placed
-    /// where the tissue ended, and if that leaves the solve unconverged (tissue
-    /// that came into a bone after the planes were placed) it continues, at
-    /// most this many times. Default 2: without it, the equilibrium depends on
-    /// where the tissue was after the first step (the level-0 pinch ended up
-    /// to 1.6 mm from the equilibrium of its final contacts).
-    pub contact_rounds: usize,
-    /// A contact round continues the solve only if the re-placed planes
-    /// raise the relative residual above this (new contacts deep enough to
-    /// matter), else the solve ends there. Default 1e-2: continuing on every
-    /// small change cost 1.6× the Newton iterations of the demo motion.
-    pub contact_round_residual: f64,
-}
-
-impl Default for BodySettings {
-    fn default() -> Self {
-        Self {
-            bone_tie: 50.0,
-            sheath: 5.0,
-            on_bone: 1e-4,
-            tendon_end: 5e-3,
-            joint_free: 2.0,
-            coupling: 5.0,
-            pieces: 5.0,
-            contact: 50.0,
-            contact_margin: 1e-3,
-            contact_depth: 0.25e-3,
-            refresh_steps: 1,
-            carry: true,
-            contact_rounds: 2,
-            contact_round_residual: 1e-2,
-        }
-    }
-}
 
 /// Where an organ lives in the combined body.
 #[derive(Clone, Debug, PartialEq)]

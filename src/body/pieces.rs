@@ -14,7 +14,7 @@
 //! organ's tets other than its largest) that the piece does not share with
 //! the rest is tied to the nearest tet of the rest, by the affine map of
 //! that tet at rest (barycentric weights $w_a$, extrapolated up to
-//! [`REACH`] outside it):
+//! one tet height outside it, `REACH`):
 //! $$E = \frac{k}{2}\Bigl\lVert x_v - \sum_{a=1}^{4} w_a x_a \Bigr\rVert^2,
 //! \qquad k = c\,\mu\,\bar h,$$
 //! the same tie that holds the muscles in the envelope ([`super::coupling`]),

@@ -287,44 +287,21 @@ pub fn count_components(n_vertices: usize, tets: &[Tet4]) -> usize {
 /// pieces joined to the rest only at edges or vertices, which turn freely
 /// about them (`body::pieces` ties them).
 pub fn face_components(tets: &[Tet4]) -> Vec<usize> {
-    let mut faces: Vec<([u32; 3], usize)> = Vec::with_capacity(4 * tets.len());
-    for (i, t) in tets.iter().enumerate() {
-        for skip in 0..4 {
-            let mut f = [0u32; 3];
-            let mut k = 0;
-            for (j, &v) in t.iter().enumerate() {
-                if j != skip {
-                    f[k] = v;
-                    k += 1;
-                }
-            }
-            f.sort_unstable();
-            faces.push((f, i));
-        }
-    }
-    faces.sort_unstable();
-    let mut parent: Vec<usize> = (0..tets.len()).collect();
-    fn root(parent: &mut [usize], mut i: usize) -> usize {
-        while parent[i] != i {
-            parent[i] = parent[parent[i]];
-            i = parent[i];
-        }
-        i
-    }
-    for pair in faces.windows(2) {
+    // union over tets that share a face; the root is the lowest tet index
+    let mut parent: Vec<u32> = (0..tets.len() as u32).collect();
+    for pair in sorted_face_keys(tets).windows(2) {
         if pair[0].0 == pair[1].0 {
-            let (a, b) = (root(&mut parent, pair[0].1), root(&mut parent, pair[1].1));
-            if a != b {
-                parent[a.max(b)] = a.min(b);
-            }
+            let a = find(&mut parent, (pair[0].1 / 4) as u32);
+            let b = find(&mut parent, (pair[1].1 / 4) as u32);
+            parent[a.max(b) as usize] = a.min(b);
         }
     }
-    let roots: Vec<usize> = (0..tets.len()).map(|i| root(&mut parent, i)).collect();
+    let roots: Vec<usize> = (0..tets.len() as u32).map(|t| find(&mut parent, t) as usize).collect();
     let mut sizes = vec![0usize; tets.len()];
     for &r in &roots {
         sizes[r] += 1;
     }
-    // largest first, then by first tet
+    // largest first, then by lowest tet
     let mut order: Vec<usize> = (0..tets.len()).filter(|&r| sizes[r] > 0).collect();
     order.sort_by(|&a, &b| sizes[b].cmp(&sizes[a]).then(a.cmp(&b)));
     let mut label = vec![0usize; tets.len()];
