@@ -3,6 +3,7 @@
 //! organs of the procedural hand as signed distance functions ([`organs`]).
 
 pub mod bar;
+pub mod bone_shape;
 pub mod hand;
 pub mod organs;
 

@@ -43,7 +43,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::fem::Material;
-use crate::mesher::{Ellipsoid, RoundCone, Sdf, SdfExt, Sphere};
+use crate::mesher::{Ellipsoid, RoundCone, Sdf, SdfExt};
 use crate::skeleton::{BoneId, Digit, HandSkeleton, Pose, Segment};
 
 /// A boxed SDF.
@@ -137,13 +137,15 @@ pub const TENDON_YOUNG: f64 = 5e6;
 /// Finger pulp beyond the distal phalanx tip, m.
 pub const PULP: f64 = 4.5e-3;
 
-const MM: f64 = 1e-3;
+pub(super) const MM: f64 = 1e-3;
+
+pub use super::bone_shape::{JOINT_BALL, bone_bounds, bone_sdf, bones_sdf};
 
 /// Gap between a tendon and the bone surface under it, m (the sheath wall and
 /// synovium; also keeps the smoothed tube clear of the tapered bones).
 pub const TENDON_CLEARANCE: f64 = 1.2e-3;
 
-fn union_all(mut parts: Vec<BoxSdf>) -> BoxSdf {
+pub(super) fn union_all(mut parts: Vec<BoxSdf>) -> BoxSdf {
     let mut acc = parts.remove(0);
     for p in parts {
         acc = acc.union(p).boxed();
@@ -166,53 +168,6 @@ fn at(t: &[Isometry3<f64>], b: BoneId, x: f64, y: f64, z: f64) -> Vector3<f64> {
 
 fn bone(sk: &HandSkeleton, d: Digit, s: Segment) -> BoneId {
     sk.find(Some(d), s).map_or(BoneId(0), |b| b.id)
-}
-
-/// Radius of the articular ball at a joint, as a multiple of the distal bone's
-/// proximal radius.
-pub const JOINT_BALL: f64 = 1.0;
-
-/// The volume of one bone placed at `t` (its world transform): a tapered
-/// capsule, or the carpal ellipsoid. A bone that turns at its proximal joint
-/// also carries the **articular ball** of that joint: a sphere of radius
-/// [`JOINT_BALL`] $r_0$ about the joint centre. Both bones of the joint turn
-/// about that centre, so the ball fits either bone in every pose; it fills the
-/// groove between the two rounded bone ends (where the articular surfaces and
-/// the joint capsule are), so that no soft tissue lies in the joint, where
-/// flexion would pinch it between the bones.
-pub fn bone_sdf(b: &crate::skeleton::Bone, t: &Isometry3<f64>) -> BoxSdf {
-    if b.segment == Segment::Carpus {
-        let e = crate::skeleton::anatomy::CARPUS_HALF_EXTENTS_MM.map(|v| v * MM);
-        let c = Vector3::from(crate::skeleton::anatomy::CARPUS_CENTRE_MM) * MM;
-        Ellipsoid::new((t * Point3::from(c)).coords, Vector3::from(e)).boxed()
-    } else {
-        let g = crate::skeleton::bone_mesh::JOINT_GAP;
-        let (r0, r1) = b.radii;
-        let p = |y: f64| (t * Point3::new(0.0, y, 0.0)).coords;
-        let shaft = RoundCone::new(p(g + r0 * 0.6), p(b.length - g - r1 * 0.6), r0, r1);
-        if b.flexion.is_some() {
-            shaft.union(Sphere::new(p(0.0), JOINT_BALL * r0)).boxed()
-        } else {
-            shaft.boxed()
-        }
-    }
-}
-
-/// A ball (centre, radius) that holds the shape of [`bone_sdf`] posed at `t`,
-/// so that the bone's distance from a point `p` is at least
-/// $|p - c| - R$ (its round cones and ball are exact distances): the contact
-/// search skips the bones farther than that. `None` for the carpus, whose
-/// ellipsoid distance is only approximate.
-pub fn bone_bounds(b: &crate::skeleton::Bone, t: &Isometry3<f64>) -> Option<(Vector3<f64>, f64)> {
-    if b.segment == Segment::Carpus {
-        return None;
-    }
-    let g = crate::skeleton::bone_mesh::JOINT_GAP;
-    let (r0, r1) = b.radii;
-    let half = 0.5 * b.length;
-    let shaft = ((half - (g + r0 * 0.6)).abs() + r0).max((b.length - g - r1 * 0.6 - half).abs() + r1);
-    let ball = half + JOINT_BALL * r0;
-    Some(((t * Point3::new(0.0, half, 0.0)).coords, shaft.max(ball)))
 }
 
 /// The region whose ball comes nearest to `p` (the deepest inside, if `p` is
@@ -247,13 +202,6 @@ pub fn region_tie_bone<S: Sdf>(regions: &[BoneRegion], p: &Vector3<f64>, bones: 
         .filter(|&(b, d)| b != region.bone.0 as usize && d <= on_bone && d < own)
         .min_by(|a, b| a.1.total_cmp(&b.1));
     Some(surface.map_or(region.bone, |(b, _)| BoneId(b as u16)))
-}
-
-/// The union of all bone volumes at `pose` (tapered capsules and the carpal
-/// ellipsoid; the carpus is never moved, so its axis-aligned ellipsoid stays exact).
-pub fn bones_sdf(sk: &HandSkeleton, pose: &Pose) -> BoxSdf {
-    let t = sk.forward_kinematics(pose);
-    union_all(sk.bones.iter().map(|b| bone_sdf(b, &t[b.id.0 as usize])).collect())
 }
 
 fn digit_chain(sk: &HandSkeleton, d: Digit) -> Vec<BoneId> {
