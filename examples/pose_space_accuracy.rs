@@ -64,6 +64,71 @@ struct Args {
     /// `handsim fit`) instead of simulating them; pass the `--frames` they were made with.
     #[arg(long)]
     scans: Option<PathBuf>,
+    /// Print the N skin points farthest from the other surface (each side),
+    /// with where they are at rest and the nearest bone there.
+    #[arg(long, default_value_t = 0)]
+    worst: usize,
+}
+
+/// Prints the `n` vertices of `sim` (skin, runtime) and of `scan` (skin, scan)
+/// farthest from the other surface, located by their rest positions
+/// (`rest_sim`, `rest_scan`: the same surfaces at rest, same vertex order).
+fn print_worst(
+    n: usize,
+    model: &HandModel,
+    (sim, rest_sim): (&handsim::model::TriSurface, &handsim::model::TriSurface),
+    (scan, rest_scan): (&handsim::model::TriSurface, &handsim::model::TriSurface),
+) {
+    use handsim::fit::TargetSurface;
+    use handsim::mesher::sdf::Sdf;
+    let rest = model.skeleton.forward_kinematics(&handsim::skeleton::Pose::default());
+    let bones: Vec<_> = model
+        .skeleton
+        .bones
+        .iter()
+        .map(|b| (b.name.clone(), handsim::procedural::organs::bone_sdf(b, &rest[b.id.0 as usize])))
+        .collect();
+    for (label, from, at_rest, to) in [("runtime", sim, rest_sim, scan), ("scan", scan, rest_scan, sim)] {
+        let target = TargetSurface::new(to.clone());
+        let closest = target.closest_all(&from.vertices);
+        let mut d: Vec<(f64, usize)> = closest.iter().enumerate().map(|(i, c)| (c.distance, i)).collect();
+        d.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for &(dist, i) in d.iter().take(n) {
+            let p = at_rest.vertices[i];
+            let (bone, bd) = bones
+                .iter()
+                .map(|(name, sdf)| (name.as_str(), sdf.distance(&p)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap_or(("-", 0.0));
+            let (x, c) = (from.vertices[i], &closest[i]);
+            // the same material point on the other surface (both skins are the
+            // level-1 boundary when the runtime draws its render surface)
+            let same = if to.vertices.len() == from.vertices.len() {
+                let y = to.vertices[i];
+                format!(
+                    "; the same point there at ({:6.1}, {:6.1}, {:6.1}), {:.2} mm away",
+                    1e3 * y.x,
+                    1e3 * y.y,
+                    1e3 * y.z,
+                    1e3 * (x - y).norm()
+                )
+            } else {
+                String::new()
+            };
+            println!(
+                "    {label:7} vertex {i:6} {:6.2} mm; at rest ({:7.1}, {:7.1}, {:7.1}) mm, {:5.1} mm from {bone}; posed ({:6.1}, {:6.1}, {:6.1}), {:+.2} along the other's normal{same}",
+                1e3 * dist,
+                1e3 * p.x,
+                1e3 * p.y,
+                1e3 * p.z,
+                1e3 * bd,
+                1e3 * x.x,
+                1e3 * x.y,
+                1e3 * x.z,
+                (x - c.point).normalize().dot(&c.normal)
+            );
+        }
+    }
 }
 
 /// Mean of the means and max of the maxima over the organs of a kind, mm.
@@ -209,6 +274,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 runtime_surfaces(&model, source, pose, args.frames, &settings)?;
             skin_only(&mut surfaces, &model, skin_margin);
             let errors = organ_errors(&surfaces, &scan);
+            if args.worst > 0 && i == 0 {
+                let e = model.organs.iter().position(|o| o.kind == OrganKind::Envelope);
+                if let Some(e) = e {
+                    let f = fine.organs.iter().position(|o| o.name == model.organs[e].name).unwrap_or(e);
+                    print_worst(
+                        args.worst,
+                        &model,
+                        (&surfaces[e].surface, &rest_model[e].surface),
+                        (&scan[f].surface, &rest_fine[f].surface),
+                    );
+                }
+            }
             let (skin, muscle, _) = row(
                 &pose.name,
                 name,

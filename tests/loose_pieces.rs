@@ -142,3 +142,47 @@ fn the_mesh_report_counts_and_warns_about_hinged_pieces() {
         report.warnings()
     );
 }
+
+#[test]
+fn a_piece_is_tied_to_the_tissue_next_to_it_not_across_a_gap() {
+    // the cube and its hinged tet, and beside them (sharing no vertex, as a
+    // neighbour finger across a gap) a large tet that holds the hinged tet's
+    // free vertices deeper than any cube tet does
+    let cube = cube_with_hinged_tet();
+    let mut x = cube.vertices.clone();
+    let mut tets = cube.tets.clone();
+    let c = (x[8] + x[9]) / 2.0;
+    let big = [
+        Vector3::new(3.0, 0.0, 0.0),
+        Vector3::new(-3.0, 3.0, 0.0),
+        Vector3::new(-3.0, -3.0, 0.0),
+        Vector3::new(0.0, 0.0, 3.0),
+    ];
+    let first = x.len() as u32;
+    x.extend(big.iter().map(|d| c + d - Vector3::new(0.0, 0.0, 1.0)));
+    tets.push([first, first + 1, first + 2, first + 3]);
+    let [a, b, cc, d] = tets[7].map(|v| x[v as usize]);
+    if (b - a).cross(&(cc - a)).dot(&(d - a)) < 0.0 {
+        tets[7].swap(2, 3);
+    }
+    let mesh = Tet4Mesh::new(x, tets).unwrap();
+    let mut problem = QuasistaticProblem::new(mesh, Material::stable_neo_hookean(1e3, 0.45).unwrap());
+    let n = problem.attachments.len();
+    let report = tie_pieces(&mut problem, 0..8, 10.0).unwrap();
+    // the hinged tet's free vertices are tied to cube tets
+    let ties = &problem.attachments.attachments[n..];
+    for tie in ties {
+        let held = tie.vertices[..tie.len as usize].to_vec();
+        if held.contains(&8) || held.contains(&9) {
+            assert!(held.iter().all(|&v| v < first), "tied across the gap: {held:?}");
+        }
+    }
+    // and the big tet is a piece of its own, which nothing next to it holds
+    assert_eq!(report.pieces, 2, "{report:?}");
+    assert_eq!(report.tied, 2, "{report:?}");
+    assert_eq!(report.loose, 1, "{report:?}");
+    for tie in ties {
+        let held = tie.vertices[..tie.len as usize].to_vec();
+        assert_eq!(held.iter().filter(|&&v| v < 8).count(), 4, "{held:?}");
+    }
+}

@@ -12,14 +12,19 @@
 //!
 //! So every vertex $x_v$ of a piece (a face-connected component of the
 //! organ's tets other than its largest) that the piece does not share with
-//! the rest is tied to the nearest tet of the rest, by the affine map of
-//! that tet at rest (barycentric weights $w_a$, extrapolated up to
-//! one tet height outside it, `REACH`):
+//! the rest is tied to the tet of the tissue next to the piece (the tets of
+//! the rest within two vertex rings of where the piece joins it) that it
+//! lies deepest in, by the affine map of that tet at rest (barycentric
+//! weights $w_a$, extrapolated up to one tet height outside it, `REACH`):
 //! $$E = \frac{k}{2}\Bigl\lVert x_v - \sum_{a=1}^{4} w_a x_a \Bigr\rVert^2,
 //! \qquad k = c\,\mu\,\bar h,$$
 //! the same tie that holds the muscles in the envelope ([`super::coupling`]),
 //! zero at rest and invariant to rigid motions, so the piece moves as the
-//! tissue next to it deforms.
+//! tissue next to it deforms. Searching only next to the piece matters: on
+//! the level-0 envelope a piece on the side of the index fingertip lay
+//! deeper (in barycentric units) in a tet of the middle finger, across the
+//! gap between them, than in any index tet, and the tie glued the two
+//! fingers' skins together (7 mm of skin error when they spread).
 
 use std::collections::BTreeSet;
 use std::ops::Range;
@@ -98,11 +103,34 @@ pub fn tie_pieces(problem: &mut QuasistaticProblem, tets: Range<usize>, k: f64) 
             .flat_map(|(t, _)| *t)
             .filter(|v| !shared.contains(v))
             .collect();
+        // only the tissue next to the piece: the tets of the rest within two
+        // vertex rings of the vertices it shares (a tet across a gap, on
+        // another finger, may reach farther in barycentric units)
+        let ring = |seeds: &BTreeSet<u32>| -> BTreeSet<u32> {
+            rest.iter()
+                .filter(|t| t.iter().any(|v| seeds.contains(v)))
+                .flatten()
+                .copied()
+                .collect()
+        };
+        let hinge: BTreeSet<u32> = tets
+            .iter()
+            .zip(&label)
+            .filter(|(_, l)| **l == piece)
+            .flat_map(|(t, _)| *t)
+            .filter(|v| shared.contains(v))
+            .collect();
+        let near = ring(&ring(&hinge));
+        let candidates: Vec<usize> = (0..rest.len())
+            .filter(|&i| rest[i].iter().all(|v| near.contains(v)))
+            .collect();
+        let near_tets: Vec<Tet4> = candidates.iter().map(|&i| rest[i]).collect();
         let before = ties.len();
         for &v in &own {
-            match deepest_tet(&problem.mesh.vertices, &rest, &problem.mesh.vertices[v as usize]) {
+            match deepest_tet(&problem.mesh.vertices, &near_tets, &problem.mesh.vertices[v as usize]) {
                 Some(t) => {
-                    ties.push(Attachment::tie(&problem.mesh, v as usize, first + rest_index[t], k)?);
+                    let t = rest_index[candidates[t]];
+                    ties.push(Attachment::tie(&problem.mesh, v as usize, first + t, k)?);
                     report.tied += 1;
                 }
                 None => report.unreached += 1,

@@ -17,6 +17,7 @@ use super::hand_entries::{bone_from_entry, invalid, organ_from_entry};
 use super::manifest::{self, BoneEntry, DofEntry, Manifest, MaterialEntry, OrganEntry, RegionEntry, TendonEntry};
 use super::{TriSurface, read_json, read_obj, write_json, write_npy, write_obj};
 use crate::fem::topology::boundary_faces;
+use crate::fem::locate::TetLocator;
 use crate::fem::{Material, MaterialKind, Tet4Mesh};
 use crate::procedural::hand::{LevelOfDetail, mesh_organs};
 use crate::procedural::organs::{BoneRegion, OrganKind, Side, TendonGroup, hand_organs};
@@ -175,7 +176,10 @@ impl HandModel {
         for m in meshes {
             if let Some(organ) = self.organs.iter_mut().find(|o| o.name == m.name) {
                 let surface = compact_surface(&m.mesh.vertices, &boundary_faces(&m.mesh.tets));
-                organ.render_surface = Some(super::EmbeddedSurface::embed(&organ.mesh, surface));
+                // carried only through the finer volume (within a tenth of a tet)
+                let fine = TetLocator::new(&m.mesh.vertices, &m.mesh.tets);
+                let inside = |p: &Vector3<f64>| fine.locate(&m.mesh.vertices, &m.mesh.tets, p, 0.1).is_some();
+                organ.render_surface = Some(super::EmbeddedSurface::embed_within(&organ.mesh, surface, inside));
             }
         }
         Ok(())

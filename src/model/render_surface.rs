@@ -56,6 +56,10 @@ use crate::fit::correspondence::closest_on_triangle;
 /// is a broken embedding, not a thin feature). 5 cm.
 pub const MAX_OFFSET: f64 = 0.05;
 
+/// Spacing of the samples along a carrying segment tested by
+/// [`EmbeddedSurface::embed_within`], m.
+pub const SEGMENT_STEP: f64 = 0.25e-3;
+
 /// A triangle surface carried by a tet mesh.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EmbeddedSurface {
@@ -70,23 +74,50 @@ pub struct EmbeddedSurface {
 }
 
 impl EmbeddedSurface {
-    /// Embeds `surface` in `mesh` (module docs).
+    /// Embeds `surface` in `mesh` (module docs), every vertex by the tet it
+    /// lies in or the closest boundary point of `mesh`.
     pub fn embed(mesh: &Tet4Mesh, surface: TriSurface) -> Self {
+        Self::embed_within(mesh, surface, |_| true)
+    }
+
+    /// Embeds `surface`, the boundary of the volume that `inside` tells
+    /// (e.g. the finer mesh the surface was taken from), in `mesh` (module
+    /// docs), carrying each vertex $p$ only through that volume: the tet it
+    /// lies in is taken when the segment from $p$ to the tet's centroid stays
+    /// inside, else the closest boundary point $q$ of `mesh` whose segment
+    /// $pq$ stays inside (sampled every [`SEGMENT_STEP`]; the closest point
+    /// when none does). Where two fingers almost touch, the coarse mesh can
+    /// be closer to $p$ across the gap, on the neighbour finger: by the
+    /// segment test $p$ is carried by its own finger.
+    pub fn embed_within(mesh: &Tet4Mesh, surface: TriSurface, inside: impl Fn(&Vector3<f64>) -> bool) -> Self {
         let locator = TetLocator::new(&mesh.vertices, &mesh.tets);
         let faces = boundary_faces_with_tets(&mesh.tets);
+        let v = |i: u32| &mesh.vertices[i as usize];
+        let through = |a: &Vector3<f64>, b: &Vector3<f64>| {
+            let n = ((b - a).norm() / SEGMENT_STEP).ceil() as usize;
+            (1..n).all(|k| inside(&a.lerp(b, k as f64 / n as f64)))
+        };
         let n = surface.vertices.len();
         let (mut tets, mut weights, mut offsets) =
             (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
         for p in &surface.vertices {
-            let (t, w, d) = match locator.locate(&mesh.vertices, &mesh.tets, p, 1e-9) {
+            let contained = locator.locate(&mesh.vertices, &mesh.tets, p, 1e-9).filter(|(t, _)| {
+                let c = mesh.tets[*t].iter().map(|&i| v(i)).sum::<Vector3<f64>>() / 4.0;
+                through(p, &c)
+            });
+            let (t, w, d) = match contained {
                 Some((t, w)) => (t, w.map(|x| x.max(0.0)), Vector3::zeros()),
                 None => {
-                    let v = |i: u32| &mesh.vertices[i as usize];
-                    let (q, f, t) = faces
+                    let mut near: Vec<_> = faces
                         .iter()
-                        .map(|(f, t)| (closest_on_triangle(p, v(f[0]), v(f[1]), v(f[2])), f, *t))
-                        .min_by(|a, b| (a.0.0 - p).norm_squared().total_cmp(&(b.0.0 - p).norm_squared()))
-                        .map(|((q, b), f, t)| ((q, b), *f, t))
+                        .map(|(f, t)| (closest_on_triangle(p, v(f[0]), v(f[1]), v(f[2])), *f, *t))
+                        .collect();
+                    near.sort_by(|a, b| (a.0.0 - p).norm_squared().total_cmp(&(b.0.0 - p).norm_squared()));
+                    let (q, f, t) = near
+                        .iter()
+                        .find(|(q, _, _)| through(p, &q.0))
+                        .or(near.first())
+                        .copied()
                         .expect("a tet mesh has boundary faces");
                     // the face's barycentric weights on the tet's own vertices
                     let mut w = [0.0; 4];
