@@ -39,6 +39,9 @@ pub const PATH_SPACING: f64 = 1e-3;
 /// 0.4 mm from its equilibrium.
 pub const WRIST_SHEATH: BoneId = BoneId(0);
 
+/// Every how many path points [`PosedPath::nearest`] looks for its first guess.
+const COARSE: usize = 8;
+
 /// Joint rotations below this angle (rad) leave the corner as it is.
 const MIN_ANGLE: f64 = 1e-4;
 
@@ -61,11 +64,78 @@ pub struct PosedPath {
     pub points: Vec<Vector3<f64>>,
     /// Rotation from rest at each point.
     pub rotations: Vec<UnitQuaternion<f64>>,
+    /// Arc length from the first point to each point, m (filled by
+    /// [`SheathPath::posed`]; [`Self::nearest`] prunes with it).
+    arc: Vec<f64>,
 }
 
 impl PosedPath {
-    /// The segment nearest `p`: its index, the closest point on it and the distance.
+    /// The segment nearest `p`: its index, the closest point on it and the
+    /// distance (the first such segment on ties).
+    ///
+    /// A walk along the path that skips what cannot be nearer: every point
+    /// of segment $j \ge i$ is within arc length $L_{j+1} - L_i$ of point
+    /// $P_i$, so its distance from `p` is at least
+    /// $|p - P_i| - (L_{j+1} - L_i)$, and the segments for which that exceeds
+    /// the best distance so far are passed over (a galloping search on the
+    /// arc lengths). The best starts from the segments at the nearest of
+    /// every [`COARSE`]-th point. The result is that of visiting every
+    /// segment (tested); on the hand's 1 mm paths, far from the joint a
+    /// vertex sits at, most are skipped.
     pub fn nearest(&self, p: &Vector3<f64>) -> Option<(usize, Vector3<f64>, f64)> {
+        let n = self.points.len();
+        if n < 2 {
+            return None;
+        }
+        if self.arc.len() != n {
+            return self.nearest_by_all(p);
+        }
+        let segment = |i: usize| {
+            let c = closest_on_segment(p, &self.points[i], &self.points[i + 1]);
+            (i, c, (p - c).norm())
+        };
+        // earlier wins ties, as when visiting every segment in order
+        let better = |a: &(usize, Vector3<f64>, f64), b: &(usize, Vector3<f64>, f64)| a.2 < b.2 || (a.2 == b.2 && a.0 < b.0);
+        // a first guess from every COARSE-th point, so that the walk can skip
+        let k = (0..n)
+            .step_by(COARSE)
+            .min_by(|&a, &b| (p - self.points[a]).norm_squared().total_cmp(&(p - self.points[b]).norm_squared()))
+            .unwrap_or(0);
+        let mut best = segment(k.min(n - 2));
+        if k > 0 {
+            let before = segment(k - 1);
+            if better(&before, &best) {
+                best = before;
+            }
+        }
+        let mut i = 0;
+        while i + 1 < n {
+            // segments j >= i with arc[j + 1] < reach are all farther than the best
+            let reach = self.arc[i] + (p - self.points[i]).norm() - best.2 - 1e-12;
+            if reach > self.arc[i + 1] {
+                // the first point past the reach, by galloping then bisecting
+                let (mut lo, mut step) = (i + 1, 1);
+                while lo + step < n && self.arc[lo + step] < reach {
+                    lo += step;
+                    step *= 2;
+                }
+                let hi = (lo + step).min(n);
+                let k = lo + self.arc[lo..hi].partition_point(|&a| a < reach);
+                // segments i..k - 1 are skipped: go on from point k - 1
+                i = k - 1;
+                continue;
+            }
+            let cand = segment(i);
+            if better(&cand, &best) {
+                best = cand;
+            }
+            i += 1;
+        }
+        Some(best)
+    }
+
+    /// [`Self::nearest`] by visiting every segment.
+    fn nearest_by_all(&self, p: &Vector3<f64>) -> Option<(usize, Vector3<f64>, f64)> {
         self.points
             .windows(2)
             .enumerate()
@@ -255,6 +325,7 @@ impl SheathPath {
         let mut out = PosedPath {
             points: Vec::with_capacity(self.points.len()),
             rotations: Vec::with_capacity(self.points.len()),
+            arc: Vec::new(),
         };
         let mut prev: Option<BoneId> = None;
         for &(p, bone) in &self.points {
@@ -287,6 +358,12 @@ impl SheathPath {
             out.points.push((m * Point3::from(p)).coords);
             out.rotations.push(m.rotation);
         }
+        out.arc = std::iter::once(0.0)
+            .chain(out.points.windows(2).scan(0.0, |l, w| {
+                *l += (w[1] - w[0]).norm();
+                Some(*l)
+            }))
+            .collect();
         out
     }
 }
@@ -301,4 +378,49 @@ pub fn closest_on_segment(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) 
 /// Distance from `p` to segment [a, b].
 pub fn point_segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
     (p - closest_on_segment(p, a, b)).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A helix-like path with 1 mm steps that doubles back on itself, and
+    /// points near and far: the pruned search gives what visiting every
+    /// segment gives, to the bit.
+    #[test]
+    fn the_pruned_nearest_segment_is_the_exhaustive_one() {
+        let points: Vec<Vector3<f64>> = (0..400)
+            .map(|i| {
+                let t = i as f64 * 0.02;
+                Vector3::new(0.03 * t.cos(), 0.03 * (1.7 * t).sin(), 0.004 * t)
+            })
+            .collect();
+        let n = points.len();
+        let mut path = PosedPath {
+            points,
+            rotations: vec![UnitQuaternion::identity(); n],
+            arc: Vec::new(),
+        };
+        path.arc = std::iter::once(0.0)
+            .chain(path.points.windows(2).scan(0.0, |l, w| {
+                *l += (w[1] - w[0]).norm();
+                Some(*l)
+            }))
+            .collect();
+        let mut seed = 12345u64;
+        let mut rand = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for k in 0..2000 {
+            let scale = if k % 2 == 0 { 0.01 } else { 0.1 };
+            let base = path.points[k % n];
+            let p = base + Vector3::new(rand(), rand(), rand()) * scale;
+            assert_eq!(path.nearest(&p), path.nearest_by_all(&p), "point {p:?}");
+        }
+        // and a path with no arc lengths falls back to the exhaustive search
+        path.arc.clear();
+        let p = Vector3::new(0.01, 0.02, 0.0);
+        assert_eq!(path.nearest(&p), path.nearest_by_all(&p));
+    }
 }
