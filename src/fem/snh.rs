@@ -94,6 +94,7 @@ fn add_det_hessian(h: &mut Mat9, f: &Matrix3<f64>, s: f64) {
 }
 
 pub use super::svd3::rotation_variant_svd;
+use super::svd3::{eigenvalues3, eigenvectors3, svd_from_gram_eigen};
 
 /// Energy, stress and stress derivative; `project` makes the derivative PSD
 /// through the analytic eigensystem.
@@ -107,8 +108,14 @@ pub fn energy_pk1_hessian(f: &Matrix3<f64>, lame: &LameParams, project: bool) ->
     let g = Vec9::from_column_slice(cof.as_slice());
     let mut h = Mat9::identity() * mu + g * g.transpose() * lp;
     add_det_hessian(&mut h, f, lp * (j - alpha));
-    if project && may_be_indefinite(f, j, lame) {
-        project_in_place(&mut h, f, lame);
+    if project {
+        // the eigenvalues of F^T F serve the test, and the SVD after it
+        let c = f.transpose() * f;
+        let gram = eigenvalues3(&c);
+        if may_be_indefinite(&gram, j, lame) {
+            let (u, s, v) = svd_from_gram_eigen(f, eigenvectors3(&c, gram));
+            for_each_eigenpair(&u, &s, &v, lame, |val| val < 0.0, |val, q| h.ger(-val, &q, &q, 1.0));
+        }
     }
     (e, p, h)
 }
@@ -184,27 +191,16 @@ fn for_each_eigenpair(
 }
 
 /// Cheap test that skips the SVD for elements whose derivative is PSD: the
-/// nine eigenvalues depend only on the signed singular values, which come from
-/// the closed-form eigenvalues of $F^T F$ (Smith 1961). Conservative: any
-/// eigenvalue within a small margin of zero sends the element down the exact
-/// path.
-fn may_be_indefinite(f: &Matrix3<f64>, j: f64, lame: &LameParams) -> bool {
-    let c = f.transpose() * f;
-    let q = c.trace() / 3.0;
-    let p1 = c[(0, 1)].powi(2) + c[(0, 2)].powi(2) + c[(1, 2)].powi(2);
-    let p2 = (c[(0, 0)] - q).powi(2) + (c[(1, 1)] - q).powi(2) + (c[(2, 2)] - q).powi(2) + 2.0 * p1;
-    let (e1, e2, e3) = if p2 <= 1e-30 * q * q {
-        (q, q, q)
-    } else {
-        let p = (p2 / 6.0).sqrt();
-        let b = (c - Matrix3::identity() * q) / p;
-        let r = (0.5 * b.determinant()).clamp(-1.0, 1.0);
-        let phi = r.acos() / 3.0;
-        let e1 = q + 2.0 * p * phi.cos();
-        let e3 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
-        (e1, 3.0 * q - e1 - e3, e3)
-    };
-    let s = Vector3::new(e1.max(0.0).sqrt(), e2.max(0.0).sqrt(), e3.max(0.0).sqrt() * j.signum());
+/// nine eigenvalues depend only on the signed singular values, the square
+/// roots of the eigenvalues `e` of $F^T F$ in decreasing order (the
+/// smallest signed as $J$). Conservative: any eigenvalue within a small
+/// margin of zero sends the element down the exact path.
+fn may_be_indefinite(e: &[f64; 3], j: f64, lame: &LameParams) -> bool {
+    let s = Vector3::new(
+        e[0].max(0.0).sqrt(),
+        e[1].max(0.0).sqrt(),
+        e[2].max(0.0).sqrt() * j.signum(),
+    );
     let (lp, alpha) = lambda_alpha(lame);
     let mu = lame.mu;
     let margin = 1e-6 * mu;
@@ -230,11 +226,4 @@ fn may_be_indefinite(f: &Matrix3<f64>, j: f64, lame: &LameParams) -> bool {
     !(a[(0, 0)] > margin
         && a[(0, 0)] * a[(1, 1)] - a[(0, 1)].powi(2) > margin * scale
         && a.determinant() > margin * scale * scale)
-}
-
-/// Projects `h` (the exact derivative at `f`) to PSD by removing its negative
-/// eigenmodes.
-fn project_in_place(h: &mut Mat9, f: &Matrix3<f64>, lame: &LameParams) {
-    let (u, s, v) = rotation_variant_svd(f);
-    for_each_eigenpair(&u, &s, &v, lame, |val| val < 0.0, |val, q| h.ger(-val, &q, &q, 1.0));
 }
