@@ -1,4 +1,4 @@
-//! The tree-parallel supernodal Cholesky (`solver::tree_cholesky`) against
+//! The tree-parallel supernodal Cholesky and its triangular solves (`solver::tree_cholesky`) against
 //! faer's sequential one and against dense solves.
 
 use handsim::solver::cholesky::SparseCholesky;

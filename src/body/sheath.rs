@@ -95,11 +95,16 @@ impl PosedPath {
             (i, c, (p - c).norm())
         };
         // earlier wins ties, as when visiting every segment in order
-        let better = |a: &(usize, Vector3<f64>, f64), b: &(usize, Vector3<f64>, f64)| a.2 < b.2 || (a.2 == b.2 && a.0 < b.0);
+        let better =
+            |a: &(usize, Vector3<f64>, f64), b: &(usize, Vector3<f64>, f64)| a.2 < b.2 || (a.2 == b.2 && a.0 < b.0);
         // a first guess from every COARSE-th point, so that the walk can skip
         let k = (0..n)
             .step_by(COARSE)
-            .min_by(|&a, &b| (p - self.points[a]).norm_squared().total_cmp(&(p - self.points[b]).norm_squared()))
+            .min_by(|&a, &b| {
+                (p - self.points[a])
+                    .norm_squared()
+                    .total_cmp(&(p - self.points[b]).norm_squared())
+            })
             .unwrap_or(0);
         let mut best = segment(k.min(n - 2));
         if k > 0 {

@@ -82,7 +82,7 @@ impl SparseCholesky {
     /// (one DOF per vertex) Laplacian systems of the offline fit. A parallel
     /// `par` asks for the tree-parallel numeric factorization
     /// ([`super::tree_cholesky`]); `Par::Seq`, or a tree that does not split,
-    /// gets faer's sequential one. Solves are faer's, sequential.
+    /// gets faer's sequential one, and the solves follow the factorization.
     ///
     /// Panics if the pattern is not a valid CSC structure.
     pub fn from_upper(col_ptr: &[u32], row_idx: &[u32], amd: bool, par: Par) -> Result<Self, SymbolicError> {
@@ -246,8 +246,15 @@ impl SparseCholesky {
             })
     }
 
-    /// Solves $H d = r$ in place (`rhs` in permuted DOF order) with the last factorization.
+    /// Solves $H d = r$ in place (`rhs` in permuted DOF order) with the last
+    /// factorization: tree-parallel where the factorization is
+    /// ([`super::tree_cholesky`]), else faer's sequential solve.
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
+        if let Some(tree) = self.tree.as_mut() {
+            let perm = self.symbolic.perm().map(|p| p.arrays());
+            tree.solve_in_place(perm, &self.l_values, rhs);
+            return;
+        }
         let n = rhs.len();
         let llt = LltRef::new(&self.symbolic, &self.l_values);
         let stack = MemStack::new(&mut self.mem);

@@ -24,9 +24,10 @@
 //!   L_{J_s J_s} \leftarrow \mathrm{chol}(L_{J_s J_s}),\qquad
 //!   L_{R_s J_s} \leftarrow L_{R_s J_s} L_{J_s J_s}^{-T},$$
 //! the sum over the descendants $d$ whose rows meet $J_s$. The values are laid
-//! out exactly as faer lays them out, so faer's triangular solves use them as
-//! they are; the result equals faer's sequential factor up to the order of
-//! floating-point sums (tested).
+//! out exactly as faer lays them out, so faer's triangular solves could use
+//! them as they are; the result equals faer's sequential factor up to the
+//! order of floating-point sums (tested). The triangular solves split the
+//! same way ([`solve`]: the subtrees in parallel, the top alone).
 //!
 //! # References
 //! - Liu, J. W. H. (1990). The role of elimination trees in sparse factorization. SIAM J. Matrix Anal. Appl. 11(1).
@@ -34,6 +35,8 @@
 //! - Ng, E., Peyton, B. (1993). Block sparse Cholesky algorithms on advanced uniprocessor computers. SIAM J. Sci. Comput. 14(5).
 
 use std::ops::Range;
+
+mod solve;
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::{LltError, LltRegularization, cholesky_in_place, cholesky_in_place_scratch};
@@ -83,7 +86,10 @@ pub struct TreeCholesky {
     top: Vec<u32>,
     /// Estimated work (multiply-adds) of each worker's share and of the top.
     work: [f64; 3],
+    /// Per column (factor order): whether its supernode is in the top.
+    in_top: Vec<bool>,
     scratch: [Workspace; 2],
+    solve_scratch: solve::SolveScratch,
 }
 
 impl std::fmt::Debug for TreeCholesky {
@@ -203,6 +209,11 @@ impl TreeCholesky {
             Workspace::new(n, max_cols, max_product)?,
             Workspace::new(n, max_cols, max_product)?,
         ];
+        let mut in_top = vec![false; n];
+        for &s in &top {
+            let node = &supernodes[s as usize];
+            in_top[node.start..node.end].fill(true);
+        }
         Some(Self {
             n,
             supernodes,
@@ -211,7 +222,9 @@ impl TreeCholesky {
             workers,
             top,
             work,
+            in_top,
             scratch,
+            solve_scratch: solve::SolveScratch::default(),
         })
     }
 
