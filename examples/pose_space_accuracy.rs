@@ -86,7 +86,12 @@ fn print_worst(
         .skeleton
         .bones
         .iter()
-        .map(|b| (b.name.clone(), handsim::procedural::organs::bone_sdf(b, &rest[b.id.0 as usize])))
+        .map(|b| {
+            (
+                b.name.clone(),
+                handsim::procedural::organs::bone_sdf(b, &rest[b.id.0 as usize]),
+            )
+        })
         .collect();
     for (label, from, at_rest, to) in [("runtime", sim, rest_sim, scan), ("scan", scan, rest_scan, sim)] {
         let target = TargetSurface::new(to.clone());
@@ -277,7 +282,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             if args.worst > 0 && i == 0 {
                 let e = model.organs.iter().position(|o| o.kind == OrganKind::Envelope);
                 if let Some(e) = e {
-                    let f = fine.organs.iter().position(|o| o.name == model.organs[e].name).unwrap_or(e);
+                    let f = fine
+                        .organs
+                        .iter()
+                        .position(|o| o.name == model.organs[e].name)
+                        .unwrap_or(e);
                     print_worst(
                         args.worst,
                         &model,

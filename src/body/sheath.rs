@@ -79,7 +79,7 @@ impl PosedPath {
     /// $|p - P_i| - (L_{j+1} - L_i)$, and the segments for which that exceeds
     /// the best distance so far are passed over (a galloping search on the
     /// arc lengths). The best starts from the segments at the nearest of
-    /// every [`COARSE`]-th point. The result is that of visiting every
+    /// every 8th point. The result is that of visiting every
     /// segment (tested); on the hand's 1 mm paths, far from the joint a
     /// vertex sits at, most are skipped.
     pub fn nearest(&self, p: &Vector3<f64>) -> Option<(usize, Vector3<f64>, f64)> {

@@ -27,7 +27,7 @@
 //! out exactly as faer lays them out, so faer's triangular solves could use
 //! them as they are; the result equals faer's sequential factor up to the
 //! order of floating-point sums (tested). The triangular solves split the
-//! same way ([`solve`]: the subtrees in parallel, the top alone).
+//! same way (`solve`: the subtrees in parallel, the top alone).
 //!
 //! # References
 //! - Liu, J. W. H. (1990). The role of elimination trees in sparse factorization. SIAM J. Matrix Anal. Appl. 11(1).
