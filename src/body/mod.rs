@@ -179,7 +179,8 @@ impl HandBody {
             tets.extend(organ.mesh.tets.iter().map(|t| t.map(|v| v + v0 as u32)));
             materials.push(organ.material);
             tet_material.extend(std::iter::repeat_n(oi as u16, organ.mesh.n_tets()));
-            let k = |c: f64| c * organ.material.lame.mu * mean_edge(&organ.mesh);
+            let h = mean_edge(&organ.mesh);
+            let k = |c: f64| c * organ.material.lame.mu * h;
             let in_region = |p: &Vector3<f64>, regions: &[crate::procedural::organs::BoneRegion]| {
                 region_tie_bone(regions, p, &bone_sdfs, settings.on_bone)
             };
