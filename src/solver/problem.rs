@@ -284,12 +284,17 @@ impl QuasistaticProblem {
     /// Adds attachment and gravity gradients; returns their energy.
     fn add_external(&self, x: &[Vector3<f64>], grad: &mut [Vector3<f64>]) -> f64 {
         self.attachments.add_gradient(x, grad);
+        self.attachments.energy(x) + self.add_gravity(x, grad)
+    }
+
+    /// Adds gravity's gradient to `grad`; returns its energy.
+    fn add_gravity(&self, x: &[Vector3<f64>], grad: &mut [Vector3<f64>]) -> f64 {
         if let Some(g) = self.gravity {
             for (gi, m) in grad.iter_mut().zip(&self.masses) {
                 *gi -= g * *m;
             }
         }
-        self.attachments.energy(x) + self.gravity_energy(x)
+        self.gravity_energy(x)
     }
 
     /// Number of tets with $\det F \le 0$ in configuration `x`.
@@ -308,6 +313,8 @@ impl QuasistaticProblem {
     ) -> f64 {
         let frozen = self.frozen.as_ref();
         let (n_tets, n_chunks, chunk) = self.assembly_chunks();
+        let atts = &self.attachments.attachments;
+        let att_chunk = atts.len().div_ceil(n_chunks);
         buffers.resize(n_chunks, pattern.nnz(), self.mesh.n_vertices());
         let energies: Vec<f64> = buffers
             .parts
@@ -326,6 +333,13 @@ impl QuasistaticProblem {
                         part.grad[t[a] as usize] += Vector3::new(g[3 * a], g[3 * a + 1], g[3 * a + 2]);
                     }
                     scatter_tet(pattern, frozen, t, &pattern.tet_ranks[e], &h, &mut part.values);
+                }
+                // this part's share of the springs, into its own buffers too
+                for s in (c * att_chunk).min(atts.len())..((c + 1) * att_chunk).min(atts.len()) {
+                    let att = &atts[s];
+                    energy += att.energy(x);
+                    att.add_gradient(x, &mut part.grad);
+                    scatter_attachment(pattern, frozen, att, &pattern.attachment_ranks[s], x, &mut part.values);
                 }
                 energy
             })
@@ -349,42 +363,7 @@ impl QuasistaticProblem {
             }
         }
         let mut energy: f64 = energies.iter().sum();
-        // attachments (serial; few): block (a, b) is k w_a w_b P
-        for (s, att) in self.attachments.attachments.iter().enumerate() {
-            let ranks = &pattern.attachment_ranks[s];
-            let len = att.len as usize;
-            let p3 = att.projector(x);
-            for a in 0..len {
-                for b in a..len {
-                    let block = p3 * (att.stiffness * att.weights[a] * att.weights[b]);
-                    let (va, vb) = (att.vertices[a], att.vertices[b]);
-                    if frozen.is_some_and(|f| f.is_frozen(va) || f.is_frozen(vb)) {
-                        continue;
-                    }
-                    if va == vb {
-                        // diagonal block (twice when a != b names a repeated vertex)
-                        let w = if a == b { 1.0 } else { 2.0 };
-                        for k in 0..3 {
-                            for i in 0..=k {
-                                if let Some(pos) = pattern.entry(va, i, va, k, 0) {
-                                    out.values[pos] += w * block[(i, k)];
-                                }
-                            }
-                        }
-                    } else {
-                        let r = ranks[attachment_pair(a, b)];
-                        for i in 0..3 {
-                            for k in 0..3 {
-                                if let Some(pos) = pattern.entry(va, i, vb, k, r) {
-                                    out.values[pos] += block[(i, k)];
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        energy += self.add_external(x, &mut out.grad);
+        energy += self.add_gravity(x, &mut out.grad);
         if let Some(f) = frozen {
             // a frozen vertex: zero gradient, identity diagonal block, no coupling
             for (v, _) in f.mask().iter().enumerate().filter(|(_, m)| **m) {
@@ -416,6 +395,8 @@ impl QuasistaticProblem {
     /// assembles the Hessian only when a step needs a new factor.
     pub fn assemble_gradient(&self, x: &[Vector3<f64>], buffers: &mut AssemblyBuffers) -> f64 {
         let (n_tets, n_chunks, chunk) = self.assembly_chunks();
+        let atts = &self.attachments.attachments;
+        let att_chunk = atts.len().div_ceil(n_chunks);
         buffers.resize_gradient(n_chunks, self.mesh.n_vertices());
         let energies: Vec<f64> = buffers
             .parts
@@ -433,6 +414,10 @@ impl QuasistaticProblem {
                         part.grad[t[a] as usize] += Vector3::new(g[3 * a], g[3 * a + 1], g[3 * a + 2]);
                     }
                 }
+                for att in &atts[(c * att_chunk).min(atts.len())..((c + 1) * att_chunk).min(atts.len())] {
+                    energy += att.energy(x);
+                    att.add_gradient(x, &mut part.grad);
+                }
                 energy
             })
             .collect();
@@ -443,7 +428,7 @@ impl QuasistaticProblem {
                 *d += s;
             }
         }
-        let energy = energies.iter().sum::<f64>() + self.add_external(x, &mut out.grad);
+        let energy = energies.iter().sum::<f64>() + self.add_gravity(x, &mut out.grad);
         self.zero_frozen(&mut out.grad);
         energy
     }
@@ -451,6 +436,49 @@ impl QuasistaticProblem {
 
 /// Tets per chunk of the deterministic parallel energy sum.
 const CHUNK: usize = 4096;
+
+/// Adds an attachment's Hessian into the upper-triangular values: block
+/// $(a, b)$ is $k\,w_a w_b P$.
+fn scatter_attachment(
+    pattern: &HessianPattern,
+    frozen: Option<&FrozenVertices>,
+    att: &crate::fem::Attachment,
+    ranks: &[u32; super::pattern::ATTACHMENT_PAIRS],
+    x: &[Vector3<f64>],
+    values: &mut [f64],
+) {
+    let len = att.len as usize;
+    let p3 = att.projector(x);
+    for a in 0..len {
+        for b in a..len {
+            let block = p3 * (att.stiffness * att.weights[a] * att.weights[b]);
+            let (va, vb) = (att.vertices[a], att.vertices[b]);
+            if frozen.is_some_and(|f| f.is_frozen(va) || f.is_frozen(vb)) {
+                continue;
+            }
+            if va == vb {
+                // diagonal block (twice when a != b names a repeated vertex)
+                let w = if a == b { 1.0 } else { 2.0 };
+                for k in 0..3 {
+                    for i in 0..=k {
+                        if let Some(pos) = pattern.entry(va, i, va, k, 0) {
+                            values[pos] += w * block[(i, k)];
+                        }
+                    }
+                }
+            } else {
+                let r = ranks[attachment_pair(a, b)];
+                for i in 0..3 {
+                    for k in 0..3 {
+                        if let Some(pos) = pattern.entry(va, i, vb, k, r) {
+                            values[pos] += block[(i, k)];
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
 
 /// Adds a tet's 12×12 Hessian into the upper-triangular values: per vertex
 /// pair, the three columns of the higher (permuted) vertex each get a
