@@ -146,3 +146,42 @@ fn bad_render_surface_files_are_typed_errors() {
         assert!(err.contains(file) && err.contains(words), "{name}: {err}");
     }
 }
+
+/// Two unit cubes 0.3 apart, as two fingers across a gap: a surface point
+/// just off the first cube, nearer to the second, is carried by the first
+/// when the volume the surface bounds does not bridge the gap, and by the
+/// nearer second one without that test.
+#[test]
+fn a_vertex_is_carried_through_its_own_tissue_not_across_a_gap() {
+    use handsim::fem::Tet4Mesh;
+    use handsim::model::{EmbeddedSurface, TriSurface};
+    use handsim::procedural::box_grid;
+    let a = box_grid(Vector3::new(1.0, 1.0, 1.0), [1, 1, 1]).unwrap().mesh;
+    let shift = Vector3::new(1.3, 0.0, 0.0);
+    let mut vertices = a.vertices.clone();
+    vertices.extend(a.vertices.iter().map(|v| v + shift));
+    let n = a.vertices.len() as u32;
+    let mut tets = a.tets.clone();
+    tets.extend(a.tets.iter().map(|t| t.map(|v| v + n)));
+    let mesh = Tet4Mesh::new(vertices, tets).unwrap();
+    let p = Vector3::new(1.2, 0.5, 0.5);
+    let surface = TriSurface {
+        vertices: vec![p],
+        triangles: vec![[0, 0, 0]],
+    };
+    // the finer volume: the first cube grown by 0.25 along x, and the second
+    let inside = |q: &Vector3<f64>| {
+        let across = (0.0..=1.0).contains(&q.y) && (0.0..=1.0).contains(&q.z);
+        across && ((-0.01..=1.25).contains(&q.x) || (1.29..=2.31).contains(&q.x))
+    };
+    let first_cube = |e: &EmbeddedSurface| mesh.tets[e.tets[0] as usize].iter().all(|&v| v < n);
+    let through = EmbeddedSurface::embed_within(&mesh, surface.clone(), inside);
+    assert!(first_cube(&through), "carried across the gap: tet {}", through.tets[0]);
+    assert!((through.offsets[0] - Vector3::new(0.2, 0.0, 0.0)).norm() < 1e-12);
+    let nearest = EmbeddedSurface::embed(&mesh, surface);
+    assert!(!first_cube(&nearest), "the nearest boundary is the second cube's");
+    // both reproduce the point at rest
+    for e in [&through, &nearest] {
+        assert!((e.positions(&mesh.vertices, &mesh)[0] - p).norm() < 1e-12);
+    }
+}

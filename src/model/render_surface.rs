@@ -20,7 +20,13 @@
 //! boundary, the boundary tet of that face with $q$'s weights, and the rest
 //! offset $d = p - q$, which then turns with the tet but does not stretch
 //! with it (an affine extrapolation would amplify the tet's stretch by the
-//! distance, up to 13 mm at level 0). At rest $p(X) = p$ exactly. This is
+//! distance, up to 13 mm at level 0). Either way the carrier must be
+//! reached through the tissue: the segment from $p$ to the tet's centroid,
+//! or to $q$, has to stay inside the finer volume that the surface bounds
+//! ([`EmbeddedSurface::embed_within`]), else the next closest boundary
+//! point is taken; where two fingers almost touch, the closest point of the
+//! coarse mesh may lie on the neighbour finger, across the gap. At rest
+//! $p(X) = p$ exactly. This is
 //! the embedding of a render mesh in a simulation cage (e.g. Sifakis and
 //! Barbič 2012, §7), with rigid offsets for the part outside the cage.
 //!
