@@ -18,6 +18,7 @@
 //!   muscle's tets ([`FiberSamples`]), for muscles whose model stores fibers.
 
 use nalgebra::{Isometry3, Vector3};
+use rayon::prelude::*;
 
 use super::fibers::FiberSamples;
 use super::surface::SurfaceMap;
@@ -201,9 +202,10 @@ impl HandFrameBuilder {
         x: &[Vector3<f64>],
         report: &NewtonReport,
     ) -> Frame {
+        // the organs in parallel (the skin's render surface is the largest part)
         let organs = self
             .surfaces
-            .iter()
+            .par_iter()
             .map(|s| s.frame(&body.problem, x, Vector3::zeros()))
             .collect();
         let tendons = self
