@@ -126,7 +126,8 @@ pub fn eigenvectors3(m: &Matrix3<f64>, l: [f64; 3]) -> (Vector3<f64>, Matrix3<f6
             (c, n2) = (cand, m2);
         }
     }
-    if !(n2 > 1e-60 * a.norm_squared().powi(2)) || !n2.is_finite() {
+    // (NaN fails both tests too)
+    if n2.is_nan() || n2 <= 1e-60 * a.norm_squared().powi(2) || !n2.is_finite() {
         return symmetric_eigen3(m);
     }
     let v = c / n2.sqrt();
