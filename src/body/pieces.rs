@@ -96,13 +96,14 @@ pub fn tie_pieces(problem: &mut QuasistaticProblem, tets: Range<usize>, k: f64) 
         let rest_index: Vec<usize> = (0..tets.len()).filter(|&i| label[i] != piece).collect();
         let rest: Vec<Tet4> = rest_index.iter().map(|&i| tets[i]).collect();
         let shared: BTreeSet<u32> = rest.iter().flatten().copied().collect();
-        let own: BTreeSet<u32> = tets
+        let mine: BTreeSet<u32> = tets
             .iter()
             .zip(&label)
             .filter(|(_, l)| **l == piece)
             .flat_map(|(t, _)| *t)
-            .filter(|v| !shared.contains(v))
             .collect();
+        // its own vertices, and those where it joins the rest
+        let (hinge, own): (BTreeSet<u32>, BTreeSet<u32>) = mine.iter().partition(|v| shared.contains(v));
         // only the tissue next to the piece: the tets of the rest within two
         // vertex rings of the vertices it shares (a tet across a gap, on
         // another finger, may reach farther in barycentric units)
@@ -113,13 +114,6 @@ pub fn tie_pieces(problem: &mut QuasistaticProblem, tets: Range<usize>, k: f64) 
                 .copied()
                 .collect()
         };
-        let hinge: BTreeSet<u32> = tets
-            .iter()
-            .zip(&label)
-            .filter(|(_, l)| **l == piece)
-            .flat_map(|(t, _)| *t)
-            .filter(|v| shared.contains(v))
-            .collect();
         let near = ring(&ring(&hinge));
         let candidates: Vec<usize> = (0..rest.len())
             .filter(|&i| rest[i].iter().all(|v| near.contains(v)))
