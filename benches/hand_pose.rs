@@ -125,8 +125,28 @@ fn main() {
         reference.tolerance
     );
     println!("|---|---|---|---|---|---|---|---|");
+    let body = HandBody::new(&model, &BodySettings::default()).expect("body");
+    let mut farthest = Vec::new();
     for r in &runs {
         let d: Vec<f64> = r.x.iter().zip(&reference.x).map(|(a, b)| (a - b).norm()).collect();
+        if let Some((v, &dv)) = d.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))
+            && dv > 0.0
+        {
+            let organ = body
+                .organs
+                .iter()
+                .find(|o| o.vertices.contains(&v))
+                .map_or("?", |o| o.name.as_str());
+            let p = body.problem.mesh.vertices[v] * 1e3;
+            farthest.push(format!(
+                "tolerance {:.0e}: farthest at vertex {v} ({organ}, at rest ({:.1}, {:.1}, {:.1}) mm), {:.3} mm",
+                r.tolerance,
+                p.x,
+                p.y,
+                p.z,
+                1e3 * dv
+            ));
+        }
         let mean = d.iter().sum::<f64>() / d.len() as f64;
         let max = d.iter().copied().fold(0.0, f64::max);
         let its: Vec<f64> = r.iterations.iter().map(|&i| i as f64).collect();
@@ -142,5 +162,8 @@ fn main() {
             1e3 * mean,
             1e3 * max
         );
+    }
+    for line in farthest {
+        println!("{line}");
     }
 }
