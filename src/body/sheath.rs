@@ -363,14 +363,19 @@ impl SheathPath {
             out.points.push((m * Point3::from(p)).coords);
             out.rotations.push(m.rotation);
         }
-        out.arc = std::iter::once(0.0)
-            .chain(out.points.windows(2).scan(0.0, |l, w| {
-                *l += (w[1] - w[0]).norm();
-                Some(*l)
-            }))
-            .collect();
+        out.arc = arc_lengths(&out.points);
         out
     }
+}
+
+/// Arc length from the first of `points` to each of them.
+fn arc_lengths(points: &[Vector3<f64>]) -> Vec<f64> {
+    std::iter::once(0.0)
+        .chain(points.windows(2).scan(0.0, |l, w| {
+            *l += (w[1] - w[0]).norm();
+            Some(*l)
+        }))
+        .collect()
 }
 
 /// The point of segment [a, b] closest to `p`.
@@ -406,12 +411,7 @@ mod tests {
             rotations: vec![UnitQuaternion::identity(); n],
             arc: Vec::new(),
         };
-        path.arc = std::iter::once(0.0)
-            .chain(path.points.windows(2).scan(0.0, |l, w| {
-                *l += (w[1] - w[0]).norm();
-                Some(*l)
-            }))
-            .collect();
+        path.arc = arc_lengths(&path.points);
         let mut seed = 12345u64;
         let mut rand = || {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);

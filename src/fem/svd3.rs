@@ -218,17 +218,22 @@ mod tests {
         assert_eq!(s[2] < 0.0, f.determinant() < 0.0 && f.determinant().abs() > 1e-14);
     }
 
-    /// The closed-form eigen-decomposition diagonalizes to round-off, with
-    /// an orthonormal basis, on random, nearly repeated and repeated spectra.
-    #[test]
-    fn the_direct_eigen_decomposition_diagonalizes() {
-        let mut state = 11u64;
-        let mut rnd = || {
+    /// Deterministic pseudo-random numbers in [-0.5, 0.5) (an LCG from `seed`).
+    fn uniform(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
             state = state
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        }
+    }
+
+    /// The closed-form eigen-decomposition diagonalizes to round-off, with
+    /// an orthonormal basis, on random, nearly repeated and repeated spectra.
+    #[test]
+    fn the_direct_eigen_decomposition_diagonalizes() {
+        let mut rnd = uniform(11);
         let mut cases: Vec<Matrix3<f64>> = Vec::new();
         for i in 0..3000 {
             let r = nalgebra::Rotation3::from_euler_angles(7.0 * rnd(), 7.0 * rnd(), 7.0 * rnd()).into_inner();
@@ -261,13 +266,7 @@ mod tests {
 
     #[test]
     fn reconstructs_random_inverted_and_degenerate_matrices() {
-        let mut state = 7u64;
-        let mut rnd = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        let mut rnd = uniform(7);
         for i in 0..2000 {
             let mut f = Matrix3::identity() + Matrix3::from_fn(|_, _| 2.0 * rnd());
             if i % 2 == 0 {
