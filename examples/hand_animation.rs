@@ -41,6 +41,7 @@ use std::time::Instant;
 use clap::Parser;
 use handsim::model::HandModel;
 use handsim::runtime::{Motion, RecordingSettings, Runtime, RuntimeSettings, StatsSummary};
+use handsim::solver::FactorPrecision;
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Parser)]
@@ -88,6 +89,9 @@ struct Args {
     /// Threads of the numeric Cholesky factorization (default: the solver's, 2: tree-parallel; 1: faer's sequential).
     #[arg(long)]
     factorization_threads: Option<usize>,
+    /// Scalar of the Cholesky factor (default: the runtime's, single).
+    #[arg(long)]
+    factor_precision: Option<Precision>,
     /// Extrapolate the warm start from the last frame's correction (default: the runtime's, on).
     #[arg(long)]
     extrapolate: Option<Toggle>,
@@ -112,6 +116,12 @@ struct Args {
     /// Print every frame's statistics.
     #[arg(long)]
     per_frame: bool,
+}
+
+#[derive(Clone, Copy, PartialEq, clap::ValueEnum)]
+enum Precision {
+    Single,
+    Double,
 }
 
 #[derive(Clone, Copy, PartialEq, clap::ValueEnum)]
@@ -161,6 +171,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(n) = args.factorization_threads {
         settings.newton.factorization_threads = n;
+    }
+    if let Some(p) = args.factor_precision {
+        settings.newton.factor_precision = match p {
+            Precision::Single => FactorPrecision::Single,
+            Precision::Double => FactorPrecision::Double,
+        };
     }
     if let Some(r) = args.exact_below {
         settings.newton.exact_hessian_below = r;

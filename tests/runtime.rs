@@ -142,6 +142,42 @@ fn two_runs_give_bit_identical_frames() {
     assert_eq!(oa, ob);
 }
 
+#[test]
+fn the_single_precision_factor_gives_the_double_precision_shapes() {
+    use handsim::solver::FactorPrecision;
+    let run = |precision| {
+        let mut settings = settings();
+        settings.newton.factor_precision = precision;
+        let mut runtime = Runtime::new(model(), settings).unwrap();
+        runtime.play(Motion::demo());
+        let mut iterations = 0;
+        for _ in 0..4 {
+            let frame = runtime.step().unwrap();
+            assert!(frame.stats().converged, "{precision:?}: {}", frame.report());
+            iterations += frame.report().iterations;
+        }
+        (runtime.positions().to_vec(), iterations)
+    };
+    assert_eq!(
+        RuntimeSettings::default().newton.factor_precision,
+        FactorPrecision::Single
+    );
+    let (xs, its_single) = run(FactorPrecision::Single);
+    let (xd, its_double) = run(FactorPrecision::Double);
+    let far = xs.iter().zip(&xd).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+    println!(
+        "Newton iterations: f32 factor {its_single}, f64 factor {its_double}; shapes at most {:.2} µm apart",
+        far * 1e6
+    );
+    assert!(far > 0.0, "the two precisions ran different factorizations");
+    // session 15: 0.04 µm, the same 7 iterations
+    assert!(far < 1e-6, "shapes {:.2} µm apart", far * 1e6);
+    assert!(
+        its_single <= its_double + 2,
+        "{its_single} against {its_double} iterations"
+    );
+}
+
 /// The extrapolated warm start ([`RuntimeSettings::extrapolate`]) on frames
 /// 4–11 of the demo at 30 fps (the fingers closing toward the fist): the last
 /// frame's correction lowers the start's energy on the moving frames, the

@@ -1,6 +1,8 @@
-//! The tree-parallel supernodal Cholesky and its triangular solves (`solver::tree_cholesky`) against
+//! The tree-parallel supernodal Cholesky and its triangular solves (`solver::tree_cholesky`), in f64
+//! and in f32 (`FactorPrecision::Single`), against
 //! faer's sequential one and against dense solves.
 
+use handsim::solver::FactorPrecision;
 use handsim::solver::cholesky::SparseCholesky;
 
 /// Upper-triangular CSC pattern and values of an SPD matrix: the 7-point
@@ -170,4 +172,92 @@ fn tree_parallel_factor_of_the_hand_hessian_matches_faer() {
             "{ordering:?}: solutions differ by {diff} (scale {scale})"
         );
     }
+}
+
+/// Relative 2-norm difference of `a` from `b`.
+fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    let num: f64 = a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum();
+    let den: f64 = b.iter().map(|y| y * y).sum();
+    (num / den).sqrt()
+}
+
+#[test]
+fn single_precision_factors_solve_like_double_on_both_paths() {
+    let (col_ptr, row_idx, values) = grid_matrix(14, 9, 7);
+    let n = col_ptr.len() - 1;
+    let b: Vec<f64> = (0..n).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
+    let mut exact = b.clone();
+    let mut double = SparseCholesky::from_upper(&col_ptr, &row_idx, true, faer::Par::Seq).unwrap();
+    double.factorize_upper(&col_ptr, &row_idx, &values).unwrap();
+    double.solve_in_place(&mut exact);
+    for par in [faer::Par::Seq, faer::Par::rayon(2)] {
+        let mut single = SparseCholesky::from_upper(&col_ptr, &row_idx, true, par)
+            .unwrap()
+            .with_precision(FactorPrecision::Single);
+        assert_eq!(single.precision(), FactorPrecision::Single);
+        assert_eq!(
+            single.is_tree_parallel(),
+            par != faer::Par::Seq,
+            "the tree survives the switch"
+        );
+        single.factorize_upper(&col_ptr, &row_idx, &values).unwrap();
+        let mut x = b.clone();
+        single.solve_in_place(&mut x);
+        let err = rel_diff(&x, &exact);
+        println!("grid, {par:?}: f32 solution {err:.2e} from the f64 one");
+        // f32 round-off (6e-8) times this grid's condition number (about 30)
+        assert!(err < 1e-5, "{par:?}: f32 solution {err:.2e} from the f64 one");
+        assert!(err > 0.0, "{par:?}: the solve did run in f32");
+        // and back to f64: round-off again
+        let mut back = single.with_precision(FactorPrecision::Double);
+        back.factorize_upper(&col_ptr, &row_idx, &values).unwrap();
+        let mut x = b.clone();
+        back.solve_in_place(&mut x);
+        assert!(rel_diff(&x, &exact) < 1e-12, "{par:?}: f64 again");
+    }
+}
+
+#[test]
+fn single_precision_factors_report_an_indefinite_matrix() {
+    let (col_ptr, row_idx, mut values) = grid_matrix(12, 8, 6);
+    let c = (col_ptr.len() - 1) / 3;
+    values[col_ptr[c + 1] as usize - 1] = -50.0;
+    for par in [faer::Par::Seq, faer::Par::rayon(2)] {
+        let mut single = SparseCholesky::from_upper(&col_ptr, &row_idx, true, par)
+            .unwrap()
+            .with_precision(FactorPrecision::Single);
+        assert!(single.factorize_upper(&col_ptr, &row_idx, &values).is_err(), "{par:?}");
+    }
+}
+
+#[test]
+fn single_precision_factor_of_the_hand_hessian_gives_the_double_direction() {
+    use handsim::body::{BodySettings, HandBody};
+    use handsim::model::HandModel;
+    use handsim::solver::{AssemblyBuffers, FillOrdering, HessianPattern};
+    let model = HandModel::load("assets/hand".as_ref()).expect("shipped hand");
+    let body = HandBody::new(&model, &BodySettings::default()).unwrap();
+    let x = body.problem.mesh.vertices.clone();
+    let pattern = HessianPattern::new(&body.problem.mesh, &body.problem.attachments, FillOrdering::Amd).unwrap();
+    let mut buffers = AssemblyBuffers::default();
+    body.problem.assemble(&x, &pattern, true, &mut buffers);
+    let values = buffers.values();
+    let n = pattern.n_dofs;
+    let b: Vec<f64> = (0..n).map(|i| ((i * 13) % 7) as f64 - 3.0).collect();
+    let mut double = SparseCholesky::new(&pattern, faer::Par::rayon(2)).unwrap();
+    let mut single = SparseCholesky::new(&pattern, faer::Par::rayon(2))
+        .unwrap()
+        .with_precision(FactorPrecision::Single);
+    double.factorize(&pattern, values).unwrap();
+    single.factorize(&pattern, values).unwrap();
+    let (mut xd, mut xs) = (b.clone(), b.clone());
+    double.solve_in_place(&mut xd);
+    single.solve_in_place(&mut xs);
+    let err = rel_diff(&xs, &xd);
+    let r = matvec(&pattern.col_ptr, &pattern.row_idx, values, &xs);
+    let res = rel_diff(&r, &b);
+    // session 15: 4.3e-6 and 1.6e-6; a Newton step at the runtime's tolerance needs far less
+    println!("hand Hessian: f32 solution {err:.2e} from the f64 one, relative residual {res:.2e}");
+    assert!(err < 1e-3, "f32 solution {err:.2e} from the f64 one");
+    assert!(res < 1e-3, "f32 solution's relative residual {res:.2e}");
 }

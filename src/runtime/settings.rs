@@ -6,7 +6,7 @@ use crate::body::BodySettings;
 use crate::model::{AssetError, GenerateError};
 use crate::posespace::PoseSpaceError;
 use crate::record::{RecordError, RecorderSettings};
-use crate::solver::{NewtonSettings, ProblemError, SolverError};
+use crate::solver::{FactorPrecision, NewtonSettings, ProblemError, SolverError};
 
 /// Files to record to.
 #[derive(Clone, Debug, PartialEq)]
@@ -103,7 +103,12 @@ pub struct RuntimeSettings {
     /// far from its equilibrium along a soft mode, where a stale factor
     /// corrects little: in `tests/runtime_examples.rs` the key pinch then
     /// ended 245 µm (a skin vertex) from its tight equilibrium, against the
-    /// 100 µm the test allows.
+    /// 100 µm the test allows. The Cholesky factor is `f32`
+    /// ([`FactorPrecision::Single`], since session 15): a Newton step needs a
+    /// good direction, not an exact one, and the stopping test stays the
+    /// `f64` gradient. On the hand animation the `f32` factor took the same
+    /// 396 Newton iterations and 398 factorizations as the `f64` one, each
+    /// factorization about a third quicker (README, Speed).
     pub newton: NewtonSettings,
     /// Extrapolate the warm start: add the last frame's correction of its
     /// carried start (the solved positions minus the carried ones, turned
@@ -147,6 +152,7 @@ impl Default for RuntimeSettings {
                 exact_hessian_below: f64::INFINITY,
                 exact_hessian_retry: 1.0,
                 exact_first: false,
+                factor_precision: FactorPrecision::Single,
                 ..Default::default()
             },
             extrapolate: true,

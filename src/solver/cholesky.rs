@@ -7,6 +7,27 @@
 //! only semi-definite: e.g. a body with a free rigid mode) is retried with a
 //! diagonal shift $H + \delta I$, $\delta$ growing tenfold per retry from
 //! $10^{-10}\,\max_i H_{ii}$; every retry is counted.
+//!
+//! The factor is `f64` by default. [`FactorPrecision::Single`] computes and
+//! stores it in `f32` instead, for solves whose result only has to be a
+//! good direction (the runtime's Newton steps): the matrix is assembled in
+//! `f64` and rounded as the factorization gathers it, the right-hand side is
+//! rounded on the way in and the solution widened on the way out. By the
+//! backward stability of Cholesky (Higham 2002, Thm. 10.3) the computed
+//! solution solves $(H + \Delta H)\,\hat x = b$ with
+//! $|\Delta H| \le c\,n\,u\,|L||L^T|$, $u = 2^{-24}$, a perturbation
+//! relative to each entry, so the soft tissue is perturbed relative to its
+//! own stiffness, not the tendons'. On the shipped hand's Hessian the `f32`
+//! solution is within about $10^{-5}$ of the `f64` one, relative (README,
+//! Speed), far inside what a Newton step at the runtime's tolerance of
+//! $10^{-2}$ can tell apart, and the stopping test stays the `f64`
+//! gradient.
+//!
+//! # References
+//! - Higham, N. J. (2002). Accuracy and Stability of Numerical Algorithms, 2nd ed. SIAM. Ch. 10.
+//! - Buttari, A., Dongarra, J., Langou, J., Langou, J., Luszczek, P., Kurzak, J. (2007). Mixed
+//!   precision iterative refinement techniques for the solution of dense linear systems.
+//!   Int. J. High Perform. Comput. Appl. 21(4).
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
@@ -17,7 +38,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 use super::pattern::HessianPattern;
-use super::tree_cholesky::TreeCholesky;
+use super::tree_cholesky::{FactorScalar, TreeCholesky};
 
 /// The symbolic analysis failed (out of memory, or an index overflow).
 #[derive(Debug, thiserror::Error)]
@@ -48,23 +69,51 @@ pub struct FactorizationInfo {
 /// Maximum number of shifted retries.
 pub const MAX_SHIFT_RETRIES: usize = 12;
 
+/// The scalar the numeric factor is computed and stored in (module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FactorPrecision {
+    /// `f64` (the default; the offline solves, whose results are assets).
+    #[default]
+    Double,
+    /// `f32`: about a third less time per factorization and half the factor's
+    /// memory and bandwidth; solutions good to about $10^{-5}$ relative on the
+    /// hand (the runtime's default, [`crate::runtime::RuntimeSettings`]).
+    Single,
+}
+
+/// The numeric factor in one precision, with what computes it: the
+/// tree-parallel factorization where there is one, else faer's sequential
+/// one.
+struct Numeric<S: FactorScalar> {
+    l_values: Vec<S>,
+    tree: Option<TreeCholesky<S>>,
+    /// The matrix rounded to `S`, for faer's sequential factorization
+    /// (the tree rounds as it gathers); empty for `f64`.
+    rounded: Vec<S>,
+    /// The right-hand side in `S`, for faer's sequential solve (`f32` only).
+    rhs: Vec<S>,
+}
+
+/// [`Numeric`] in the precision asked for.
+enum Factor {
+    Double(Numeric<f64>),
+    Single(Numeric<f32>),
+}
+
 /// A reusable sparse Cholesky factorization for one pattern.
 pub struct SparseCholesky {
     symbolic: SymbolicCholesky<u32>,
-    l_values: Vec<f64>,
+    factor: Factor,
     shifted: Vec<f64>,
     mem: MemBuffer,
-    /// The tree-parallel numeric factorization, used when `par` asks for
-    /// threads and the elimination tree splits (see [`super::tree_cholesky`]);
-    /// otherwise faer's sequential one.
-    tree: Option<TreeCholesky>,
 }
 
 impl std::fmt::Debug for SparseCholesky {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("SparseCholesky")
             .field("n", &self.symbolic.nrows())
-            .field("factor_nnz", &self.l_values.len())
+            .field("factor_nnz", &self.factor_nnz())
+            .field("precision", &self.precision())
             .finish()
     }
 }
@@ -98,15 +147,21 @@ impl SparseCholesky {
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+            symbolic.factorize_numeric_llt_scratch::<f32>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<f32>(1, Par::Seq),
         ]);
         let mem = MemBuffer::try_new(req).map_err(|e| SymbolicError(format!("{e:?}")))?;
-        let l_values = vec![0.0; symbolic.len_val()];
+        let factor = Factor::Double(Numeric {
+            l_values: vec![0.0; symbolic.len_val()],
+            tree: None,
+            rounded: Vec::new(),
+            rhs: Vec::new(),
+        });
         let analysis = Self {
             symbolic,
-            l_values,
+            factor,
             shifted: Vec::new(),
             mem,
-            tree: None,
         };
         Ok(match par {
             Par::Seq => analysis,
@@ -120,25 +175,58 @@ impl SparseCholesky {
     /// sequential one (faer's own parallel factorization was slower than
     /// its sequential one on every mesh measured here: README, Speed).
     pub fn tree_parallel(mut self, col_ptr: &[u32], row_idx: &[u32]) -> Self {
-        self.tree = TreeCholesky::new(&self.symbolic, col_ptr, row_idx);
+        match &mut self.factor {
+            Factor::Double(f) => f.tree = TreeCholesky::new(&self.symbolic, col_ptr, row_idx),
+            Factor::Single(f) => f.tree = TreeCholesky::new(&self.symbolic, col_ptr, row_idx),
+        }
         self
+    }
+
+    /// Switches the numeric factor to `precision` (module docs), keeping the
+    /// tree-parallel factorization if there is one. The last factor is lost.
+    pub fn with_precision(mut self, precision: FactorPrecision) -> Self {
+        if precision == self.precision() {
+            return self;
+        }
+        let len = self.symbolic.len_val();
+        self.factor = match std::mem::replace(&mut self.factor, Factor::Double(Numeric::empty())) {
+            Factor::Double(f) => Factor::Single(Numeric {
+                l_values: vec![0.0; len],
+                tree: f.tree.and_then(TreeCholesky::with_scalar),
+                rounded: Vec::new(),
+                rhs: Vec::new(),
+            }),
+            Factor::Single(f) => Factor::Double(Numeric {
+                l_values: vec![0.0; len],
+                tree: f.tree.and_then(TreeCholesky::with_scalar),
+                rounded: Vec::new(),
+                rhs: Vec::new(),
+            }),
+        };
+        self
+    }
+
+    /// The precision of the numeric factor.
+    pub fn precision(&self) -> FactorPrecision {
+        match self.factor {
+            Factor::Double(_) => FactorPrecision::Double,
+            Factor::Single(_) => FactorPrecision::Single,
+        }
     }
 
     /// Whether the numeric factorization is the tree-parallel one
     /// ([`super::tree_cholesky`]; asked for by a parallel `par`, and used when
     /// the elimination tree splits).
     pub fn is_tree_parallel(&self) -> bool {
-        self.tree.is_some()
-    }
-
-    /// The factor's values (faer's supernodal or simplicial layout).
-    pub fn factor_values(&self) -> &[f64] {
-        &self.l_values
+        match &self.factor {
+            Factor::Double(f) => f.tree.is_some(),
+            Factor::Single(f) => f.tree.is_some(),
+        }
     }
 
     /// Number of stored values of the factor $L$ (its fill).
     pub fn factor_nnz(&self) -> usize {
-        self.l_values.len()
+        self.symbolic.len_val()
     }
 
     /// Numeric factorization of the matrix with `pattern` and `values`,
@@ -226,18 +314,60 @@ impl SparseCholesky {
     }
 
     fn try_factorize(&mut self, a: SparseColMatRef<'_, u32, f64>) -> Result<(), usize> {
+        match &mut self.factor {
+            Factor::Double(f) => f.factorize(&self.symbolic, &mut self.mem, a),
+            Factor::Single(f) => f.factorize(&self.symbolic, &mut self.mem, a),
+        }
+    }
+
+    /// Solves $H d = r$ in place (`rhs` in permuted DOF order) with the last
+    /// factorization: tree-parallel where the factorization is
+    /// ([`super::tree_cholesky`]), else faer's sequential solve.
+    pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
+        match &mut self.factor {
+            Factor::Double(f) => f.solve_in_place(&self.symbolic, &mut self.mem, rhs),
+            Factor::Single(f) => f.solve_in_place(&self.symbolic, &mut self.mem, rhs),
+        }
+    }
+}
+
+impl<S: FactorScalar> Numeric<S> {
+    fn empty() -> Self {
+        Self {
+            l_values: Vec::new(),
+            tree: None,
+            rounded: Vec::new(),
+            rhs: Vec::new(),
+        }
+    }
+
+    fn factorize(
+        &mut self,
+        symbolic: &SymbolicCholesky<u32>,
+        mem: &mut MemBuffer,
+        a: SparseColMatRef<'_, u32, f64>,
+    ) -> Result<(), usize> {
         if let Some(tree) = &mut self.tree {
             return tree.factorize(a.val(), &mut self.l_values);
         }
-        let stack = MemStack::new(&mut self.mem);
-        self.symbolic
+        // faer's sequential factorization takes the matrix in `S`
+        let values: &[S] = match S::as_own(a.val()) {
+            Some(v) => v,
+            None => {
+                self.rounded.clear();
+                self.rounded.extend(a.val().iter().map(|&v| S::from_f64(v)));
+                &self.rounded
+            }
+        };
+        let a = SparseColMatRef::new(a.symbolic(), values);
+        symbolic
             .factorize_numeric_llt(
                 &mut self.l_values,
                 a,
                 Side::Upper,
                 LltRegularization::default(),
                 Par::Seq,
-                stack,
+                MemStack::new(mem),
                 Default::default(),
             )
             .map(|_| ())
@@ -246,23 +376,32 @@ impl SparseCholesky {
             })
     }
 
-    /// Solves $H d = r$ in place (`rhs` in permuted DOF order) with the last
-    /// factorization: tree-parallel where the factorization is
-    /// ([`super::tree_cholesky`]), else faer's sequential solve.
-    pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
+    fn solve_in_place(&mut self, symbolic: &SymbolicCholesky<u32>, mem: &mut MemBuffer, rhs: &mut [f64]) {
         if let Some(tree) = self.tree.as_mut() {
-            let perm = self.symbolic.perm().map(|p| p.arrays());
+            let perm = symbolic.perm().map(|p| p.arrays());
             tree.solve_in_place(perm, &self.l_values, rhs);
             return;
         }
         let n = rhs.len();
-        let llt = LltRef::new(&self.symbolic, &self.l_values);
-        let stack = MemStack::new(&mut self.mem);
-        llt.solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(rhs, n, 1),
-            Par::Seq,
-            stack,
-        );
+        let llt = LltRef::new(symbolic, &self.l_values);
+        let solve = |x: &mut [S], mem: &mut MemBuffer| {
+            llt.solve_in_place_with_conj(
+                Conj::No,
+                MatMut::from_column_major_slice_mut(x, n, 1),
+                Par::Seq,
+                MemStack::new(mem),
+            );
+        };
+        match S::as_own_mut(rhs) {
+            Some(x) => solve(x, mem),
+            None => {
+                self.rhs.clear();
+                self.rhs.extend(rhs.iter().map(|&v| S::from_f64(v)));
+                solve(&mut self.rhs, mem);
+                for (r, &x) in rhs.iter_mut().zip(&self.rhs) {
+                    *r = x.to_f64();
+                }
+            }
+        }
     }
 }

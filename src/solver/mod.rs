@@ -13,6 +13,7 @@ pub mod problem;
 pub mod reuse;
 pub mod tree_cholesky;
 
+pub use cholesky::FactorPrecision;
 pub use frozen::FrozenVertices;
 pub use newton::{FactorReuse, NewtonReport, NewtonSettings, NewtonSolver, SolveSeconds, SolverError};
 pub use ordering::FillOrdering;

@@ -134,7 +134,8 @@ impl NewtonSolver {
             cholesky
         } else {
             cholesky.tree_parallel(&pattern.col_ptr, &pattern.row_idx)
-        };
+        }
+        .with_precision(settings.factor_precision);
         let n = pattern.n_dofs;
         Ok(Self {
             settings,

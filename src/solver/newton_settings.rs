@@ -1,6 +1,7 @@
 //! Settings of the projected Newton solver ([`super::NewtonSolver`]) and of
 //! its reuse of the Cholesky factor.
 
+use super::cholesky::FactorPrecision;
 use super::ordering::FillOrdering;
 
 /// Newton solver settings.
@@ -34,6 +35,11 @@ pub struct NewtonSettings {
     /// 20–30 ms against 36–41 ms for faer's sequential one on the 2-core
     /// benchmark machine (faer's own parallel one: 112 ms).
     pub factorization_threads: usize,
+    /// The scalar of the Cholesky factor ([`FactorPrecision`]). Default
+    /// [`FactorPrecision::Double`]: the offline solves (scans, fits) give
+    /// assets. The runtime's default is [`FactorPrecision::Single`]
+    /// ([`crate::runtime::RuntimeSettings`]).
+    pub factor_precision: FactorPrecision,
     /// Below this relative residual, try the exact (unprojected) Hessian: at a
     /// stable equilibrium it is positive definite while per-element projection
     /// is not exact and slows Newton to linear convergence. Falls back to the
@@ -155,6 +161,7 @@ impl Default for NewtonSettings {
             line_search: true,
             ordering: FillOrdering::default(),
             factorization_threads: 2,
+            factor_precision: FactorPrecision::Double,
             exact_hessian_below: 1e-2,
             exact_first: true,
             exact_hessian_retry: 0.1,

@@ -45,7 +45,58 @@ use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::prelude::{Reborrow, ReborrowMut};
 use faer::sparse::linalg::cholesky::supernodal::SymbolicSupernodalCholesky;
 use faer::sparse::linalg::cholesky::{SymbolicCholesky, SymbolicCholeskyRaw};
+use faer::traits::RealField;
 use faer::{Accum, MatMut, MatRef, Par};
+
+/// The scalar a factor is stored and computed in: `f64`, or `f32` for a
+/// factor that only has to give Newton a direction
+/// ([`super::cholesky::FactorPrecision`]). The matrix and the right-hand
+/// sides stay `f64`; they are rounded on the way in and widened on the way
+/// out.
+pub trait FactorScalar: RealField + Copy + Send + Sync + 'static {
+    /// `v` rounded to this type.
+    fn from_f64(v: f64) -> Self;
+    /// `self` widened to `f64`.
+    fn to_f64(self) -> f64;
+    /// `values` as this type without a copy, where it is `f64`.
+    fn as_own(values: &[f64]) -> Option<&[Self]>;
+    /// `values` as this type without a copy, where it is `f64`.
+    fn as_own_mut(values: &mut [f64]) -> Option<&mut [Self]>;
+}
+
+impl FactorScalar for f64 {
+    #[inline(always)]
+    fn from_f64(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
+    }
+    fn as_own(values: &[f64]) -> Option<&[Self]> {
+        Some(values)
+    }
+    fn as_own_mut(values: &mut [f64]) -> Option<&mut [Self]> {
+        Some(values)
+    }
+}
+
+impl FactorScalar for f32 {
+    #[inline(always)]
+    fn from_f64(v: f64) -> Self {
+        v as f32
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+    fn as_own(_: &[f64]) -> Option<&[Self]> {
+        None
+    }
+    fn as_own_mut(_: &mut [f64]) -> Option<&mut [Self]> {
+        None
+    }
+}
 
 /// Dense updates with fewer multiply-adds than this are done by a plain loop
 /// (faer's matmul dispatch costs more than the work below it).
@@ -73,8 +124,9 @@ struct Supernode {
     entries: Range<usize>,
 }
 
-/// The tree-parallel factorization of one symbolic analysis (see the module docs).
-pub struct TreeCholesky {
+/// The tree-parallel factorization of one symbolic analysis (see the module
+/// docs), computing a factor of scalar `S`.
+pub struct TreeCholesky<S: FactorScalar = f64> {
     n: usize,
     supernodes: Vec<Supernode>,
     row_idx: Vec<u32>,
@@ -88,11 +140,11 @@ pub struct TreeCholesky {
     work: [f64; 3],
     /// Per column (factor order): whether its supernode is in the top.
     in_top: Vec<bool>,
-    scratch: [Workspace; 2],
-    solve_scratch: solve::SolveScratch,
+    scratch: [Workspace<S>; 2],
+    solve_scratch: solve::SolveScratch<S>,
 }
 
-impl std::fmt::Debug for TreeCholesky {
+impl<S: FactorScalar> std::fmt::Debug for TreeCholesky<S> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("TreeCholesky")
             .field("n", &self.n)
@@ -104,29 +156,29 @@ impl std::fmt::Debug for TreeCholesky {
 }
 
 /// Per-worker scratch.
-struct Workspace {
+struct Workspace<S> {
     /// Global row → local row in the current supernode.
     local: Vec<u32>,
     /// Local rows of one update.
     update_rows: Vec<u32>,
     /// The dense product of one update.
-    product: Vec<f64>,
+    product: Vec<S>,
     mem: MemBuffer,
 }
 
-impl Workspace {
+impl<S: FactorScalar> Workspace<S> {
     fn new(n: usize, max_cols: usize, max_product: usize) -> Option<Self> {
-        let req: StackReq = cholesky_in_place_scratch::<f64>(max_cols, Par::Seq, Default::default());
+        let req: StackReq = cholesky_in_place_scratch::<S>(max_cols, Par::Seq, Default::default());
         Some(Self {
             local: vec![u32::MAX; n],
             update_rows: Vec::new(),
-            product: vec![0.0; max_product],
+            product: vec![S::from_f64(0.0); max_product],
             mem: MemBuffer::try_new(req).ok()?,
         })
     }
 }
 
-impl TreeCholesky {
+impl<S: FactorScalar> TreeCholesky<S> {
     /// Prepares the tree-parallel factorization of the matrix whose upper
     /// triangle has the CSC pattern `col_ptr`, `row_idx` (in the order the
     /// values are given to [`TreeCholesky::factorize`]) and whose symbolic
@@ -228,10 +280,31 @@ impl TreeCholesky {
         })
     }
 
+    /// The same analysis computing a factor of scalar `T` instead (`None`
+    /// when its scratch cannot be allocated).
+    pub fn with_scalar<T: FactorScalar>(self) -> Option<TreeCholesky<T>> {
+        let max_cols = self.supernodes.iter().map(|s| s.end - s.start).max().unwrap_or(0);
+        let max_product = self.scratch[0].product.len();
+        let workspace = || Workspace::new(self.n, max_cols, max_product);
+        Some(TreeCholesky {
+            scratch: [workspace()?, workspace()?],
+            solve_scratch: solve::SolveScratch::default(),
+            n: self.n,
+            supernodes: self.supernodes,
+            row_idx: self.row_idx,
+            a_entries: self.a_entries,
+            workers: self.workers,
+            top: self.top,
+            work: self.work,
+            in_top: self.in_top,
+        })
+    }
+
     /// Numeric factorization of the matrix with the pattern given to
-    /// [`TreeCholesky::new`] and `values`, into `l_values` (faer's layout).
+    /// [`TreeCholesky::new`] and `values`, into `l_values` (faer's layout;
+    /// each value of the matrix rounded to `S` as it is gathered).
     /// `Err(pivot)` (a permuted index) when it is not positive definite.
-    pub fn factorize(&mut self, values: &[f64], l_values: &mut [f64]) -> Result<(), usize> {
+    pub fn factorize(&mut self, values: &[f64], l_values: &mut [S]) -> Result<(), usize> {
         let tree = Tree {
             supernodes: &self.supernodes,
             row_idx: &self.row_idx,
@@ -269,12 +342,12 @@ struct Tree<'a> {
 /// Factors the supernodes `list` in order.
 ///
 /// SAFETY: as for [`factor_supernode`], for each of them.
-unsafe fn factor_all(
+unsafe fn factor_all<S: FactorScalar>(
     tree: Tree<'_>,
     list: &[u32],
     values: &[f64],
-    factor: SharedFactor,
-    w: &mut Workspace,
+    factor: SharedFactor<S>,
+    w: &mut Workspace<S>,
 ) -> Result<(), usize> {
     for &s in list {
         unsafe { factor_supernode(tree, s as usize, values, factor, w)? };
@@ -283,21 +356,27 @@ unsafe fn factor_all(
 }
 
 /// The factor's values, shared by the two workers, who write disjoint parts.
-#[derive(Clone, Copy)]
-struct SharedFactor(*mut f64, usize);
+struct SharedFactor<S>(*mut S, usize);
+// manual: the derive would ask `S: Copy` of the pointer's target only through a bound
+impl<S> Clone for SharedFactor<S> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<S> Copy for SharedFactor<S> {}
 // SAFETY: see `TreeCholesky::factorize`: the workers touch disjoint supernodes.
-unsafe impl Send for SharedFactor {}
-unsafe impl Sync for SharedFactor {}
+unsafe impl<S: Send> Send for SharedFactor<S> {}
+unsafe impl<S: Sync> Sync for SharedFactor<S> {}
 
-impl SharedFactor {
+impl<S> SharedFactor<S> {
     /// SAFETY: `range` lies in the buffer and no one else writes it meanwhile.
-    unsafe fn slice_mut<'a>(self, range: Range<usize>) -> &'a mut [f64] {
+    unsafe fn slice_mut<'a>(self, range: Range<usize>) -> &'a mut [S] {
         debug_assert!(range.end <= self.1);
         unsafe { std::slice::from_raw_parts_mut(self.0.add(range.start), range.len()) }
     }
 
     /// SAFETY: `range` lies in the buffer and no one writes it meanwhile.
-    unsafe fn slice<'a>(self, range: Range<usize>) -> &'a [f64] {
+    unsafe fn slice<'a>(self, range: Range<usize>) -> &'a [S] {
         debug_assert!(range.end <= self.1);
         unsafe { std::slice::from_raw_parts(self.0.add(range.start), range.len()) }
     }
@@ -307,22 +386,22 @@ impl SharedFactor {
 ///
 /// SAFETY: every descendant of `s` is factored, and no one else reads or
 /// writes `s`'s values or writes a descendant's meanwhile.
-unsafe fn factor_supernode(
+unsafe fn factor_supernode<S: FactorScalar>(
     tree: Tree<'_>,
     s: usize,
     values: &[f64],
-    factor: SharedFactor,
-    w: &mut Workspace,
+    factor: SharedFactor<S>,
+    w: &mut Workspace<S>,
 ) -> Result<(), usize> {
     let node = &tree.supernodes[s];
     let ncols = node.end - node.start;
     let s_rows = &tree.row_idx[node.rows.clone()];
     let nrows = ncols + s_rows.len();
     let ls = unsafe { factor.slice_mut(node.values.clone()) };
-    ls.fill(0.0);
+    ls.fill(S::from_f64(0.0));
     let base = node.values.start;
     for &(k, at) in &tree.a_entries[node.entries.clone()] {
-        ls[at as usize - base] += values[k as usize];
+        ls[at as usize - base] += S::from_f64(values[k as usize]);
     }
     for (i, &r) in s_rows.iter().enumerate() {
         w.local[r as usize] = (ncols + i) as u32;
@@ -349,7 +428,7 @@ unsafe fn factor_supernode(
             for j in 0..mid {
                 let col = rows[j] as usize * nrows;
                 for i in j..m {
-                    let mut sum = 0.0;
+                    let mut sum = S::from_f64(0.0);
                     for k in 0..d_ncols {
                         let colk = k * d_nrows + d_ncols + first;
                         sum += ld[colk + i] * ld[colk + j];
@@ -367,7 +446,7 @@ unsafe fn factor_supernode(
                 Accum::Replace,
                 below,
                 across.transpose(),
-                1.0,
+                S::from_f64(1.0),
                 Par::Seq,
             );
             for j in 0..mid {

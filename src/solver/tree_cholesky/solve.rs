@@ -17,53 +17,68 @@
 //! The solve reads the whole factor twice and is bound by memory
 //! bandwidth, which two cores share better than one uses (README, Speed).
 
-use super::{Tree, TreeCholesky};
+use super::{FactorScalar, Tree, TreeCholesky};
 
-/// Per-solve scratch.
-#[derive(Debug, Default)]
-pub(super) struct SolveScratch {
+/// Per-solve scratch, in the factor's scalar.
+#[derive(Debug)]
+pub(super) struct SolveScratch<S> {
     /// The permuted right-hand side and solution.
-    x: Vec<f64>,
+    x: Vec<S>,
     /// The second worker's forward updates of the top rows.
-    top_updates: Vec<f64>,
+    top_updates: Vec<S>,
     /// Per worker: a supernode's off-diagonal part of a product.
-    tmp: [Vec<f64>; 2],
+    tmp: [Vec<S>; 2],
+}
+
+impl<S> Default for SolveScratch<S> {
+    fn default() -> Self {
+        Self {
+            x: Vec::new(),
+            top_updates: Vec::new(),
+            tmp: [Vec::new(), Vec::new()],
+        }
+    }
 }
 
 /// The solution vector, shared by the two workers, who write disjoint rows
 /// (and read only rows no one writes meanwhile).
-#[derive(Clone, Copy)]
-struct Shared(*mut f64, usize);
+struct Shared<S>(*mut S, usize);
+impl<S> Clone for Shared<S> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<S> Copy for Shared<S> {}
 // SAFETY: see `TreeCholesky::solve_in_place`.
-unsafe impl Send for Shared {}
-unsafe impl Sync for Shared {}
+unsafe impl<S: Send> Send for Shared<S> {}
+unsafe impl<S: Sync> Sync for Shared<S> {}
 
-impl Shared {
+impl<S: FactorScalar> Shared<S> {
     /// SAFETY: `i` is in bounds and no one else accesses it meanwhile.
-    unsafe fn get(self, i: usize) -> f64 {
+    unsafe fn get(self, i: usize) -> S {
         debug_assert!(i < self.1);
         unsafe { *self.0.add(i) }
     }
 
     /// SAFETY: as for [`Shared::get`].
-    unsafe fn sub(self, i: usize, v: f64) {
+    unsafe fn sub(self, i: usize, v: S) {
         debug_assert!(i < self.1);
         unsafe { *self.0.add(i) -= v }
     }
 
     /// SAFETY: as for [`Shared::get`], for `range`.
-    unsafe fn slice_mut<'a>(self, range: std::ops::Range<usize>) -> &'a mut [f64] {
+    unsafe fn slice_mut<'a>(self, range: std::ops::Range<usize>) -> &'a mut [S] {
         debug_assert!(range.end <= self.1);
         unsafe { std::slice::from_raw_parts_mut(self.0.add(range.start), range.len()) }
     }
 }
 
-impl TreeCholesky {
+impl<S: FactorScalar> TreeCholesky<S> {
     /// Solves $A x = b$ in place (`rhs` is $b$, then $x$) with the factor
     /// `l_values` of the last [`TreeCholesky::factorize`]; `perm` is the
     /// symbolic analysis's fill-reducing permutation (forward, inverse), as
-    /// faer applies it.
-    pub fn solve_in_place(&mut self, perm: Option<(&[u32], &[u32])>, l_values: &[f64], rhs: &mut [f64]) {
+    /// faer applies it. The solve runs in `S` (`rhs` rounded on the way in).
+    pub fn solve_in_place(&mut self, perm: Option<(&[u32], &[u32])>, l_values: &[S], rhs: &mut [f64]) {
         let n = self.n;
         assert_eq!(rhs.len(), n, "right-hand side of the wrong length");
         let tree = Tree {
@@ -72,16 +87,21 @@ impl TreeCholesky {
             a_entries: &self.a_entries,
         };
         let scratch = &mut self.solve_scratch;
-        scratch.x.resize(n, 0.0);
+        let zero = S::from_f64(0.0);
+        scratch.x.resize(n, zero);
         scratch.top_updates.clear();
-        scratch.top_updates.resize(n, 0.0);
+        scratch.top_updates.resize(n, zero);
         match perm {
             Some((fwd, _)) => {
                 for (x, &f) in scratch.x.iter_mut().zip(fwd) {
-                    *x = rhs[f as usize];
+                    *x = S::from_f64(rhs[f as usize]);
                 }
             }
-            None => scratch.x.copy_from_slice(rhs),
+            None => {
+                for (x, &r) in scratch.x.iter_mut().zip(rhs.iter()) {
+                    *x = S::from_f64(r);
+                }
+            }
         }
         let x = Shared(scratch.x.as_mut_ptr(), n);
         let updates = Shared(scratch.top_updates.as_mut_ptr(), n);
@@ -115,10 +135,14 @@ impl TreeCholesky {
         match perm {
             Some((_, inv)) => {
                 for (r, &i) in rhs.iter_mut().zip(inv) {
-                    *r = scratch.x[i as usize];
+                    *r = scratch.x[i as usize].to_f64();
                 }
             }
-            None => rhs.copy_from_slice(&scratch.x),
+            None => {
+                for (r, &x) in rhs.iter_mut().zip(scratch.x.iter()) {
+                    *r = x.to_f64();
+                }
+            }
         }
     }
 }
@@ -128,13 +152,13 @@ impl TreeCholesky {
 /// buffer (added, to be subtracted later) instead of `x`.
 ///
 /// SAFETY: see [`TreeCholesky::solve_in_place`].
-unsafe fn forward(
+unsafe fn forward<S: FactorScalar>(
     tree: Tree<'_>,
     list: &[u32],
-    l: &[f64],
-    x: Shared,
-    top_updates: Option<(Shared, &[bool])>,
-    tmp: &mut Vec<f64>,
+    l: &[S],
+    x: Shared<S>,
+    top_updates: Option<(Shared<S>, &[bool])>,
+    tmp: &mut Vec<S>,
 ) {
     for &s in list {
         let node = &tree.supernodes[s as usize];
@@ -154,7 +178,7 @@ unsafe fn forward(
         }
         // tmp = L_RJ y_J
         tmp.clear();
-        tmp.resize(rows.len(), 0.0);
+        tmp.resize(rows.len(), S::from_f64(0.0));
         for (k, &v) in xj.iter().enumerate() {
             let col = &ls[k * nrows + ncols..(k + 1) * nrows];
             for (t, &c) in tmp.iter_mut().zip(col) {
@@ -166,7 +190,7 @@ unsafe fn forward(
                 for (&r, &t) in rows.iter().zip(tmp.iter()) {
                     let r = r as usize;
                     if in_top[r] {
-                        unsafe { buffer.sub(r, -t) };
+                        unsafe { buffer.sub(r, S::from_f64(0.0) - t) };
                     } else {
                         unsafe { x.sub(r, t) };
                     }
@@ -184,7 +208,7 @@ unsafe fn forward(
 /// The backward pass over the supernodes `list` (in reverse order).
 ///
 /// SAFETY: see [`TreeCholesky::solve_in_place`].
-unsafe fn backward(tree: Tree<'_>, list: &[u32], l: &[f64], x: Shared, tmp: &mut Vec<f64>) {
+unsafe fn backward<S: FactorScalar>(tree: Tree<'_>, list: &[u32], l: &[S], x: Shared<S>, tmp: &mut Vec<S>) {
     for &s in list.iter().rev() {
         let node = &tree.supernodes[s as usize];
         let ncols = node.end - node.start;
@@ -212,10 +236,10 @@ unsafe fn backward(tree: Tree<'_>, list: &[u32], l: &[f64], x: Shared, tmp: &mut
 /// the compiler keeps in vector registers; one running sum would wait on
 /// each addition).
 #[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+fn dot<S: FactorScalar>(a: &[S], b: &[S]) -> S {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0f64; 4];
+    let mut acc = [S::from_f64(0.0); 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
     let (ra, rb) = (ca.remainder(), cb.remainder());
     for (x, y) in ca.zip(cb) {
@@ -223,6 +247,9 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
             acc[k] += x[k] * y[k];
         }
     }
-    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    let mut tail = S::from_f64(0.0);
+    for (&x, &y) in ra.iter().zip(rb) {
+        tail += x * y;
+    }
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
