@@ -236,9 +236,7 @@ impl SparseCholesky {
         pattern: &HessianPattern,
         values: &[f64],
     ) -> Result<FactorizationInfo, FactorizationError> {
-        let n = pattern.n_dofs;
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
-        let first = self.try_factorize(SparseColMatRef::new(sym, values));
+        let first = self.try_factorize(&pattern.col_ptr, &pattern.row_idx, values);
         let index = match first {
             Ok(()) => return Ok(FactorizationInfo::default()),
             Err(index) => index,
@@ -258,7 +256,7 @@ impl SparseCholesky {
                 self.shifted[d as usize] += shift;
             }
             let shifted = std::mem::take(&mut self.shifted);
-            let result = self.try_factorize(SparseColMatRef::new(sym, &shifted));
+            let result = self.try_factorize(&pattern.col_ptr, &pattern.row_idx, &shifted);
             self.shifted = shifted;
             match result {
                 Ok(()) => {
@@ -283,15 +281,13 @@ impl SparseCholesky {
         values: &[f64],
         delta: f64,
     ) -> Result<(), usize> {
-        let n = pattern.n_dofs;
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
         self.shifted.clear();
         self.shifted.extend_from_slice(values);
         for &d in &pattern.diagonal {
             self.shifted[d as usize] += delta * values[d as usize].abs();
         }
         let shifted = std::mem::take(&mut self.shifted);
-        let result = self.try_factorize(SparseColMatRef::new(sym, &shifted));
+        let result = self.try_factorize(&pattern.col_ptr, &pattern.row_idx, &shifted);
         self.shifted = shifted;
         result
     }
@@ -299,24 +295,22 @@ impl SparseCholesky {
     /// Numeric factorization without any shift; `Err(pivot)` when the matrix
     /// is not numerically positive definite.
     pub fn factorize_unshifted(&mut self, pattern: &HessianPattern, values: &[f64]) -> Result<(), usize> {
-        let n = pattern.n_dofs;
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
-        self.try_factorize(SparseColMatRef::new(sym, values))
+        self.try_factorize(&pattern.col_ptr, &pattern.row_idx, values)
     }
 
     /// Numeric factorization without any shift of a matrix with the upper
     /// triangular CSC pattern given to [`SparseCholesky::from_upper`];
     /// `Err(pivot)` when it is not numerically positive definite.
     pub fn factorize_upper(&mut self, col_ptr: &[u32], row_idx: &[u32], values: &[f64]) -> Result<(), usize> {
-        let n = col_ptr.len().saturating_sub(1);
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx);
-        self.try_factorize(SparseColMatRef::new(sym, values))
+        self.try_factorize(col_ptr, row_idx, values)
     }
 
-    fn try_factorize(&mut self, a: SparseColMatRef<'_, u32, f64>) -> Result<(), usize> {
+    /// The numeric factorization of the matrix with upper CSC pattern
+    /// `col_ptr`, `row_idx` (that of the analysis) and `values`.
+    fn try_factorize(&mut self, col_ptr: &[u32], row_idx: &[u32], values: &[f64]) -> Result<(), usize> {
         match &mut self.factor {
-            Factor::Double(f) => f.factorize(&self.symbolic, &mut self.mem, a),
-            Factor::Single(f) => f.factorize(&self.symbolic, &mut self.mem, a),
+            Factor::Double(f) => f.factorize(&self.symbolic, &mut self.mem, col_ptr, row_idx, values),
+            Factor::Single(f) => f.factorize(&self.symbolic, &mut self.mem, col_ptr, row_idx, values),
         }
     }
 
@@ -345,21 +339,29 @@ impl<S: FactorScalar> Numeric<S> {
         &mut self,
         symbolic: &SymbolicCholesky<u32>,
         mem: &mut MemBuffer,
-        a: SparseColMatRef<'_, u32, f64>,
+        col_ptr: &[u32],
+        row_idx: &[u32],
+        values: &[f64],
     ) -> Result<(), usize> {
+        // the tree's gather was laid out from this pattern in `new`
         if let Some(tree) = &mut self.tree {
-            return tree.factorize(a.val(), &mut self.l_values);
+            return tree.factorize(values, &mut self.l_values);
         }
-        // faer's sequential factorization takes the matrix in `S`
-        let values: &[S] = match S::as_own(a.val()) {
+        // faer's sequential factorization takes the matrix in `S`, with its
+        // pattern checked (linear in its size)
+        let values: &[S] = match S::as_own(values) {
             Some(v) => v,
             None => {
                 self.rounded.clear();
-                self.rounded.extend(a.val().iter().map(|&v| S::from_f64(v)));
+                self.rounded.extend(values.iter().map(|&v| S::from_f64(v)));
                 &self.rounded
             }
         };
-        let a = SparseColMatRef::new(a.symbolic(), values);
+        let n = col_ptr.len().saturating_sub(1);
+        let a = SparseColMatRef::new(
+            SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx),
+            values,
+        );
         symbolic
             .factorize_numeric_llt(
                 &mut self.l_values,

@@ -424,37 +424,39 @@ unsafe fn factor_supernode<S: FactorScalar>(
             }
         }));
         let rows = &w.update_rows;
+        let product = &mut w.product[..m * mid];
         if m * mid * d_ncols < SMALL_UPDATE {
-            for j in 0..mid {
-                let col = rows[j] as usize * nrows;
-                for i in j..m {
-                    let mut sum = S::from_f64(0.0);
-                    for k in 0..d_ncols {
-                        let colk = k * d_nrows + d_ncols + first;
-                        sum += ld[colk + i] * ld[colk + j];
+            // product = L_below L_across^T, column j from row j down (the
+            // lower triangle), the inner loop along a contiguous column
+            product.fill(S::from_f64(0.0));
+            for k in 0..d_ncols {
+                let colk = &ld[k * d_nrows + d_ncols + first..][..m];
+                for j in 0..mid {
+                    let a = colk[j];
+                    let pj = &mut product[j * m..(j + 1) * m];
+                    for (p, &c) in pj[j..].iter_mut().zip(&colk[j..]) {
+                        *p += c * a;
                     }
-                    ls[col + rows[i] as usize] -= sum;
                 }
             }
         } else {
             let ld = MatRef::from_column_major_slice(ld, d_nrows, d_ncols);
             let below = ld.subrows(d_ncols + first, m);
             let across = below.subrows(0, mid);
-            let mut product = MatMut::from_column_major_slice_mut(&mut w.product[..m * mid], m, mid);
             matmul(
-                product.rb_mut(),
+                MatMut::from_column_major_slice_mut(product, m, mid),
                 Accum::Replace,
                 below,
                 across.transpose(),
                 S::from_f64(1.0),
                 Par::Seq,
             );
-            for j in 0..mid {
-                let col = rows[j] as usize * nrows;
-                let pcol = &w.product[j * m..(j + 1) * m];
-                for i in j..m {
-                    ls[col + rows[i] as usize] -= pcol[i];
-                }
+        }
+        for j in 0..mid {
+            let col = rows[j] as usize * nrows;
+            let pcol = &product[j * m..(j + 1) * m];
+            for i in j..m {
+                ls[col + rows[i] as usize] -= pcol[i];
             }
         }
     }
