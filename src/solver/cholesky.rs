@@ -151,12 +151,7 @@ impl SparseCholesky {
             symbolic.solve_in_place_scratch::<f32>(1, Par::Seq),
         ]);
         let mem = MemBuffer::try_new(req).map_err(|e| SymbolicError(format!("{e:?}")))?;
-        let factor = Factor::Double(Numeric {
-            l_values: vec![0.0; symbolic.len_val()],
-            tree: None,
-            rounded: Vec::new(),
-            rhs: Vec::new(),
-        });
+        let factor = Factor::Double(Numeric::new(symbolic.len_val(), None));
         let analysis = Self {
             symbolic,
             factor,
@@ -189,19 +184,9 @@ impl SparseCholesky {
             return self;
         }
         let len = self.symbolic.len_val();
-        self.factor = match std::mem::replace(&mut self.factor, Factor::Double(Numeric::empty())) {
-            Factor::Double(f) => Factor::Single(Numeric {
-                l_values: vec![0.0; len],
-                tree: f.tree.and_then(TreeCholesky::with_scalar),
-                rounded: Vec::new(),
-                rhs: Vec::new(),
-            }),
-            Factor::Single(f) => Factor::Double(Numeric {
-                l_values: vec![0.0; len],
-                tree: f.tree.and_then(TreeCholesky::with_scalar),
-                rounded: Vec::new(),
-                rhs: Vec::new(),
-            }),
+        self.factor = match std::mem::replace(&mut self.factor, Factor::Double(Numeric::new(0, None))) {
+            Factor::Double(f) => Factor::Single(Numeric::new(len, f.tree.and_then(TreeCholesky::with_scalar))),
+            Factor::Single(f) => Factor::Double(Numeric::new(len, f.tree.and_then(TreeCholesky::with_scalar))),
         };
         self
     }
@@ -326,10 +311,11 @@ impl SparseCholesky {
 }
 
 impl<S: FactorScalar> Numeric<S> {
-    fn empty() -> Self {
+    /// A factor of `len` values, computed by `tree` where there is one.
+    fn new(len: usize, tree: Option<TreeCholesky<S>>) -> Self {
         Self {
-            l_values: Vec::new(),
-            tree: None,
+            l_values: vec![S::from_f64(0.0); len],
+            tree,
             rounded: Vec::new(),
             rhs: Vec::new(),
         }

@@ -356,14 +356,8 @@ unsafe fn factor_all<S: FactorScalar>(
 }
 
 /// The factor's values, shared by the two workers, who write disjoint parts.
+#[derive(Clone, Copy)]
 struct SharedFactor<S>(*mut S, usize);
-// manual: the derive would ask `S: Copy` of the pointer's target only through a bound
-impl<S> Clone for SharedFactor<S> {
-    fn clone(&self) -> Self {
-        *self
-    }
-}
-impl<S> Copy for SharedFactor<S> {}
 // SAFETY: see `TreeCholesky::factorize`: the workers touch disjoint supernodes.
 unsafe impl<S: Send> Send for SharedFactor<S> {}
 unsafe impl<S: Sync> Sync for SharedFactor<S> {}

@@ -42,13 +42,8 @@ impl<S> Default for SolveScratch<S> {
 
 /// The solution vector, shared by the two workers, who write disjoint rows
 /// (and read only rows no one writes meanwhile).
+#[derive(Clone, Copy)]
 struct Shared<S>(*mut S, usize);
-impl<S> Clone for Shared<S> {
-    fn clone(&self) -> Self {
-        *self
-    }
-}
-impl<S> Copy for Shared<S> {}
 // SAFETY: see `TreeCholesky::solve_in_place`.
 unsafe impl<S: Send> Send for Shared<S> {}
 unsafe impl<S: Sync> Sync for Shared<S> {}
