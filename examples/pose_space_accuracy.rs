@@ -76,12 +76,14 @@ struct Args {
 fn print_worst(
     n: usize,
     model: &HandModel,
+    pose: &handsim::skeleton::Pose,
     (sim, rest_sim): (&handsim::model::TriSurface, &handsim::model::TriSurface),
     (scan, rest_scan): (&handsim::model::TriSurface, &handsim::model::TriSurface),
 ) {
     use handsim::fit::TargetSurface;
     use handsim::mesher::sdf::Sdf;
     let rest = model.skeleton.forward_kinematics(&handsim::skeleton::Pose::default());
+    let posed = model.skeleton.forward_kinematics(pose);
     let bones: Vec<_> = model
         .skeleton
         .bones
@@ -100,28 +102,32 @@ fn print_worst(
         d.sort_by(|a, b| b.0.total_cmp(&a.0));
         for &(dist, i) in d.iter().take(n) {
             let p = at_rest.vertices[i];
-            let (bone, bd) = bones
+            let (b, bone, bd) = bones
                 .iter()
-                .map(|(name, sdf)| (name.as_str(), sdf.distance(&p)))
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .unwrap_or(("-", 0.0));
+                .enumerate()
+                .map(|(b, (name, sdf))| (b, name.as_str(), sdf.distance(&p)))
+                .min_by(|a, b| a.2.total_cmp(&b.2))
+                .unwrap_or((0, "-", 0.0));
+            // where the point would be if it moved rigidly with that bone
+            let rigid = posed[b] * rest[b].inverse() * nalgebra::Point3::from(p);
             let (x, c) = (from.vertices[i], &closest[i]);
             // the same material point on the other surface (both skins are the
             // level-1 boundary when the runtime draws its render surface)
             let same = if to.vertices.len() == from.vertices.len() {
                 let y = to.vertices[i];
                 format!(
-                    "; the same point there at ({:6.1}, {:6.1}, {:6.1}), {:.2} mm away",
+                    "; the same point there at ({:6.1}, {:6.1}, {:6.1}), {:.2} mm away, {:.2} mm from rigid",
                     1e3 * y.x,
                     1e3 * y.y,
                     1e3 * y.z,
-                    1e3 * (x - y).norm()
+                    1e3 * (x - y).norm(),
+                    1e3 * (y - rigid.coords).norm()
                 )
             } else {
                 String::new()
             };
             println!(
-                "    {label:7} vertex {i:6} {:6.2} mm; at rest ({:7.1}, {:7.1}, {:7.1}) mm, {:5.1} mm from {bone}; posed ({:6.1}, {:6.1}, {:6.1}), {:+.2} along the other's normal{same}",
+                "    {label:7} vertex {i:6} {:6.2} mm; at rest ({:7.1}, {:7.1}, {:7.1}) mm, {:5.1} mm from {bone}; posed ({:6.1}, {:6.1}, {:6.1}), {:.2} mm from rigid with the bone, {:+.2} along the other's normal{same}",
                 1e3 * dist,
                 1e3 * p.x,
                 1e3 * p.y,
@@ -130,6 +136,7 @@ fn print_worst(
                 1e3 * x.x,
                 1e3 * x.y,
                 1e3 * x.z,
+                1e3 * (x - rigid.coords).norm(),
                 (x - c.point).normalize().dot(&c.normal)
             );
         }
@@ -290,6 +297,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     print_worst(
                         args.worst,
                         &model,
+                        &pose.pose,
                         (&surfaces[e].surface, &rest_model[e].surface),
                         (&scan[f].surface, &rest_fine[f].surface),
                     );

@@ -99,7 +99,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .iter()
             .zip(runs.iter())
             .zip(offsets)
-            .map(|((s, r), o)| s.frame(r.problem(), r.positions(), o))
+            .map(|((s, r), o)| s.frame(r.problem(), r.positions(), &[], o))
             .collect(),
         tendons: Vec::new(),
         fibers: Vec::new(),

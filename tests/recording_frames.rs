@@ -69,7 +69,7 @@ fn strain_is_zero_for_rigid_motion_and_exact_for_uniform_stretch() {
         .iter()
         .map(|v| r * v + Vector3::new(0.1, -0.2, 0.05))
         .collect();
-    let f = map.frame(&p, &rigid, Vector3::zeros());
+    let f = map.frame(&p, &rigid, &[], Vector3::zeros());
     assert_eq!(f.strain.len(), map.n_vertices());
     let max = f.strain.iter().fold(0f32, |a, &b| a.max(b));
     assert!(max < 1e-5, "rigid motion strain {max}");
@@ -79,7 +79,7 @@ fn strain_is_zero_for_rigid_motion_and_exact_for_uniform_stretch() {
         .iter()
         .map(|v| Vector3::new(v.x, 1.1 * v.y, v.z))
         .collect();
-    let f = map.frame(&p, &stretched, Vector3::new(0.0, 0.0, 1.0));
+    let f = map.frame(&p, &stretched, &[], Vector3::new(0.0, 0.0, 1.0));
     for s in &f.strain {
         assert!((s - 0.1).abs() < 1e-5, "uniform 10 % stretch gives {s}");
     }
@@ -107,7 +107,7 @@ fn inverted_tets_show_as_strained() {
     );
     // mirror the box: every tet inverted, singular values (1, 1, -1)
     let mirrored: Vec<_> = p.mesh.vertices.iter().map(|v| Vector3::new(-v.x, v.y, v.z)).collect();
-    let f = map.frame(&p, &mirrored, Vector3::zeros());
+    let f = map.frame(&p, &mirrored, &[], Vector3::zeros());
     for s in &f.strain {
         assert!(
             (s - 2.0).abs() < 1e-5,

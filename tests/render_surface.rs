@@ -89,6 +89,75 @@ fn the_recording_draws_the_skin_by_its_render_surface() {
     assert!(frame.organs[i].strain.iter().all(|&s| s.abs() < 1e-6));
 }
 
+#[test]
+fn the_bones_carry_the_skin_the_coarse_mesh_misses_in_proportion() {
+    use handsim::skeleton::Pose;
+    let model = shipped();
+    let organ = skin();
+    let r = organ.render_surface.as_ref().unwrap();
+    let carry = r.bones.as_ref().expect("loading derives the bones' share");
+    assert_eq!(carry.len(), r.n_vertices());
+    assert_eq!(carry.n_bones(), model.skeleton.bones.len());
+    // no share inside the mesh; a share in (0, 1] outside, all of it where
+    // the coarse envelope's point lies on a bone
+    let rest = model.skeleton.forward_kinematics(&Pose::default());
+    let mut on_bone = 0;
+    for (v, d) in r.offsets.iter().enumerate() {
+        let a = carry.share(v);
+        if *d == Vector3::zeros() {
+            assert_eq!(a, 0.0);
+        } else {
+            assert!(a > 0.0 && a <= 1.0, "vertex {v}: {a}");
+            on_bone += usize::from(a == 1.0);
+        }
+    }
+    assert!(on_bone > 0, "some of the level-0 skin hangs from a bone");
+    // at rest, with the bones at rest, the surface is exact
+    let at_rest = organ.posed_display_surface(&organ.mesh.vertices, &rest);
+    for (p, q) in at_rest.vertices.iter().zip(&r.surface.vertices) {
+        assert!((p - q).norm() < 1e-10, "{p} vs {q}");
+    }
+    // the whole hand moved rigidly, bones with it: the surface moves rigidly
+    let m = nalgebra::Isometry3::new(Vector3::new(0.01, -0.02, 0.03), Vector3::new(0.3, -0.7, 1.1));
+    let x: Vec<_> = organ
+        .mesh
+        .vertices
+        .iter()
+        .map(|v| m * nalgebra::Point3::from(*v))
+        .map(|p| p.coords)
+        .collect();
+    let bones: Vec<_> = rest.iter().map(|t| m * t).collect();
+    let moved = organ.posed_display_surface(&x, &bones);
+    for (p, q) in moved.vertices.iter().zip(&r.surface.vertices) {
+        let want = (m * nalgebra::Point3::from(*q)).coords;
+        assert!((p - want).norm() < 1e-10, "{p} vs {want}");
+    }
+    // the tissue left at rest while one bone turns: only the vertices that
+    // bone skins move, by at most their share of the bone's motion
+    let b = model
+        .skeleton
+        .bones
+        .iter()
+        .position(|b| b.name == "middle_middle_phalanx")
+        .unwrap();
+    let mut turned = rest.clone();
+    turned[b] = rest[b] * nalgebra::Isometry3::rotation(Vector3::x() * 0.5);
+    let sim = organ.display_surface(&organ.mesh.vertices);
+    let posed = organ.posed_display_surface(&organ.mesh.vertices, &turned);
+    let mut moved_any = false;
+    for (v, (p, q)) in posed.vertices.iter().zip(&sim.vertices).enumerate() {
+        let rigid = (turned[b] * rest[b].inverse() * nalgebra::Point3::from(r.surface.vertices[v])).coords;
+        let bound = carry.share(v) * (rigid - q).norm() + 1e-12;
+        assert!(
+            (p - q).norm() <= bound,
+            "vertex {v}: moved {} > {bound}",
+            (p - q).norm()
+        );
+        moved_any |= (p - q).norm() > 1e-4;
+    }
+    assert!(moved_any);
+}
+
 /// The shipped model saved to a fresh folder, edited, then loaded.
 fn edited(name: &str, edit: impl FnOnce(&Path)) -> Result<HandModel, AssetError> {
     let dir = common::TempDir::new(name);

@@ -83,13 +83,14 @@ pub fn runtime_surfaces(
         run.clamped_strains += s.clamped_strains;
     }
     let x = runtime.positions();
+    let bones = runtime.frame().map_or(&[][..], |f| f.bones());
     let organs = model
         .organs
         .iter()
         .zip(&runtime.body().organs)
         .map(|(o, slice)| ScannedOrgan {
             name: o.name.clone(),
-            surface: o.display_surface(&x[slice.vertices.clone()]),
+            surface: o.posed_display_surface(&x[slice.vertices.clone()], bones),
         })
         .collect();
     Ok((organs, run))

@@ -144,7 +144,7 @@ pub fn simulate_scan(
         .zip(&body.organs)
         .map(|(o, slice)| ScannedOrgan {
             name: o.name.clone(),
-            surface: o.display_surface(&x[slice.vertices.clone()]),
+            surface: o.posed_display_surface(&x[slice.vertices.clone()], skeleton.transforms()),
         })
         .collect();
     let inverted_tets = body.inverted_per_organ(&x).iter().map(|(_, n)| n).sum();

@@ -65,6 +65,19 @@ impl Organ {
             None => compact_surface(x, &self.surface),
         }
     }
+
+    /// [`Self::display_surface`] at posed bone transforms `bones` (hand from
+    /// bone, the skeleton's order): the bones take their share of the
+    /// render surface outside the mesh ([`super::render_carry`]).
+    pub fn posed_display_surface(&self, x: &[Vector3<f64>], bones: &[Isometry3<f64>]) -> TriSurface {
+        match &self.render_surface {
+            Some(r) => TriSurface {
+                vertices: r.posed_positions_in(x, &self.mesh, 0, bones),
+                triangles: r.surface.triangles.clone(),
+            },
+            None => compact_surface(x, &self.surface),
+        }
+    }
 }
 
 /// The static hand model: never changed by simulation.
@@ -179,7 +192,8 @@ impl HandModel {
                 // carried only through the finer volume (within a tenth of a tet)
                 let fine = TetLocator::new(&m.mesh.vertices, &m.mesh.tets);
                 let inside = |p: &Vector3<f64>| fine.locate(&m.mesh.vertices, &m.mesh.tets, p, 0.1).is_some();
-                organ.render_surface = Some(super::EmbeddedSurface::embed_within(&organ.mesh, surface, inside));
+                organ.render_surface =
+                    Some(super::EmbeddedSurface::embed_within(&organ.mesh, surface, inside).with_bones(&self.skeleton));
             }
         }
         Ok(())

@@ -225,7 +225,7 @@ pub(super) fn organ_from_entry(
     let render_surface = e
         .render_surface
         .as_ref()
-        .map(|r| super::render_surface::load(dir, r, &mesh))
+        .map(|r| super::render_surface::load(dir, r, &mesh).map(|s| s.with_bones(sk)))
         .transpose()?;
     Ok(Organ {
         surface: boundary_faces(&mesh.tets),

@@ -16,7 +16,8 @@
 //!   [`HandModel::load`];
 //! - [`pose_space`]: the per-pose strain assets ([`PoseSpaceAssets`]);
 //! - [`fibers`]: the muscles' fiber fields and handle tets ([`MuscleFibers`]);
-//! - [`render_surface`]: the skin's finer render surface embedded in the envelope ([`EmbeddedSurface`]).
+//! - [`render_surface`]: the skin's finer render surface embedded in the envelope ([`EmbeddedSurface`]);
+//!   [`render_carry`]: the bones' share in carrying the part of it outside the coarse mesh.
 
 pub mod error;
 pub mod fibers;
@@ -29,6 +30,7 @@ pub mod npy;
 mod npy_header;
 pub mod obj;
 pub mod pose_space;
+pub mod render_carry;
 pub mod render_surface;
 
 pub use error::AssetError;

@@ -26,7 +26,9 @@
 //! ([`EmbeddedSurface::embed_within`]), else the next closest boundary
 //! point is taken; where two fingers almost touch, the closest point of the
 //! coarse mesh may lie on the neighbour finger, across the gap. At rest
-//! $p(X) = p$ exactly. This is
+//! $p(X) = p$ exactly. Posed, the bones take a share of a vertex outside
+//! the mesh, the more the less tissue the mesh has under it
+//! ([`super::render_carry`], [`EmbeddedSurface::posed_positions_in`]). This is
 //! the embedding of a render mesh in a simulation cage (e.g. Sifakis and
 //! Barbič 2012, §7), with rigid offsets for the part outside the cage.
 //!
@@ -46,10 +48,11 @@
 
 use std::path::Path;
 
-use nalgebra::Vector3;
+use nalgebra::{Isometry3, Vector3};
 
 use super::error::AssetError;
 use super::manifest::RenderSurfaceEntry;
+use super::render_carry::BoneCarry;
 use super::{TriSurface, read_npy_matrix, read_obj, write_npy, write_obj};
 use crate::fem::Tet4Mesh;
 use crate::fem::locate::TetLocator;
@@ -57,6 +60,7 @@ use crate::fem::mesh::shape_matrix;
 use crate::fem::svd3::rotation_variant_svd;
 use crate::fem::topology::boundary_faces_with_tets;
 use crate::fit::correspondence::closest_on_triangle;
+use crate::skeleton::HandSkeleton;
 
 /// The longest rest offset a stored embedding may have, m (one that long
 /// is a broken embedding, not a thin feature). 5 cm.
@@ -77,6 +81,10 @@ pub struct EmbeddedSurface {
     pub weights: Vec<[f64; 4]>,
     /// (n_vertices) rest offsets from the weighted point, m (zero inside the mesh).
     pub offsets: Vec<Vector3<f64>>,
+    /// The bones' share in carrying the vertices outside the mesh
+    /// ([`super::render_carry`]; `None`: the mesh alone carries them).
+    /// Derived from the offsets and the skeleton, not stored.
+    pub bones: Option<BoneCarry>,
 }
 
 impl EmbeddedSurface {
@@ -146,7 +154,15 @@ impl EmbeddedSurface {
             tets,
             weights,
             offsets,
+            bones: None,
         }
+    }
+
+    /// The same embedding with the vertices outside the mesh carried partly
+    /// by the bones of `skeleton` ([`super::render_carry`]).
+    pub fn with_bones(mut self, skeleton: &HandSkeleton) -> Self {
+        self.bones = Some(BoneCarry::new(&self.surface.vertices, &self.offsets, skeleton));
+        self
     }
 
     /// Number of surface vertices.
@@ -180,6 +196,29 @@ impl EmbeddedSurface {
                 q + u * v.transpose() * d
             })
             .collect()
+    }
+
+    /// The surface vertices at positions `x` (as [`Self::positions_in`]) with
+    /// the bones at posed transforms `bones` (hand from bone, the
+    /// skeleton's order) taking their share of the vertices outside the
+    /// mesh ([`super::render_carry`]; the mesh alone without
+    /// [`Self::bones`], or when `bones` is not one transform per bone).
+    pub fn posed_positions_in(
+        &self,
+        x: &[Vector3<f64>],
+        mesh: &Tet4Mesh,
+        first_tet: usize,
+        bones: &[Isometry3<f64>],
+    ) -> Vec<Vector3<f64>> {
+        let mut p = self.positions_in(x, mesh, first_tet);
+        if let Some(carry) = self
+            .bones
+            .as_ref()
+            .filter(|c| c.n_bones() == bones.len() && c.len() == p.len())
+        {
+            carry.blend(&self.surface.vertices, bones, &mut p);
+        }
+        p
     }
 }
 
@@ -277,5 +316,6 @@ pub(crate) fn load(dir: &Path, entry: &RenderSurfaceEntry, mesh: &Tet4Mesh) -> R
         tets,
         weights,
         offsets,
+        bones: None,
     })
 }

@@ -206,7 +206,7 @@ impl HandFrameBuilder {
         let organs = self
             .surfaces
             .par_iter()
-            .map(|s| s.frame(&body.problem, x, Vector3::zeros()))
+            .map(|s| s.frame(&body.problem, x, bones, Vector3::zeros()))
             .collect();
         let tendons = self
             .tendons

@@ -13,7 +13,7 @@
 
 use std::ops::Range;
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Vector3};
 use rayon::prelude::*;
 
 use super::{OrganFrame, OrganKind, OrganSurface};
@@ -160,8 +160,17 @@ impl SurfaceMap {
         }
     }
 
-    /// Positions (displaced by `offset`), normals and strain of the surface at mesh positions `x`.
-    pub fn frame(&self, problem: &QuasistaticProblem, x: &[Vector3<f64>], offset: Vector3<f64>) -> OrganFrame {
+    /// Positions (displaced by `offset`), normals and strain of the surface at
+    /// mesh positions `x`, with the bones at `bones` (hand from bone; they
+    /// carry their share of an embedded surface outside the mesh,
+    /// [`crate::model::render_carry`]; empty: the mesh alone).
+    pub fn frame(
+        &self,
+        problem: &QuasistaticProblem,
+        x: &[Vector3<f64>],
+        bones: &[Isometry3<f64>],
+        offset: Vector3<f64>,
+    ) -> OrganFrame {
         let elements = problem.elements();
         let strain_per_tet: Vec<f64> = self
             .tets
@@ -170,7 +179,7 @@ impl SurfaceMap {
             .collect();
         let pos: Vec<Vector3<f64>> = match &self.embedding {
             Some((e, first_tet)) => e
-                .positions_in(x, &problem.mesh, *first_tet)
+                .posed_positions_in(x, &problem.mesh, *first_tet, bones)
                 .into_iter()
                 .map(|p| p + offset)
                 .collect(),

@@ -131,7 +131,7 @@ impl Synthetic {
             .iter()
             .zip(&self.maps)
             .zip(&positions)
-            .map(|((p, m), x)| m.frame(p, x, Vector3::zeros()))
+            .map(|((p, m), x)| m.frame(p, x, &[], Vector3::zeros()))
             .collect();
         let fibers = vec![self.fibers.arrows(&self.problems[1].mesh, &positions[1])];
         let tendon = (0..5).map(|k| [0.0, 0.01 * k as f32 * stretch as f32, 0.012]).collect();
