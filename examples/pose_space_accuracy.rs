@@ -20,7 +20,11 @@
 //! (default 6), `--poses a,b` (default all), `--examples` (the example poses
 //! instead: the runtime must reproduce them), `--csv FILE` (every organ's
 //! errors), `--scans DIR` (read the scans from a scan folder, e.g. the cache
-//! of `handsim fit`, instead of simulating them).
+//! of `handsim fit`, instead of simulating them), `--worst N` (the skin
+//! points farthest from the other surface, and how far each is from moving
+//! rigidly with its nearest bone), `--scan-envelope` (the runtime's envelope
+//! meshed as the scans', the ground-truth strains only). The summary gives
+//! the skin's mean, 99th percentile and max.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -68,6 +72,11 @@ struct Args {
     /// with where they are at rest and the nearest bone there.
     #[arg(long, default_value_t = 0)]
     worst: usize,
+    /// Give the runtime the scans' own envelope mesh (the other organs at
+    /// `--lod`, default 0) and only the ground-truth strains: how much of the
+    /// skin's error the envelope's meshing makes.
+    #[arg(long)]
+    scan_envelope: bool,
 }
 
 /// Prints the `n` vertices of `sim` (skin, runtime) and of `scan` (skin, scan)
@@ -156,6 +165,15 @@ fn summarize(errors: &[OrganError], kinds: &[(String, OrganKind)], kind: OrganKi
     )
 }
 
+/// The largest 99th percentile of the organs of a kind, mm.
+fn p99(errors: &[OrganError], kinds: &[(String, OrganKind)], kind: OrganKind) -> f64 {
+    errors
+        .iter()
+        .filter(|e| kinds.iter().any(|(n, k)| *n == e.name && *k == kind))
+        .map(|e| 1e3 * e.error.p99)
+        .fold(0.0, f64::max)
+}
+
 fn median(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
@@ -165,7 +183,17 @@ fn median(v: &[f64]) -> f64 {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
     let t = Instant::now();
+    let fine = HandModel::generate(args.scan_lod)?;
     let model = match args.lod {
+        _ if args.scan_envelope => {
+            let mut m = HandModel::generate(args.lod.unwrap_or(0))?;
+            for organ in m.organs.iter_mut().filter(|o| o.kind == OrganKind::Envelope) {
+                if let Some(f) = fine.organ(&organ.name) {
+                    *organ = f.clone();
+                }
+            }
+            m
+        }
         Some(l) => HandModel::generate_with_pose_space(l)?,
         None => HandModel::load(&args.model)?,
     };
@@ -179,7 +207,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         )
         .into());
     }
-    let fine = HandModel::generate(args.scan_lod)?;
     let gt_settings = GroundTruthSettings::default();
     let fine_field = GroundTruthField::new(&fine, &gt_settings)?;
     let runtime_tets: usize = model.organs.iter().map(|o| o.mesh.n_tets()).sum();
@@ -248,9 +275,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     skin_only(&mut rest_fine, &fine, skin_margin);
     let rest = organ_errors(&rest_model, &rest_fine);
     row("(rest, meshing)", "-", &rest, 0, 0.0, 0);
+    println!(
+        "  (rest, meshing) skin 99th percentile {:.3} mm",
+        p99(&rest, &kinds, OrganKind::Envelope)
+    );
     let sources = ["log-Euclidean", "linear", "ground truth"];
     // per source: sums of skin mean, max of skin max
     let mut totals = vec![(0.0, 0.0f64, 0.0, 0.0f64); sources.len()];
+    // per source: largest skin 99th percentile
+    let mut skin_p99 = vec![0.0f64; sources.len()];
     for pose in &poses {
         let (mut scan, converged, residual, inverted) = match &scan_folder {
             Some(folder) => {
@@ -277,6 +310,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
         for (i, name) in sources.iter().enumerate() {
+            // the scans' envelope has no fitted strains: the ground truth only
+            if args.scan_envelope && i < 2 {
+                continue;
+            }
             let source: Box<dyn StrainSource> = match i {
                 0 => pose_space(Blend::LogEuclidean)?,
                 1 => pose_space(Blend::Linear)?,
@@ -315,6 +352,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             totals[i].1 = totals[i].1.max(skin.1);
             totals[i].2 += muscle.0;
             totals[i].3 = totals[i].3.max(muscle.1);
+            skin_p99[i] = skin_p99[i].max(p99(&errors, &kinds, OrganKind::Envelope));
             if let Some(f) = csv.as_mut() {
                 for e in &errors {
                     let kind = kinds.iter().find(|(n, _)| *n == e.name).map(|(_, k)| *k);
@@ -331,13 +369,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     println!(
-        "over {} poses (mean of the skin means, max of the skin maxima; same for the muscles):",
+        "over {} poses (mean of the skin means, max of the skin maxima and 99th percentiles; same for the muscles):",
         poses.len()
     );
-    for (name, t) in sources.iter().zip(&totals) {
+    for (i, ((name, t), q)) in sources.iter().zip(&totals).zip(&skin_p99).enumerate() {
+        if args.scan_envelope && i < 2 {
+            continue;
+        }
         let n = poses.len() as f64;
         println!(
-            "  {name:14} skin mean {:.3} mm, max {:.3} mm; muscles mean {:.3} mm, max {:.3} mm",
+            "  {name:14} skin mean {:.3} mm, 99th percentile {q:.3} mm, max {:.3} mm; muscles mean {:.3} mm, max {:.3} mm",
             t.0 / n,
             t.1,
             t.2 / n,

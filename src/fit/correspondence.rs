@@ -76,22 +76,29 @@ pub struct SurfaceError {
     pub max: f64,
     /// Root mean square distance, m.
     pub rms: f64,
+    /// 99th percentile of the distances (the nearest-rank one), m: the max
+    /// without its worst 1 %.
+    pub p99: f64,
 }
 
 impl SurfaceError {
     /// Of the distances `d`.
     pub fn of(d: &[f64]) -> Self {
         let n = d.len().max(1) as f64;
+        let mut sorted = d.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        let rank = ((0.99 * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len().max(1)) - 1;
         Self {
             mean: d.iter().sum::<f64>() / n,
             max: d.iter().copied().fold(0.0, f64::max),
             rms: (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
+            p99: sorted.get(rank).copied().unwrap_or(0.0),
         }
     }
 
     /// Of several surfaces together, each counting equally: the mean of the
-    /// means, the largest maximum, the root of the mean squared rms (one
-    /// error gives itself back).
+    /// means, the largest maximum and 99th percentile, the root of the mean
+    /// squared rms (one error gives itself back).
     pub fn pooled(errors: impl IntoIterator<Item = Self>) -> Self {
         let errors: Vec<Self> = errors.into_iter().collect();
         if let [one] = errors.as_slice() {
@@ -102,6 +109,7 @@ impl SurfaceError {
             mean: errors.iter().map(|e| e.mean).sum::<f64>() / n,
             max: errors.iter().map(|e| e.max).fold(0.0, f64::max),
             rms: (errors.iter().map(|e| e.rms * e.rms).sum::<f64>() / n).sqrt(),
+            p99: errors.iter().map(|e| e.p99).fold(0.0, f64::max),
         }
     }
 }
@@ -381,5 +389,18 @@ mod tests {
         assert!((c.distance - 0.001).abs() < 1e-15 && (c.normal + Vector3::z()).norm() < 1e-12);
         let (v, w) = vertex_area_weights(&grid.mesh.vertices, &faces);
         assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-14 && v.len() < grid.mesh.n_vertices());
+    }
+
+    #[test]
+    fn the_99th_percentile_leaves_out_the_worst_one_in_a_hundred() {
+        // 1, 2, ..., 200: the nearest-rank 99th percentile is the 198th
+        let d: Vec<f64> = (1..=200).rev().map(f64::from).collect();
+        let e = SurfaceError::of(&d);
+        assert_eq!((e.max, e.p99), (200.0, 198.0));
+        assert_eq!(SurfaceError::of(&[3.0]).p99, 3.0);
+        assert_eq!(SurfaceError::of(&[]).p99, 0.0);
+        // pooled: the largest of the percentiles
+        let pooled = SurfaceError::pooled([e, SurfaceError::of(&[5.0])]);
+        assert_eq!(pooled.p99, 198.0);
     }
 }

@@ -104,6 +104,7 @@ pub fn surface_error(a: &TriSurface, b: &TriSurface) -> SurfaceError {
             mean: f64::INFINITY,
             max: f64::INFINITY,
             rms: f64::INFINITY,
+            p99: f64::INFINITY,
         };
     }
     let (ta, tb) = (TargetSurface::new(a.clone()), TargetSurface::new(b.clone()));
@@ -194,6 +195,7 @@ mod tests {
     fn parallel_planes_are_their_gap_apart_both_ways() {
         let e = surface_error(&grid(5, 0.0), &grid(7, 0.25));
         assert!((e.mean - 0.25).abs() < 1e-12 && (e.max - 0.25).abs() < 1e-12, "{e:?}");
+        assert!((e.p99 - 0.25).abs() < 1e-12, "{e:?}");
         let same = surface_error(&grid(5, 0.0), &grid(5, 0.0));
         assert!(same.mean < 1e-15 && same.max < 1e-15, "{same:?}");
         // a small patch against a big one: the big one's far vertices count
