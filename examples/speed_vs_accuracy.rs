@@ -47,7 +47,7 @@ use handsim::posespace::{Blend, HandPoseSpace, HandPoseSpaceSettings, Interpolat
 use handsim::procedural::organs::OrganKind;
 use handsim::runtime::RuntimeSettings;
 use handsim::skeleton::NamedPose;
-use handsim::solver::FactorReuse;
+use handsim::solver::{FactorPrecision, FactorReuse};
 use plotters::coord::combinators::BindKeyPoints;
 use plotters::prelude::*;
 
@@ -140,7 +140,14 @@ fn settings() -> Vec<Setting> {
         s("2 contact rounds", Shipped, Log, with(&|r| r.body.contact_rounds = 2)),
         s("tol 1e-6", Shipped, Log, with(&|r| r.newton.tolerance = 1e-6)),
         s("tol 1e-4", Shipped, Log, with(&|r| r.newton.tolerance = 1e-4)),
-        s("tol 1e-2", Shipped, Log, with(&|r| r.newton.tolerance = 1e-2)),
+        s("tol 1e-3", Shipped, Log, with(&|r| r.newton.tolerance = 1e-3)),
+        s("tol 1e-1", Shipped, Log, with(&|r| r.newton.tolerance = 1e-1)),
+        s(
+            "f64 factor",
+            Shipped,
+            Log,
+            with(&|r| r.newton.factor_precision = FactorPrecision::Double),
+        ),
         s("cap 3 its", Shipped, Log, with(&|r| r.newton.max_iterations = 3)),
         s(
             "factor reuse",
@@ -297,16 +304,25 @@ where
     .label("setting")
     .legend(|(x, y)| Circle::new((x + 10, y), 5, BLUE.filled()));
     // names where they do not overprint (the README table lists every
-    // setting): the default first, then the front, then the rest, each only
-    // if its label's box (about 7 px per character on a 1000 × 700 chart, in
-    // decades of each log axis) misses the boxes of those already named
+    // setting): the default first (always), then the front, then the rest, each only
+    // if its label's box (about 8 px per character of the 13 px font on a
+    // 1000 × 700 chart, from where the text starts, in decades of each log
+    // axis) misses the boxes of those already named and every other marker
     let (x_decades, y_decades) = ((t1 / t0).log10().ceil().max(1.0), (y_hi / y_lo).log10());
+    let (px_x, px_y) = (x_decades / 900.0, y_decades / 580.0);
     let boxed = |i: usize| {
-        let (x, y) = (points[i].median_ms.log10(), points[i].skin_mean.log10());
-        let w = points[i].name.chars().count() as f64 * 7.0 / 900.0 * x_decades;
-        let h = 16.0 / 580.0 * y_decades;
-        (x, x + w, y - 0.2 * h, y + h)
+        let (x, y) = (
+            (points[i].median_ms * 1.04).log10(),
+            (points[i].skin_mean * 1.015).log10(),
+        );
+        let w = points[i].name.chars().count() as f64 * 8.0 * px_x;
+        (x, x + w, y - 4.0 * px_y, y + 16.0 * px_y)
     };
+    let marker = |j: usize| {
+        let (x, y) = (points[j].median_ms.log10(), points[j].skin_mean.log10());
+        (x - 6.0 * px_x, x + 6.0 * px_x, y - 6.0 * px_y, y + 6.0 * px_y)
+    };
+    let apart = |b: (f64, f64, f64, f64), o: (f64, f64, f64, f64)| b.1 < o.0 || o.1 < b.0 || b.3 < o.2 || o.3 < b.2;
     let mut priority: Vec<usize> = vec![0];
     priority.extend(front.iter().copied());
     let mut order: Vec<usize> = (0..points.len()).collect();
@@ -318,10 +334,10 @@ where
         if named.contains(&i) {
             continue;
         }
-        let clear = named.iter().all(|&j| {
-            let o = boxed(j);
-            b.1 < o.0 || o.1 < b.0 || b.3 < o.2 || o.3 < b.2
-        });
+        // the default is always named
+        let clear = named.is_empty()
+            || named.iter().all(|&j| apart(b, boxed(j)))
+                && (0..points.len()).filter(|&j| j != i).all(|j| apart(b, marker(j)));
         if clear {
             named.push(i);
         }
