@@ -7,7 +7,7 @@ use nalgebra::{Isometry3, Vector3};
 
 use super::HandBody;
 use crate::fem::TetLocator;
-use crate::procedural::organs::{OrganKind, bone_sdf};
+use crate::procedural::organs::{OrganKind, bone_sdfs};
 use crate::skeleton::HandSkeleton;
 
 /// Barycentric slack for "inside the envelope".
@@ -36,11 +36,7 @@ impl HandBody {
         x: &[Vector3<f64>],
         tolerance: f64,
     ) -> Vec<Penetration> {
-        let bones: Vec<_> = skeleton
-            .bones
-            .iter()
-            .map(|b| bone_sdf(b, &transforms[b.id.0 as usize]))
-            .collect();
+        let bones = bone_sdfs(skeleton, transforms);
         self.organs
             .iter()
             .map(|o| {

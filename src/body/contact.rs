@@ -39,7 +39,7 @@ use rayon::prelude::*;
 use super::BodySettings;
 use crate::fem::Attachment;
 use crate::mesher::Sdf;
-use crate::procedural::organs::{bone_bounds, bone_sdf};
+use crate::procedural::organs::{bone_bounds, bone_sdfs};
 use crate::skeleton::HandSkeleton;
 
 /// Step of the central differences for the SDF gradient, m.
@@ -86,11 +86,7 @@ pub(super) fn place(
         // contact off (`BodySettings::contact` 0): no bone SDFs to build on the per-frame path
         return 0;
     }
-    let bones: Vec<_> = skeleton
-        .bones
-        .iter()
-        .map(|b| bone_sdf(b, &transforms[b.id.0 as usize]))
-        .collect();
+    let bones = bone_sdfs(skeleton, transforms);
     let margin = settings.contact_margin;
     // bones whose bounding ball lies farther than the margin (and a slack for
     // the SDFs' rounding) cannot be in contact: their distance is not needed

@@ -50,7 +50,7 @@ use sheath::{SheathPath, point_segment_distance};
 
 use crate::fem::{Attachment, Tet4Mesh};
 use crate::model::HandModel;
-use crate::procedural::organs::{OrganKind, bone_sdf, region_tie_bone};
+use crate::procedural::organs::{OrganKind, bone_sdfs, region_tie_bone};
 use crate::skeleton::{BoneId, HandSkeleton, Pose};
 use crate::solver::{NewtonReport, NewtonSolver, ProblemError, QuasistaticProblem, SolverError};
 
@@ -142,7 +142,7 @@ impl HandBody {
     pub fn new(model: &HandModel, settings: &BodySettings) -> Result<Self, ProblemError> {
         let sk = &model.skeleton;
         let rest = sk.forward_kinematics(&Pose::default());
-        let bone_sdfs: Vec<_> = sk.bones.iter().map(|b| bone_sdf(b, &rest[b.id.0 as usize])).collect();
+        let bone_sdfs = bone_sdfs(sk, &rest);
         // joint centres (the proximal end of every moving bone) and their radii
         let joints: Vec<(Vector3<f64>, f64)> = sk
             .bones

@@ -29,7 +29,7 @@ use super::error::{RegionRole, StrainFitError};
 use super::fiber::{EmptyRegion, FiberSettings, organ_region, region_vertices};
 use crate::fem::{Attachment, PlasticStrain};
 use crate::model::Organ;
-use crate::procedural::organs::{bone_sdf, nearest_region, region_tie_bone};
+use crate::procedural::organs::{bone_sdfs, nearest_region, region_tie_bone};
 use crate::skeleton::{BoneId, HandSkeleton, Pose};
 use crate::solver::{NewtonSolver, QuasistaticProblem};
 
@@ -90,11 +90,7 @@ impl AttachedOrgan {
         settings: &AttachedOrganSettings,
     ) -> Result<Self, StrainFitError> {
         let rest = skeleton.forward_kinematics(&Pose::default());
-        let bone_sdfs: Vec<_> = skeleton
-            .bones
-            .iter()
-            .map(|b| bone_sdf(b, &rest[b.id.0 as usize]))
-            .collect();
+        let bone_sdfs = bone_sdfs(skeleton, &rest);
         let mut problem = QuasistaticProblem::new(organ.mesh.clone(), organ.material);
         let k = settings.bone_tie * organ.material.lame.mu * crate::body::mean_edge(&organ.mesh);
         let mut ties = Vec::new();

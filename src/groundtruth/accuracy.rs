@@ -21,7 +21,7 @@ use crate::fit::{SurfaceError, TargetSurface};
 use crate::mesher::sdf::Sdf;
 use crate::model::{HandModel, TriSurface};
 use crate::posespace::StrainSource;
-use crate::procedural::organs::{OrganKind, bone_sdf};
+use crate::procedural::organs::{OrganKind, bone_sdfs};
 use crate::runtime::{Runtime, RuntimeError, RuntimeSettings};
 use crate::skeleton::{NamedPose, Pose};
 
@@ -135,12 +135,7 @@ pub fn organ_errors(simulated: &[ScannedOrgan], scan: &[ScannedOrgan]) -> Vec<Or
 /// holes, which a scan of the skin does not see.
 pub fn skin_only(organs: &mut [ScannedOrgan], model: &HandModel, margin: f64) {
     let rest = model.skeleton.forward_kinematics(&Pose::default());
-    let bones: Vec<_> = model
-        .skeleton
-        .bones
-        .iter()
-        .map(|b| bone_sdf(b, &rest[b.id.0 as usize]))
-        .collect();
+    let bones = bone_sdfs(&model.skeleton, &rest);
     for (organ, out) in model.organs.iter().zip(organs.iter_mut()) {
         if organ.kind != OrganKind::Envelope {
             continue;

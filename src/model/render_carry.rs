@@ -33,7 +33,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::body::carry::CarryWeights;
 use crate::mesher::sdf::Sdf;
-use crate::procedural::organs::bone_sdf;
+use crate::procedural::organs::bone_sdfs;
 use crate::skeleton::{HandSkeleton, Pose};
 
 /// Per render vertex: its bones' skinning weights and their share $\alpha$.
@@ -51,11 +51,7 @@ impl BoneCarry {
     /// offsets `offsets` (zero inside the mesh) by the bones of `skeleton`.
     pub fn new(vertices: &[Vector3<f64>], offsets: &[Vector3<f64>], skeleton: &HandSkeleton) -> Self {
         let rest = skeleton.forward_kinematics(&Pose::default());
-        let bones: Vec<_> = skeleton
-            .bones
-            .iter()
-            .map(|b| bone_sdf(b, &rest[b.id.0 as usize]))
-            .collect();
+        let bones = bone_sdfs(skeleton, &rest);
         let share = vertices
             .iter()
             .zip(offsets)

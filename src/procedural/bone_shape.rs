@@ -59,6 +59,14 @@ pub fn bone_bounds(b: &crate::skeleton::Bone, t: &Isometry3<f64>) -> Option<(Vec
 /// The union of all bone volumes at `pose` (tapered capsules and the carpal
 /// ellipsoid; the carpus is never moved, so its axis-aligned ellipsoid stays exact).
 pub fn bones_sdf(sk: &HandSkeleton, pose: &Pose) -> BoxSdf {
-    let t = sk.forward_kinematics(pose);
-    union_all(sk.bones.iter().map(|b| bone_sdf(b, &t[b.id.0 as usize])).collect())
+    union_all(bone_sdfs(sk, &sk.forward_kinematics(pose)))
+}
+
+/// Every bone's [`bone_sdf`] at its transform in `transforms` (hand from
+/// bone, the skeleton's order), in the skeleton's order.
+pub fn bone_sdfs(sk: &HandSkeleton, transforms: &[Isometry3<f64>]) -> Vec<BoxSdf> {
+    sk.bones
+        .iter()
+        .map(|b| bone_sdf(b, &transforms[b.id.0 as usize]))
+        .collect()
 }

@@ -139,7 +139,7 @@ pub const PULP: f64 = 4.5e-3;
 
 pub(super) const MM: f64 = 1e-3;
 
-pub use super::bone_shape::{JOINT_BALL, bone_bounds, bone_sdf, bones_sdf};
+pub use super::bone_shape::{JOINT_BALL, bone_bounds, bone_sdf, bone_sdfs, bones_sdf};
 
 /// Gap between a tendon and the bone surface under it, m (the sheath wall and
 /// synovium; also keeps the smoothed tube clear of the tapered bones).
