@@ -152,8 +152,9 @@ fn print_worst(
     }
 }
 
-/// Mean of the means and max of the maxima over the organs of a kind, mm.
-fn summarize(errors: &[OrganError], kinds: &[(String, OrganKind)], kind: OrganKind) -> (f64, f64) {
+/// Mean of the means, max of the maxima and max of the 99th percentiles
+/// over the organs of a kind, mm.
+fn summarize(errors: &[OrganError], kinds: &[(String, OrganKind)], kind: OrganKind) -> (f64, f64, f64) {
     let of_kind: Vec<&OrganError> = errors
         .iter()
         .filter(|e| kinds.iter().any(|(n, k)| *n == e.name && *k == kind))
@@ -162,16 +163,8 @@ fn summarize(errors: &[OrganError], kinds: &[(String, OrganKind)], kind: OrganKi
     (
         1e3 * of_kind.iter().map(|e| e.error.mean).sum::<f64>() / n,
         1e3 * of_kind.iter().map(|e| e.error.max).fold(0.0, f64::max),
+        1e3 * of_kind.iter().map(|e| e.error.p99).fold(0.0, f64::max),
     )
-}
-
-/// The largest 99th percentile of the organs of a kind, mm.
-fn p99(errors: &[OrganError], kinds: &[(String, OrganKind)], kind: OrganKind) -> f64 {
-    errors
-        .iter()
-        .filter(|e| kinds.iter().any(|(n, k)| *n == e.name && *k == kind))
-        .map(|e| 1e3 * e.error.p99)
-        .fold(0.0, f64::max)
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -277,7 +270,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     row("(rest, meshing)", "-", &rest, 0, 0.0, 0);
     println!(
         "  (rest, meshing) skin 99th percentile {:.3} mm",
-        p99(&rest, &kinds, OrganKind::Envelope)
+        summarize(&rest, &kinds, OrganKind::Envelope).2
     );
     let sources = ["log-Euclidean", "linear", "ground truth"];
     // per source: sums of skin mean, max of skin max
@@ -352,7 +345,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             totals[i].1 = totals[i].1.max(skin.1);
             totals[i].2 += muscle.0;
             totals[i].3 = totals[i].3.max(muscle.1);
-            skin_p99[i] = skin_p99[i].max(p99(&errors, &kinds, OrganKind::Envelope));
+            skin_p99[i] = skin_p99[i].max(skin.2);
             if let Some(f) = csv.as_mut() {
                 for e in &errors {
                     let kind = kinds.iter().find(|(n, _)| *n == e.name).map(|(_, k)| *k);

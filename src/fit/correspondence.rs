@@ -85,14 +85,18 @@ impl SurfaceError {
     /// Of the distances `d`.
     pub fn of(d: &[f64]) -> Self {
         let n = d.len().max(1) as f64;
-        let mut sorted = d.to_vec();
-        sorted.sort_by(f64::total_cmp);
-        let rank = ((0.99 * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len().max(1)) - 1;
+        let mut rest = d.to_vec();
+        let rank = ((0.99 * d.len() as f64).ceil() as usize).max(1) - 1;
+        let p99 = if rest.is_empty() {
+            0.0
+        } else {
+            *rest.select_nth_unstable_by(rank, f64::total_cmp).1
+        };
         Self {
             mean: d.iter().sum::<f64>() / n,
             max: d.iter().copied().fold(0.0, f64::max),
             rms: (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
-            p99: sorted.get(rank).copied().unwrap_or(0.0),
+            p99,
         }
     }
 

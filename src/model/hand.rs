@@ -57,18 +57,13 @@ impl Organ {
     /// ([`super::render_surface`]), else its boundary (only the vertices the
     /// boundary uses).
     pub fn display_surface(&self, x: &[Vector3<f64>]) -> TriSurface {
-        match &self.render_surface {
-            Some(r) => TriSurface {
-                vertices: r.positions(x, &self.mesh),
-                triangles: r.surface.triangles.clone(),
-            },
-            None => compact_surface(x, &self.surface),
-        }
+        self.posed_display_surface(x, &[])
     }
 
     /// [`Self::display_surface`] at posed bone transforms `bones` (hand from
     /// bone, the skeleton's order): the bones take their share of the
-    /// render surface outside the mesh ([`super::render_carry`]).
+    /// render surface outside the mesh ([`super::render_carry`]; none for
+    /// an empty `bones`).
     pub fn posed_display_surface(&self, x: &[Vector3<f64>], bones: &[Isometry3<f64>]) -> TriSurface {
         match &self.render_surface {
             Some(r) => TriSurface {
