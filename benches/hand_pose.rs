@@ -103,7 +103,7 @@ fn main() {
     if tolerances.is_empty() {
         tolerances = vec![1e-8, 1e-6, 1e-4, 1e-3];
     }
-    let model = HandModel::generate(0).expect("level 0");
+    let model = handsim::procedural::generate_hand(0).expect("level 0");
     println!(
         "level-0 hand, {} tets, rest -> fist in {frames} frames, {} threads, {} settings",
         model.n_tets(),

@@ -6,13 +6,12 @@
 //!
 //! Run: `cargo run --release --example embed [-- FRAMES]` (default 10).
 
-use handsim::model::HandModel;
 use handsim::runtime::{Runtime, RuntimeSettings, StatsSummary};
 use handsim::skeleton::{Digit, Dof, Pose};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let frames: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(10);
-    let mut runtime = Runtime::new(HandModel::generate(0)?, RuntimeSettings::default())?;
+    let mut runtime = Runtime::new(handsim::procedural::generate_hand(0)?, RuntimeSettings::default())?;
     // any `FnMut(f64) -> Pose + Send` is a pose source; angles in radians
     runtime.set_pose_source(Box::new(|t: f64| {
         let wave = 0.5 * (1.0 - (2.0 * std::f64::consts::PI * t).cos());
@@ -32,17 +31,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .scene()
         .organs
         .iter()
-        .position(|o| o.kind == handsim::record::OrganKind::Envelope)
+        .position(|o| o.kind == handsim::model::OrganKind::Envelope)
         .ok_or("no skin")?;
     let mut stats = Vec::new();
     for _ in 0..frames {
         let frame = runtime.step()?;
-        let s = *frame.stats();
-        let p = frame.bones()[tip].translation.vector;
-        let palmar = frame.organs()[skin]
+        let s = frame.stats;
+        let p = frame.bones[tip].translation; // glam::DAffine3, m
+        let palmar = frame.organs[skin]
             .positions
             .iter()
-            .map(|v| v[2])
+            .map(|v| v.z)
             .fold(f32::NEG_INFINITY, f32::max);
         println!(
             "t {:.3} s: index DIP joint at ({:6.1}, {:6.1}, {:6.1}) mm, skin reaches z = {:5.1} mm palmar; {} Newton iterations, {:.0} ms",

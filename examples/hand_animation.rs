@@ -24,7 +24,7 @@
 //!   and the contact planes re-placed (`BodySettings::refresh_steps`; default 1);
 //! - `--exact-first on|off`: try the exact Hessian at a solve's first step
 //!   after a solve that ended on exact steps (`NewtonSettings::exact_first`;
-//!   default: the runtime's, on);
+//!   default: the runtime's, off);
 //! - `--pieces C`: tie the organs' loose pieces (joined to the rest only at
 //!   an edge or a vertex) to the rest with $C \mu \bar h$
 //!   (`BodySettings::pieces`; default 5; 0: not tied);
@@ -40,7 +40,8 @@ use std::time::Instant;
 
 use clap::Parser;
 use handsim::model::HandModel;
-use handsim::runtime::{Motion, RecordingSettings, Runtime, RuntimeSettings, StatsSummary};
+use handsim::record::{Recorder, RecordingSettings};
+use handsim::runtime::{Motion, Runtime, RuntimeSettings, StatsSummary};
 use handsim::solver::FactorPrecision;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -107,7 +108,7 @@ struct Args {
     #[arg(long)]
     exact_below: Option<f64>,
     /// Try the exact Hessian at a solve's first step when the last solve
-    /// ended on exact steps (default: the runtime's, on).
+    /// ended on exact steps (default: the runtime's, off).
     #[arg(long)]
     exact_first: Option<Toggle>,
     /// Ties of the organs' loose pieces, as a multiple of their μ h̄ (default: the body's, 5; 0: none).
@@ -136,14 +137,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let default_dir = PathBuf::from("assets/hand");
     let model = match (&args.model, args.lod) {
         (Some(dir), _) => HandModel::load(dir)?,
-        (None, Some(lod)) => HandModel::generate(lod)?,
+        (None, Some(lod)) => handsim::procedural::generate_hand(lod)?,
         (None, None) if default_dir.join("manifest.json").exists() => HandModel::load(&default_dir)?,
         (None, None) => {
             println!(
                 "{} has no model (no manifest.json): generating the level-0 hand instead",
                 default_dir.display()
             );
-            HandModel::generate(0)?
+            handsim::procedural::generate_hand(0)?
         }
     };
     let mut settings = RuntimeSettings {
@@ -193,11 +194,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(r) = args.contact_rounds {
         settings.body.contact_rounds = r;
     }
-    if !args.no_record {
-        std::fs::create_dir_all(&args.out)?;
-        settings.record = Some(RecordingSettings::files(&args.out, "hand_animation"));
-    }
     let mut runtime = Runtime::new(model, settings)?;
+    let files = (!args.no_record).then(|| RecordingSettings::files(&args.out, "hand_animation"));
+    let mut recorder = match &files {
+        Some(files) => {
+            std::fs::create_dir_all(&args.out)?;
+            Some(Recorder::files(runtime.scene(), files)?)
+        }
+        None => None,
+    };
     let motion = Motion::demo();
     let frames = match (args.frames, args.seconds) {
         (Some(n), _) => n,
@@ -221,7 +226,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             _ => "off".into(),
         },
         if runtime.settings().extrapolate { "on" } else { "off" },
-        match &runtime.settings().record {
+        match &files {
             Some(r) => [&r.rrd, &r.mcap]
                 .into_iter()
                 .flatten()
@@ -238,9 +243,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{bar:40} {pos}/{len} frames, {elapsed} elapsed, ETA {eta} {msg}",
     )?);
     let mut stats = Vec::with_capacity(frames);
+    // a frame as the user pays for it: the step and handing it to the recorder
+    let mut frame_seconds = Vec::with_capacity(frames);
     for _ in 0..frames {
+        let start = Instant::now();
         let frame = runtime.step()?;
-        let s = *frame.stats();
+        if let Some(recorder) = recorder.as_mut() {
+            recorder.record(frame)?;
+        }
+        frame_seconds.push(start.elapsed().as_secs_f64());
+        let s = frame.stats;
         bar.set_message(format!(
             "t {:.2} s: {} iterations, {:.0} ms",
             s.time,
@@ -250,16 +262,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if args.per_frame {
             let line = format!(
                 "frame {:3} t {:.3} s: {}; clamped joints {}, strains {}; extrapolation {}",
-                s.frame,
-                s.time,
-                frame.report(),
-                s.clamped_joints,
-                s.clamped_strains,
-                s.extrapolation
+                s.frame, s.time, frame.report, s.clamped_joints, s.clamped_strains, s.extrapolation
             );
             let line = if std::env::var("HANDSIM_HISTORY").is_ok_and(|v| v == "1") {
                 let h: Vec<String> = frame
-                    .report()
+                    .report
                     .residual_history
                     .iter()
                     .map(|r| format!("{r:.1e}"))
@@ -267,8 +274,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 format!(
                     "{line}\n    residuals {} (exact steps {}, rejected {})",
                     h.join(" "),
-                    frame.report().exact_hessian_steps,
-                    frame.report().exact_hessian_rejections
+                    frame.report.exact_hessian_steps,
+                    frame.report.exact_hessian_rejections
                 )
             } else {
                 line
@@ -285,7 +292,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     bar.finish_and_clear();
     println!("{}", StatsSummary::new(&stats));
-    if let Some(summary) = runtime.finish_recording()? {
+    frame_seconds.sort_by(f64::total_cmp);
+    if let (Some(median), Some(max)) = (frame_seconds.get((frames.max(1) - 1) / 2), frame_seconds.last()) {
+        println!(
+            "  frame         median {:.1} ms, max {:.1} ms (the step and handing the frame to the recorder)",
+            median * 1e3,
+            max * 1e3
+        );
+    }
+    if let Some(recorder) = recorder {
+        let summary = recorder.finish()?;
         for s in &summary.sinks {
             println!(
                 "recorded {} frames with {}: {} bytes, {:.1} ms per frame on the writer thread",

@@ -10,7 +10,6 @@
 //! the envelope, tendons out of their sheaths, and the tendon excursions.
 
 use handsim::body::{BodySettings, HandBody};
-use handsim::model::HandModel;
 use handsim::skeleton::{Pose, Skeleton};
 use handsim::solver::{NewtonSettings, NewtonSolver};
 
@@ -18,7 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let frames: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10);
     let lod: u8 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(0);
-    let model = HandModel::generate(lod)?;
+    let model = handsim::procedural::generate_hand(lod)?;
     // HANDSIM_CONTACT=<factor> overrides the tissue-on-bone contact stiffness (0: off)
     let mut body_settings = BodySettings::default();
     if let Some(c) = std::env::var("HANDSIM_CONTACT").ok().and_then(|v| v.parse().ok()) {

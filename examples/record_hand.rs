@@ -15,9 +15,9 @@ use std::path::Path;
 use std::time::Instant;
 
 use handsim::body::{BodySettings, HandBody};
-use handsim::model::HandModel;
-use handsim::record::hand::HandFrameBuilder;
 use handsim::record::{Recorder, RecorderSettings, file_sinks};
+use handsim::runtime::output::HandFrameBuilder;
+use handsim::runtime::{Frame, StepStats};
 use handsim::skeleton::{Pose, Skeleton};
 use handsim::solver::{NewtonReport, NewtonSettings, NewtonSolver};
 use nalgebra::Vector3;
@@ -31,7 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         && !std::env::var("HANDSIM_RECORD").is_ok_and(|v| matches!(v.as_str(), "0" | "off" | "false" | "no"));
     let frames: usize = args.first().and_then(|s| s.parse().ok()).unwrap_or(6);
     let fraction: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(0.5);
-    let model = HandModel::generate(0)?;
+    let model = handsim::procedural::generate_hand(0)?;
     let mut body = HandBody::new(&model, &BodySettings::default())?;
     println!(
         "hand at level of detail 0: {} organs, {} tets, {} vertices; {frames} frames to {:.0} % of the fist, recording {}",
@@ -86,16 +86,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         |f: usize, skeleton: &Skeleton, body: &HandBody, x: &[Vector3<f64>], report: &NewtonReport| {
             if let Some(rec) = recorder.as_mut() {
                 let t = Instant::now();
-                let frame = builder.frame(
-                    f as u64,
-                    f as f64 * FRAME_SECONDS,
-                    skeleton.transforms(),
-                    body,
-                    x,
-                    report,
-                );
+                let time = f as f64 * FRAME_SECONDS;
+                let frame = Frame {
+                    index: f as u64,
+                    time,
+                    sim_time: time,
+                    pose: *skeleton.pose(),
+                    stats: StepStats::from_report(f as u64, time, report),
+                    report: report.clone(),
+                    ..builder.frame(skeleton.transforms(), body, x)
+                };
                 build_seconds += t.elapsed().as_secs_f64();
-                rec.record(frame)
+                rec.record(&frame)
             } else {
                 Ok(())
             }

@@ -286,8 +286,8 @@ fn run(args: &FitArgs, threads: usize) -> Result<bool, Box<dyn std::error::Error
     );
     if let Some(dir) = &args.partial_out {
         let record = ShardRecord {
-            format: handsim::fit::fit_output::SHARD_FORMAT.into(),
-            version: handsim::fit::fit_output::FIT_FORMAT_VERSION,
+            format: handsim::fit::job::output::SHARD_FORMAT.into(),
+            version: handsim::fit::job::output::FIT_FORMAT_VERSION,
             model: fingerprint,
             index: shard.index,
             count: shard.count,

@@ -1,44 +1,62 @@
 //! # handsim
 //!
-//! Quasistatic simulation of the volumetric anatomy of the human hand, after
-//! Zheng, Wang, Huang and Barbič, *Simulation of Hand Anatomy Using Medical
-//! Imaging* (ACM TOG 41(6), 2022). Units are SI throughout (metres, kilograms,
-//! seconds, pascals); scalars are `f64`.
+//! Quasistatic simulation of the volumetric anatomy of the human hand — rigid
+//! bones, muscles, ten tendon groups, fat and skin — after Zheng, Wang, Huang
+//! and Barbič, *Simulation of Hand Anatomy Using Medical Imaging* (ACM TOG
+//! 41(6), 2022). Units are SI throughout (metres, kilograms, seconds,
+//! pascals); the numerics are `f64`.
 //!
-//! ## What is here (the foundation)
+//! ## The layers
+//! Each module uses only the modules of the layers below it (the test
+//! `tests/layers.rs` checks every `crate::` path against this list):
+//!
+//! ```text
+//!  offline tools   fit            per-pose strains fitted to scans (`handsim fit`)
+//!                  groundtruth    synthetic ground truth, scans, accuracy
+//!                  procedural     the generated hand (meshes, organs, a model)
+//!  output          record         rerun and MCAP sinks, the writer thread
+//!  runtime         runtime        pose -> strains -> bones -> solve -> frame
+//!  simulation      body           the organs combined and tied to the bones
+//!                  posespace      strains interpolated across pose space
+//!                  fibers         muscle fiber fields and handle tets
+//!  data            model          the hand model, its asset folder and loader
+//!  core            geometry       triangle surfaces, closest points, distances
+//!                  mesher         SDFs and isosurface stuffing
+//!                  skeleton       bones, joints, kinematics, rapier bodies
+//!                  solver         projected Newton, sparse Cholesky
+//!                  fem            tet meshes, materials, plastic strains
+//!                  math           nalgebra <-> glam (the app boundary)
+//! ```
+//!
 //! - [`fem`]: linear tet meshes ([`fem::Tet4Mesh`]) with validation, topology
 //!   and TetGen/VTK files; stable neo-Hookean and St. Venant–Kirchhoff
 //!   materials with PSD-projected stress derivatives; per-tet plastic strains
 //!   $F_p$ (SPD) with the tet energy $V \det(F_p)\,\psi(F F_p^{-1})$ and its
-//!   derivatives; attachments (zero-rest-length springs to moving targets).
+//!   derivatives; attachments (zero-rest-length springs to moving targets);
+//!   discrete operators (Laplacian, biharmonic).
 //! - [`solver`]: the quasistatic problem $\min_x E(x)$ and its projected
-//!   Newton solver: Hessian pattern built once, parallel assembly, faer sparse
-//!   Cholesky with the symbolic analysis reused, backtracking line search, a
-//!   [`solver::NewtonReport`] per solve.
-//! - [`procedural`]: structured bars and spindles; [`scenes`]: the seed's
-//!   straight-muscle experiment.
-//!
+//!   Newton solver: Hessian pattern built once, parallel assembly, sparse
+//!   Cholesky (faer, and a tree-parallel factorization) with the symbolic
+//!   analysis reused, backtracking line search, a [`solver::NewtonReport`] per
+//!   solve; Dirichlet-constrained solves.
+//! - [`skeleton`]: the 20 bones with measured proportions and joint limits,
+//!   forward kinematics, and the rapier world that mirrors the bones.
+//! - [`model`]: the static hand model ([`model::HandModel`]: skeleton,
+//!   organs, materials, regions, tendon paths, fibers, render surface,
+//!   per-pose strain assets), saved to and loaded from a validated folder.
+//! - [`body`]: all organs as one quasistatic problem, tied to the bones,
+//!   coupled to each other, tendons in sliding sheaths, tissue-on-bone contact.
+//! - [`posespace`]: each organ's plastic strains at any pose from its example
+//!   poses (Shepard-type weights with a Gaussian localization, log-Euclidean
+//!   blending, eigenvalues clamped to the examples' range with a counter).
+//! - [`runtime`]: the embeddable [`runtime::Runtime`]: each step is one
+//!   pipeline (pose at time $t$ → skeleton → plastic strains → attachment
+//!   targets → projected Newton, warm started → [`runtime::Frame`]).
 //! - [`record`]: every frame to rerun (`.rrd`, live viewer) and MCAP with
 //!   Foxglove schemas, on a writer thread (cargo features `rerun` and `mcap`,
 //!   both on by default).
-//!
-//! - [`posespace`]: each organ's plastic strains at any pose from its example
-//!   poses — the joints that affect the organ, Shepard-type weights with a
-//!   Gaussian localization (a partition of unity, exact at the examples),
-//!   log-Euclidean (or linear) blending, eigenvalues clamped to the examples'
-//!   range with a counter.
-//!
-//! - [`runtime`]: the embeddable [`runtime::Runtime`]. Each step is one
-//!   pipeline: pose at time $t$ (keyframes, a fixed pose or a closure) →
-//!   skeleton (clamped to the joint limits; rapier bones) → plastic strains
-//!   from a [`posespace::StrainSource`] → attachment targets follow the bones
-//!   → projected Newton, warm started → frame (bone transforms, organ
-//!   surfaces, tendon centrelines, [`runtime::StepStats`]) → recorder, if
-//!   attached. [`runtime::Motion`] reads joint-angle keyframes from CSV or JSON.
-//!
-//! The hand model (rapier skeleton, organs, tendons) and offline fitting
-//! ([`fit`]: the per-pose strains of every muscle fitted to scans, `handsim
-//! fit`) build on this.
+//! - [`procedural`], [`groundtruth`], [`fit`]: the offline tools that make,
+//!   measure and fit a model.
 //!
 //! ## Example: embedding the runtime
 //! ```no_run
@@ -46,21 +64,21 @@
 //! use handsim::runtime::{Motion, Runtime, RuntimeSettings};
 //! use handsim::skeleton::{Digit, Dof, Pose};
 //!
-//! // the shipped model (or `HandModel::load("assets/hand".as_ref())?`)
-//! let mut runtime = Runtime::new(HandModel::generate(0)?, RuntimeSettings::default())?;
+//! let model = HandModel::load("assets/hand".as_ref())?; // the shipped model
+//! let mut runtime = Runtime::new(model, RuntimeSettings::default())?;
 //! // a pose held, radians (the runtime clamps it to the joint limits) ...
 //! let mut pose = Pose::default();
 //! pose.set(Dof::McpFlexion(Digit::Index), 0.5);
 //! runtime.set_pose(pose);
 //! let frame = runtime.step()?;
-//! println!("{} Newton iterations", frame.stats().newton_iterations);
+//! println!("{} Newton iterations", frame.stats.newton_iterations);
 //! // ... or keyframes with time, stepped at 30 fps
 //! runtime.play(Motion::demo());
 //! for _ in 0..10 {
 //!     let frame = runtime.step()?;
-//!     let skin = &frame.organs()[0].positions; // surface vertices, m (scene() names the organs)
-//!     let bones = frame.bones(); // world-from-bone transforms
-//!     println!("t = {:.2} s: {} skin vertices, {} bones", frame.time(), skin.len(), bones.len());
+//!     let skin = &frame.organs[0].positions; // glam::Vec3, m (scene() names the organs)
+//!     let tip = frame.bones[15].translation; // glam::DAffine3, world from bone
+//!     println!("t = {:.2} s: {} skin vertices, bone 15 at {tip}", frame.time, skin.len());
 //! }
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
@@ -100,14 +118,16 @@
 
 pub mod body;
 pub mod fem;
+pub mod fibers;
 pub mod fit;
+pub mod geometry;
 pub mod groundtruth;
+pub mod math;
 pub mod mesher;
 pub mod model;
 pub mod posespace;
 pub mod procedural;
 pub mod record;
 pub mod runtime;
-pub mod scenes;
 pub mod skeleton;
 pub mod solver;

@@ -160,17 +160,13 @@ fn play(
     interpolation: Option<&str>,
 ) -> Result<(), Box<dyn std::error::Error>> {
     use handsim::model::HandModel;
-    use handsim::runtime::{Interpolation, Motion, RecordingSettings, Runtime, RuntimeSettings, Scene, StatsSummary};
+    use handsim::record::{Recorder, RecordingSettings};
+    use handsim::runtime::{Interpolation, Motion, Runtime, RuntimeSettings, Scene, StatsSummary};
     let file = motion_file.or(scene_file).ok_or("give --motion or --scene")?;
-    let mut settings = RuntimeSettings {
+    let settings = RuntimeSettings {
         fps,
         ..Default::default()
     };
-    if !no_record {
-        std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-        let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("motion");
-        settings.record = Some(RecordingSettings::files(out, stem));
-    }
     let default_dir = std::path::Path::new("assets/hand");
     let (mut runtime, mut motion) = match scene_file {
         Some(path) => {
@@ -180,7 +176,11 @@ fn play(
                 scene.model = Some(dir.to_owned());
             }
             let motion = scene.load_motion(path)?;
-            let (runtime, plan) = Runtime::from_scene(&scene, path, default_dir, settings)?;
+            let model = match scene.level()?.level {
+                0 => HandModel::load(scene.model_folder(default_dir))?,
+                level => handsim::groundtruth::shipped_model(level)?,
+            };
+            let (runtime, plan) = Runtime::from_scene(&scene, path, model, settings)?;
             eprintln!(
                 "scene {}: level of detail {} (charted skin error {} mm, budget {} mm); moving joints {}; simulated whole: {}; {} of {} vertices frozen after the first frame",
                 path.display(),
@@ -204,7 +204,7 @@ fn play(
                 None if default_dir.join("manifest.json").exists() => HandModel::load(default_dir)?,
                 None => {
                     eprintln!("assets/hand has no model (no manifest.json): generating the level-0 hand instead");
-                    HandModel::generate(0)?
+                    handsim::procedural::generate_hand(0)?
                 }
             };
             (Runtime::new(model, settings)?, Motion::load(file)?)
@@ -224,6 +224,14 @@ fn play(
         motion.interpolation,
         runtime.body().problem.mesh.n_tets()
     );
+    // the files are opened once the model and the motion have loaded
+    let mut recorder = if no_record {
+        None
+    } else {
+        std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+        let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("motion");
+        Some(Recorder::files(runtime.scene(), &RecordingSettings::files(out, stem))?)
+    };
     runtime.play(motion);
     let bar = indicatif::ProgressBar::new(frames as u64);
     bar.set_style(indicatif::ProgressStyle::with_template(
@@ -231,7 +239,11 @@ fn play(
     )?);
     let mut stats = Vec::with_capacity(frames);
     for _ in 0..frames {
-        let s = *runtime.step()?.stats();
+        let frame = runtime.step()?;
+        if let Some(recorder) = recorder.as_mut() {
+            recorder.record(frame)?;
+        }
+        let s = frame.stats;
         bar.set_message(format!(
             "{} iterations, {:.0} ms",
             s.newton_iterations,
@@ -242,7 +254,8 @@ fn play(
     }
     bar.finish_and_clear();
     println!("{}", StatsSummary::new(&stats));
-    if let Some(summary) = runtime.finish_recording()? {
+    if let Some(recorder) = recorder {
+        let summary = recorder.finish()?;
         for s in &summary.sinks {
             println!(
                 "recorded {} frames with {}: {} bytes",
@@ -258,10 +271,10 @@ fn play(
 fn generate(lod: u8, out: &std::path::Path, pose_space: bool) -> ExitCode {
     let t = std::time::Instant::now();
     eprintln!("generating the procedural hand at level of detail {lod} ...");
-    let model = if pose_space {
-        handsim::model::HandModel::generate_with_pose_space(lod)
+    let model: Result<_, Box<dyn std::error::Error>> = if pose_space {
+        handsim::groundtruth::shipped_model(lod).map_err(Into::into)
     } else {
-        handsim::model::HandModel::generate(lod)
+        handsim::procedural::generate_hand(lod).map_err(Into::into)
     };
     let model = match model {
         Ok(m) => m,
@@ -301,7 +314,7 @@ fn scans(
         validation_poses,
     };
     let t = std::time::Instant::now();
-    let model = handsim::model::HandModel::generate(lod)?;
+    let model = handsim::procedural::generate_hand(lod)?;
     let field = GroundTruthField::new(&model, &GroundTruthSettings::default())?;
     eprintln!(
         "level of detail {lod}: {} tets, ground truth ready in {:.2} s",

@@ -8,7 +8,7 @@ use handsim::model::{AssetError, HandModel, write_npy};
 
 fn model() -> &'static HandModel {
     static M: OnceLock<HandModel> = OnceLock::new();
-    M.get_or_init(|| HandModel::generate(0).expect("generate"))
+    M.get_or_init(|| handsim::procedural::generate_hand(0).expect("generate"))
 }
 
 fn temp(name: &str) -> PathBuf {
@@ -87,7 +87,7 @@ fn save_load_round_trip_is_exact() {
 fn generation_is_deterministic() {
     let (d1, d2) = (temp("det-1"), temp("det-2"));
     model().save(&d1).unwrap();
-    HandModel::generate(0).unwrap().save(&d2).unwrap();
+    handsim::procedural::generate_hand(0).unwrap().save(&d2).unwrap();
     let (f1, f2) = (files(&d1), files(&d2));
     assert_eq!(f1.len(), f2.len());
     for ((p1, b1), (p2, b2)) in f1.iter().zip(&f2) {

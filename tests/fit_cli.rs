@@ -68,7 +68,7 @@ fn fixture() -> &'static Fixture {
     FIXTURE.get_or_init(|| {
         let root = temp("fixture");
         let model = root.join("model");
-        let mut hand = HandModel::generate_with_pose_space(0).unwrap();
+        let mut hand = handsim::groundtruth::shipped_model(0).unwrap();
         let ps = hand.pose_space.as_mut().unwrap();
         ps.examples.truncate(1); // neutral
         for (o, organ) in hand.organs.iter().enumerate() {
@@ -137,7 +137,7 @@ fn fixture() -> &'static Fixture {
 
 #[test]
 fn shards_partition_the_jobs() {
-    let model = HandModel::generate(0).unwrap();
+    let model = handsim::procedural::generate_hand(0).unwrap();
     let plan = FitPlan::new(&model, &[], &[]).unwrap();
     // 14 muscles x 10 example poses, each (muscle, pose) in one job: a job
     // holds the poses that the muscle's pose space cannot tell apart

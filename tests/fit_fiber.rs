@@ -8,12 +8,13 @@
 
 use handsim::fem::topology::boundary_faces;
 use handsim::fem::{Material, Tet4Mesh};
-use handsim::fit::{
-    BbwError, BbwSettings, Biharmonic, ContractionBasis, EmptyRegion, FiberError, FiberField, FiberSettings,
-    HandleError, RegionRole, automatic_handles, bounded_biharmonic_weights, fiber_field, organ_fiber_field,
+use handsim::fibers::{
+    EmptyRegion, FiberError, FiberField, FiberSettings, RegionRole, automatic_handles, fiber_field, organ_fiber_field,
 };
-use handsim::model::{HandModel, Organ};
-use handsim::procedural::organs::{BoneRegion, OrganKind};
+use handsim::fit::{BbwError, BbwSettings, Biharmonic, ContractionBasis, bounded_biharmonic_weights};
+use handsim::model::Organ;
+use handsim::model::anatomy::{BoneRegion, OrganKind};
+use handsim::model::fibers::HandleError;
 use handsim::procedural::{StructuredMesh, spindle, tube};
 use handsim::skeleton::BoneId;
 use nalgebra::{Matrix3, Vector3};
@@ -425,7 +426,7 @@ fn caller_handles_override_the_automatic_choice() {
 
 #[test]
 fn every_hand_muscle_gets_fibers_and_bounded_weights() {
-    let model = HandModel::generate(0).unwrap();
+    let model = handsim::procedural::generate_hand(0).unwrap();
     // the procedural muscles stop short of their insertion balls: take the 3 mm cap nearest
     let settings = FiberSettings {
         min_region_vertices: 3,

@@ -1,4 +1,4 @@
-//! The full plastic-strain fit (`fit::strain_fit`): finite-difference checks
+//! The full plastic-strain fit (`fit::strain`): finite-difference checks
 //! of every derivative it uses (the element gradient with respect to the
 //! log-strain parameters, its assembly, the equilibrium's shape change and
 //! the adjoint gradient of the whole objective with the equilibrium
@@ -16,9 +16,10 @@ use common::*;
 use handsim::fem::element::{TetElement, gradient_strain_derivative};
 use handsim::fem::{Attachment, Material, PlasticStrain};
 use handsim::fit::{
-    EquilibriumSensitivity, LogStrain, Smoothness, StrainFitSettings, SurfaceObjective, TargetSurface, fit_strains,
-    fit_strains_to_all, log_parameters, strains_from_log, symmetric_error,
+    EquilibriumSensitivity, LogStrain, Smoothness, StrainFitSettings, SurfaceObjective, fit_strains,
+    fit_strains_to_all, log_parameters, strains_from_log,
 };
+use handsim::geometry::{TargetSurface, symmetric_error};
 use handsim::procedural::{StructuredMesh, spindle};
 use handsim::solver::{NewtonSettings, NewtonSolver, QuasistaticProblem};
 use nalgebra::Vector3;
@@ -362,10 +363,10 @@ fn a_fit_to_several_scans_at_once_lands_between_them() {
 
 #[test]
 fn a_shipped_muscle_tied_to_its_posed_bones_fits_its_ground_truth_equilibrium() {
-    use handsim::fit::{AttachedOrgan, AttachedOrganSettings, EmptyRegion};
+    use handsim::fibers::EmptyRegion;
+    use handsim::fit::{AttachedOrgan, AttachedOrganSettings};
     use handsim::groundtruth::{GroundTruthField, GroundTruthSettings, example_poses};
-    use handsim::model::HandModel;
-    let model = HandModel::generate(0).unwrap();
+    let model = handsim::procedural::generate_hand(0).unwrap();
     let field = GroundTruthField::new(&model, &GroundTruthSettings::default()).unwrap();
     let index = model.organs.iter().position(|o| o.name == "lumbrical_2").unwrap();
     let organ = &model.organs[index];

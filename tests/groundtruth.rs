@@ -10,11 +10,11 @@ use std::sync::OnceLock;
 
 use handsim::fem::PlasticStrain;
 use handsim::groundtruth::{GroundTruthField, GroundTruthSettings, example_poses, validation_poses};
+use handsim::model::anatomy::OrganKind;
 use handsim::model::{AssetError, HandModel, StrainOrigin, StrainStorage, write_npy};
 use handsim::posespace::{
     Blend, HandPoseSpace, HandPoseSpaceSettings, InterpolationSettings, PoseSpaceError, StrainSource,
 };
-use handsim::procedural::organs::OrganKind;
 use handsim::skeleton::{Dof, N_DOFS, Pose};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -23,7 +23,7 @@ use rand_chacha::ChaCha8Rng;
 fn model() -> &'static (HandModel, GroundTruthField) {
     static M: OnceLock<(HandModel, GroundTruthField)> = OnceLock::new();
     M.get_or_init(|| {
-        let m = HandModel::generate_with_pose_space(0).expect("generate");
+        let m = handsim::groundtruth::shipped_model(0).expect("generate");
         let gt = GroundTruthField::new(&m, &GroundTruthSettings::default()).expect("ground truth");
         (m, gt)
     })

@@ -1,13 +1,12 @@
 //! The combined hand body: all organs posed together on the bones.
 
 use handsim::body::{BodySettings, HandBody};
-use handsim::model::HandModel;
 use handsim::skeleton::{Digit, Dof, Pose, Skeleton};
 use handsim::solver::{NewtonSettings, NewtonSolver};
 
 #[test]
 fn small_index_flexion_reaches_equilibrium_and_moves_its_tendons() {
-    let model = HandModel::generate(0).unwrap();
+    let model = handsim::procedural::generate_hand(0).unwrap();
     let mut body = HandBody::new(&model, &BodySettings::default()).unwrap();
     assert_eq!(body.organs.len(), model.organs.len());
     assert_eq!(body.tendon_ends.len(), 10);
@@ -64,7 +63,7 @@ fn small_index_flexion_reaches_equilibrium_and_moves_its_tendons() {
 fn index_flexor_excursion_over_mcp_flexion_matches_its_moment_arm() {
     // Ketchum et al. (1978): FDP moment arm at the index MCP 10.1 mm, so
     // flexing the MCP 0 -> 90° draws the tendon about r * pi/2 = 15.9 mm.
-    let model = HandModel::generate(0).unwrap();
+    let model = handsim::procedural::generate_hand(0).unwrap();
     let mut body = HandBody::new(&model, &BodySettings::default()).unwrap();
     let mut skeleton = Skeleton::new(model.skeleton.clone());
     let mut solver = NewtonSolver::new(&body.problem, NewtonSettings::default()).unwrap();
@@ -103,7 +102,7 @@ const SHEATH_TOLERANCE: f64 = 1.5e-3;
 /// Poses the level-0 hand from the neutral pose to `target` in `frames`
 /// frames, checking every frame, and then the final state.
 fn pose_and_check(target: &Pose, frames: usize) {
-    let model = HandModel::generate(0).unwrap();
+    let model = handsim::procedural::generate_hand(0).unwrap();
     let mut body = HandBody::new(&model, &BodySettings::default()).unwrap();
     let mut skeleton = Skeleton::new(model.skeleton.clone());
     let settings = NewtonSettings {

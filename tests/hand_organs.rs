@@ -2,8 +2,10 @@
 //! connected, good-quality meshes at the coarsest level of detail.
 
 use handsim::mesher::Sdf;
+use handsim::model::anatomy::{OrganKind, Side};
+use handsim::model::bone_shape::bones_sdf;
 use handsim::procedural::hand::{LevelOfDetail, mesh_organs};
-use handsim::procedural::organs::{OrganKind, Side, bones_sdf, hand_organs};
+use handsim::procedural::organs::hand_organs;
 use handsim::skeleton::{Digit, HandSkeleton, Pose};
 use nalgebra::Vector3;
 
@@ -98,7 +100,7 @@ fn organs_mesh_into_valid_connected_meshes() {
 /// hold the bone, i.e. bound its distance from below, at any pose.
 #[test]
 fn bone_bounds_bound_the_bone_distance_from_below() {
-    use handsim::procedural::organs::{bone_bounds, bone_sdf};
+    use handsim::model::bone_shape::{bone_bounds, bone_sdf};
     let sk = HandSkeleton::procedural_right_hand();
     let mut seed = 11u64;
     let mut rand = || {

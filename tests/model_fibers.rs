@@ -8,11 +8,10 @@ mod common;
 use std::path::Path;
 use std::sync::OnceLock;
 
-use handsim::fit::{
-    DEFAULT_HANDLES, FitSettings, MusclePoseSettings, OrganSetup, automatic_handles, organ_fiber_field,
-};
+use handsim::fibers::{DEFAULT_HANDLES, automatic_handles, organ_fiber_field};
+use handsim::fit::{FitSettings, MusclePoseSettings, OrganSetup};
+use handsim::model::anatomy::OrganKind;
 use handsim::model::{AssetError, HandModel, write_npy};
-use handsim::procedural::organs::OrganKind;
 
 fn shipped() -> &'static HandModel {
     static M: OnceLock<HandModel> = OnceLock::new();
@@ -47,7 +46,7 @@ fn stored_fibers_are_the_fitters_own_and_survive_a_round_trip() {
             .unwrap_or_else(|| panic!("{} has no fibers", organ.name));
         let computed = organ_fiber_field(organ, &MusclePoseSettings::default().fiber).unwrap();
         // bit for bit, so a fit from the stored field is the fit from the computed one
-        let field = stored.field(&organ.mesh);
+        let field = handsim::fibers::FiberField::from_stored(stored, &organ.mesh);
         assert_eq!(field.coordinate, computed.coordinate, "{}", organ.name);
         assert_eq!(field.fibers, computed.fibers, "{}", organ.name);
         assert_eq!(field.frames, computed.frames, "{}", organ.name);

@@ -9,13 +9,14 @@ use std::sync::{Arc, Mutex};
 
 use handsim::body::{BodySettings, HandBody};
 use handsim::fem::topology::boundary_faces;
-use handsim::model::HandModel;
+use handsim::model::OrganKind;
 use handsim::procedural::box_grid;
-use handsim::record::hand::HandFrameBuilder;
-use handsim::record::surface::SurfaceMap;
-use handsim::record::{Frame, OrganKind, RecordError, Recorder, RecorderSettings, SceneDescription, Sink};
+use handsim::record::{RecordError, Recorder, RecorderSettings, Sink, check_frame, organ_path};
+use handsim::runtime::output::hand::HandFrameBuilder;
+use handsim::runtime::output::surface::SurfaceMap;
+use handsim::runtime::{Frame, SceneDescription};
 use handsim::skeleton::{Pose, Skeleton};
-use handsim::solver::{NewtonReport, QuasistaticProblem};
+use handsim::solver::QuasistaticProblem;
 use nalgebra::{Rotation3, Vector3};
 
 fn box_problem() -> QuasistaticProblem {
@@ -87,8 +88,8 @@ fn strain_is_zero_for_rigid_motion_and_exact_for_uniform_stretch() {
     let centre = Vector3::new(0.01, 0.0165, 0.005 + 1.0);
     for (pos, n) in f.positions.iter().zip(&f.normals) {
         let (pos, n) = (
-            Vector3::new(pos[0] as f64, pos[1] as f64, pos[2] as f64),
-            Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64),
+            handsim::math::vector3(pos.as_dvec3()),
+            handsim::math::vector3(n.as_dvec3()),
         );
         assert!((n.norm() - 1.0).abs() < 1e-5);
         assert!(n.dot(&(pos - centre)) > 0.0, "normal {n:?} at {pos:?} points inward");
@@ -120,23 +121,23 @@ fn inverted_tets_show_as_strained() {
 fn frames_that_do_not_fit_the_scene_are_rejected() {
     let syn = recording_common::synthetic();
     let good = syn.frame(1);
-    assert!(good.check(&syn.scene).is_ok());
+    assert!(check_frame(&good, &syn.scene).is_ok());
     let mut f = good.clone();
     f.organs.pop();
-    assert!(matches!(f.check(&syn.scene), Err(RecordError::Frame { index: 1, .. })));
+    assert!(matches!(
+        check_frame(&f, &syn.scene),
+        Err(RecordError::Frame { index: 1, .. })
+    ));
     let mut f = good.clone();
     f.organs[0].positions.pop();
-    let err = f.check(&syn.scene).unwrap_err().to_string();
+    let err = check_frame(&f, &syn.scene).unwrap_err().to_string();
     assert!(err.contains("skin"), "{err}");
     let mut f = good.clone();
     f.bones.push(f.bones[0]);
-    assert!(f.check(&syn.scene).is_err());
-    let mut f = good.clone();
-    f.stats.clear();
-    assert!(f.check(&syn.scene).is_err());
+    assert!(check_frame(&f, &syn.scene).is_err());
     let mut f = good;
     f.sim_time = f64::NAN;
-    assert!(f.check(&syn.scene).is_err());
+    assert!(check_frame(&f, &syn.scene).is_err());
 }
 
 /// A sink that remembers what it was given and can fail on one frame.
@@ -180,12 +181,12 @@ fn recorder_writes_every_frame_in_order_on_its_thread() {
     };
     let mut rec = Recorder::new(syn.scene.clone(), vec![Box::new(sink)], RecorderSettings { queue: 1 });
     for i in 0..6 {
-        rec.record(syn.frame(i)).unwrap();
+        rec.record(&syn.frame(i)).unwrap();
     }
     // a frame that does not fit is refused on the caller's thread and not sent
     let mut bad = syn.frame(6);
     bad.tendons.clear();
-    assert!(rec.record(bad).is_err());
+    assert!(rec.record(&bad).is_err());
     let summary = rec.finish().unwrap();
     assert_eq!(summary.frames, 6);
     assert_eq!(summary.sinks.len(), 1);
@@ -215,7 +216,7 @@ fn a_failing_sink_stops_the_recording_and_reports_its_error() {
     let mut rec = Recorder::new(syn.scene.clone(), vec![Box::new(sink)], RecorderSettings { queue: 1 });
     let mut first_error = None;
     for i in 0..20 {
-        if let Err(e) = rec.record(syn.frame(i)) {
+        if let Err(e) = rec.record(&syn.frame(i)) {
             first_error = Some((i, e));
             break;
         }
@@ -230,7 +231,7 @@ fn a_failing_sink_stops_the_recording_and_reports_its_error() {
 
 #[test]
 fn hand_frames_describe_the_level0_hand() {
-    let model = HandModel::generate(0).unwrap();
+    let model = handsim::procedural::generate_hand(0).unwrap();
     let body = HandBody::new(&model, &BodySettings::default()).unwrap();
     let builder = HandFrameBuilder::new(&model, &body);
     let scene = builder.scene();
@@ -240,23 +241,20 @@ fn hand_frames_describe_the_level0_hand() {
     assert_eq!(n_tendons, 10);
     assert_eq!(scene.tendons.len(), n_tendons);
     assert_eq!(scene.metadata.get("level_of_detail").map(String::as_str), Some("0"));
-    let paths: Vec<String> = (0..scene.organs.len()).map(|i| scene.organ_path(i)).collect();
+    let paths: Vec<String> = (0..scene.organs.len()).map(|i| organ_path(scene, i)).collect();
     assert_eq!(paths.iter().filter(|p| *p == "skin").count(), 1);
     assert!(paths.iter().any(|p| p.starts_with("muscles/")));
     assert!(paths.iter().any(|p| p.starts_with("tendons/")));
 
     let mut skeleton = Skeleton::new(model.skeleton.clone());
     let x = body.problem.mesh.vertices.clone();
-    let frame = builder.frame(0, 0.0, skeleton.transforms(), &body, &x, &NewtonReport::default());
-    frame.check(scene).unwrap();
+    let frame = builder.frame(skeleton.transforms(), &body, &x);
+    check_frame(&frame, scene).unwrap();
     let max = frame.organs.iter().flat_map(|o| &o.strain).fold(0f32, |a, &b| a.max(b));
     assert!(max < 1e-6, "rest pose strain {max}");
     for line in &frame.tendons {
         assert!(line.len() >= 10, "a tendon centreline has {} points", line.len());
-        let length: f32 = line
-            .windows(2)
-            .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2) + (w[1][2] - w[0][2]).powi(2)).sqrt())
-            .sum();
+        let length: f32 = line.windows(2).map(|w| w[1].distance(w[0])).sum();
         assert!(length > 0.05 && length < 0.4, "centreline length {length} m");
     }
     // fiber arrows on every muscle, 3 mm long at rest, in the muscle's direction
@@ -265,21 +263,15 @@ fn hand_frames_describe_the_level0_hand() {
     for (name, arrows) in scene.fibers.iter().zip(&frame.fibers) {
         assert!(arrows.vectors.len() >= 5, "{name}: {} arrows", arrows.vectors.len());
         for v in &arrows.vectors {
-            let length = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let length = v.length();
             assert!((length - 3e-3).abs() < 1e-6, "{name}: rest arrow {length} m");
         }
     }
     // the bone transforms are the skeleton's, so a posed frame carries the pose
     skeleton.set_pose(&Pose::fist());
-    let posed = builder.frame(
-        1,
-        1.0 / 30.0,
-        skeleton.transforms(),
-        &body,
-        &x,
-        &NewtonReport::default(),
-    );
-    assert_eq!(posed.bones, skeleton.transforms().to_vec());
+    let posed = builder.frame(skeleton.transforms(), &body, &x);
+    let transforms: Vec<_> = skeleton.transforms().iter().map(handsim::math::daffine3).collect();
+    assert_eq!(posed.bones, transforms);
     assert_ne!(posed.bones, frame.bones);
 }
 

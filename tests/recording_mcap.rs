@@ -37,7 +37,7 @@ fn write_synthetic(path: &Path) {
     let sink = McapSink::create(path).unwrap();
     let mut rec = Recorder::new(syn.scene.clone(), vec![Box::new(sink)], RecorderSettings::default());
     for i in 0..FRAMES {
-        rec.record(syn.frame(i)).unwrap();
+        rec.record(&syn.frame(i)).unwrap();
     }
     let summary = rec.finish().unwrap();
     assert_eq!(summary.frames, FRAMES);
@@ -129,8 +129,8 @@ fn mcap_reads_back_with_foxglove_schemas() {
         assert_eq!(fibers["lines"][0]["points"], 2 * syn.fibers.len());
         let stats = &out["messages"]["/stats"][f];
         assert_eq!(stats["frame"], f);
-        assert_eq!(stats["solves"]["hand"]["newton_iterations"], 3.0 + f as f64);
-        assert_eq!(stats["solves"]["hand"]["converged"], 1.0);
+        assert_eq!(stats["stats"]["newton_iterations"], 3.0 + f as f64);
+        assert_eq!(stats["stats"]["converged"], 1.0);
     }
 }
 

@@ -23,7 +23,7 @@ fn rrd_of_a_short_sequence_verifies_and_has_every_entity_and_frame() {
     let sink = RerunSink::new(RerunTarget::File(path.clone()));
     let mut rec = Recorder::new(syn.scene.clone(), vec![Box::new(sink)], RecorderSettings::default());
     for i in 0..FRAMES {
-        rec.record(syn.frame(i)).unwrap();
+        rec.record(&syn.frame(i)).unwrap();
     }
     let summary = rec.finish().unwrap();
     assert_eq!(summary.frames, FRAMES);
@@ -104,11 +104,18 @@ fn rrd_of_a_short_sequence_verifies_and_has_every_entity_and_frame() {
     }
     assert!(syn.fibers.len() >= 3, "{} fiber arrows", syn.fibers.len());
     let iterations: Vec<Vec<f64>> =
-        serde_json::from_value(ent("/stats/newton_iterations/hand")["temporal"]["Scalars:scalars"]["rows"].clone())
-            .unwrap();
+        serde_json::from_value(ent("/stats/newton_iterations")["temporal"]["Scalars:scalars"]["rows"].clone()).unwrap();
     assert_eq!(iterations, vec![vec![3.0], vec![4.0], vec![5.0]]);
-    for s in ["residual", "step_ms", "energy", "inverted_tets", "line_search_failures"] {
-        assert_eq!(frames_of(&format!("/stats/{s}/hand"), "Scalars:scalars"), frames, "{s}");
+    for s in [
+        "residual",
+        "solve_ms",
+        "step_ms",
+        "energy",
+        "inverted_tets",
+        "line_search_stalls",
+        "clamped_joints",
+    ] {
+        assert_eq!(frames_of(&format!("/stats/{s}"), "Scalars:scalars"), frames, "{s}");
     }
     // the sim_time timeline: frame i at i/30 s
     let t2 = out["sim_time_ns"]["2"].as_i64().unwrap();

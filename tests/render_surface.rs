@@ -8,10 +8,9 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use handsim::body::{BodySettings, HandBody};
+use handsim::model::anatomy::OrganKind;
 use handsim::model::{AssetError, HandModel, write_npy};
-use handsim::procedural::organs::OrganKind;
-use handsim::record::hand::HandFrameBuilder;
-use handsim::solver::NewtonReport;
+use handsim::runtime::output::hand::HandFrameBuilder;
 use nalgebra::{Rotation3, Vector3};
 
 fn shipped() -> &'static HandModel {
@@ -80,10 +79,10 @@ fn the_recording_draws_the_skin_by_its_render_surface() {
     assert_eq!(scene.organs[i].n_vertices, r.n_vertices());
     assert_eq!(scene.organs[i].triangles, r.surface.triangles);
     let x = body.problem.mesh.vertices.clone();
-    let frame = builder.frame(0, 0.0, &[], &body, &x, &NewtonReport::default());
+    let frame = builder.frame(&[], &body, &x);
     assert_eq!(frame.organs[i].positions.len(), r.n_vertices());
     for (p, q) in frame.organs[i].positions.iter().zip(&r.surface.vertices) {
-        let d = Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64) - q;
+        let d = handsim::math::vector3(p.as_dvec3()) - q;
         assert!(d.norm() < 1e-6, "{d}");
     }
     assert!(frame.organs[i].strain.iter().all(|&s| s.abs() < 1e-6));

@@ -11,11 +11,12 @@ use std::path::Path;
 use handsim::fem::PlasticStrain;
 use handsim::model::HandModel;
 use handsim::posespace::{PoseSpaceError, StrainReport, StrainSource};
-use handsim::runtime::{Motion, RecordingSettings, Runtime, RuntimeError, RuntimeSettings};
+use handsim::record::{Recorder, RecordingSettings};
+use handsim::runtime::{Motion, Runtime, RuntimeError, RuntimeSettings};
 use handsim::skeleton::{Digit, Dof, Pose};
 
 fn model() -> HandModel {
-    HandModel::generate(0).expect("level 0 generates")
+    handsim::procedural::generate_hand(0).expect("level 0 generates")
 }
 
 fn settings() -> RuntimeSettings {
@@ -30,14 +31,8 @@ fn short_animation_runs_end_to_end_with_stats_and_recording() {
     let dir = std::env::temp_dir().join(format!("handsim-runtime-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let files = RecordingSettings::files(&dir, "test_animation");
-    let mut runtime = Runtime::new(
-        model(),
-        RuntimeSettings {
-            record: Some(files.clone()),
-            ..settings()
-        },
-    )
-    .unwrap();
+    let mut runtime = Runtime::new(model(), settings()).unwrap();
+    let mut recorder = Recorder::files(runtime.scene(), &files).unwrap();
     assert!(runtime.frame().is_none());
     let motion = Motion::demo();
     runtime.play(motion.clone());
@@ -48,16 +43,17 @@ fn short_animation_runs_end_to_end_with_stats_and_recording() {
     for f in 0..5u64 {
         let frame = runtime.step().unwrap();
         if f == 0 {
-            rest_z = frame.bones().iter().map(|t| t.translation.z).collect();
+            rest_z = frame.bones.iter().map(|t| t.translation.z).collect();
         }
-        let s = *frame.stats();
-        assert_eq!(frame.index(), f);
+        let s = frame.stats;
+        assert_eq!(frame.index, f);
         assert_eq!(s.frame, f);
         assert!((s.time - f as f64 / 10.0).abs() < 1e-12);
         // the demo's poses are inside the joint limits, so the pose is the motion's
-        assert_eq!(*frame.pose(), motion.pose_at(s.time));
+        assert_eq!(frame.pose, motion.pose_at(s.time));
+        assert_eq!(frame.time, s.time);
         assert_eq!(s.clamped_joints, 0);
-        assert!(s.converged, "frame {f}: {}", frame.report());
+        assert!(s.converged, "frame {f}: {}", frame.report);
         assert!(s.residual.is_finite() && s.residual <= RuntimeSettings::TOLERANCE);
         assert!(s.energy.is_finite() && s.energy > -1e-12, "energy {}", s.energy);
         assert_eq!(s.inverted_tets, 0);
@@ -70,19 +66,15 @@ fn short_animation_runs_end_to_end_with_stats_and_recording() {
         }
         let t = &s.seconds;
         assert!(t.total > 0.0 && t.solve.total > 0.0 && t.frame > 0.0);
-        assert!(t.total >= t.pose + t.strains + t.bones + t.solve.total + t.frame + t.record);
-        assert_eq!(s.newton_iterations, frame.report().iterations);
-        assert_eq!(frame.bones().len(), n_bones);
-        assert_eq!(frame.organs().len(), n_organs);
-        assert_eq!(frame.tendons().len(), n_tendons);
-        for (o, d) in frame.organs().iter().zip(&runtime_scene_sizes(frame)) {
+        assert!(t.total >= t.pose + t.strains + t.bones + t.solve.total + t.frame);
+        assert_eq!(s.newton_iterations, frame.report.iterations);
+        assert_eq!(frame.bones.len(), n_bones);
+        assert_eq!(frame.organs.len(), n_organs);
+        assert_eq!(frame.tendons.len(), n_tendons);
+        for (o, d) in frame.organs.iter().zip(&runtime_scene_sizes(frame)) {
             assert_eq!(o.positions.len(), *d);
         }
-        // the recorded stats carry the strain counter too
-        assert_eq!(
-            frame.as_record_frame().stats[0].newton_iterations as usize,
-            s.newton_iterations
-        );
+        recorder.record(frame).unwrap();
     }
     assert_eq!(runtime.frames(), 5);
     // the index finger flexes toward the fist: its distal phalanx moved palmar (+z)
@@ -93,13 +85,13 @@ fn short_animation_runs_end_to_end_with_stats_and_recording() {
         .iter()
         .position(|b| b.name == "index_distal_phalanx")
         .expect("the index has a distal phalanx");
-    let z = runtime.frame().unwrap().bones()[tip].translation.z;
+    let z = runtime.frame().unwrap().bones[tip].translation.z;
     assert!(
         z - rest_z[tip] > 1e-3,
         "index distal phalanx moved {} m palmar",
         z - rest_z[tip]
     );
-    let summary = runtime.finish_recording().unwrap().expect("recording was on");
+    let summary = recorder.finish().unwrap();
     assert_eq!(summary.frames, 5);
     for path in [&files.rrd, &files.mcap].into_iter().flatten() {
         let len = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
@@ -108,8 +100,8 @@ fn short_animation_runs_end_to_end_with_stats_and_recording() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-fn runtime_scene_sizes(frame: &handsim::runtime::RuntimeFrame) -> Vec<usize> {
-    frame.organs().iter().map(|o| o.normals.len()).collect()
+fn runtime_scene_sizes(frame: &handsim::runtime::Frame) -> Vec<usize> {
+    frame.organs.iter().map(|o| o.normals.len()).collect()
 }
 
 #[test]
@@ -119,12 +111,12 @@ fn two_runs_give_bit_identical_frames() {
         runtime.play(Motion::demo());
         let mut organs = Vec::new();
         for _ in 0..3 {
-            organs.push(runtime.step().unwrap().organs().to_vec());
+            organs.push(runtime.step().unwrap().organs.to_vec());
         }
         (
             runtime.positions().to_vec(),
             organs,
-            runtime.frame().unwrap().report().clone(),
+            runtime.frame().unwrap().report.clone(),
         )
     };
     let (xa, oa, ra) = run();
@@ -153,8 +145,8 @@ fn the_single_precision_factor_gives_the_double_precision_shapes() {
         let mut iterations = 0;
         for _ in 0..4 {
             let frame = runtime.step().unwrap();
-            assert!(frame.stats().converged, "{precision:?}: {}", frame.report());
-            iterations += frame.report().iterations;
+            assert!(frame.stats.converged, "{precision:?}: {}", frame.report);
+            iterations += frame.report.iterations;
         }
         (runtime.positions().to_vec(), iterations)
     };
@@ -207,11 +199,11 @@ fn the_extrapolated_warm_start_is_taken_saves_iterations_and_lets_the_tendons_sl
         runtime.play(Motion::demo());
         let (mut iterations, mut taken) = (0, 0);
         for f in 0..12 {
-            let s = *runtime.step().unwrap().stats();
+            let s = runtime.step().unwrap().stats;
             assert!(
                 s.converged && s.inverted_tets == 0,
                 "frame {f}: {}",
-                runtime.frame().unwrap().report()
+                runtime.frame().unwrap().report
             );
             if extrapolate && f >= 6 && s.extrapolation > 0.0 {
                 taken += 1;
@@ -230,7 +222,7 @@ fn the_extrapolated_warm_start_is_taken_saves_iterations_and_lets_the_tendons_sl
                     .body()
                     .organs
                     .iter()
-                    .any(|o| o.vertices.contains(&v) && o.kind == handsim::procedural::organs::OrganKind::Tendon)
+                    .any(|o| o.vertices.contains(&v) && o.kind == handsim::model::anatomy::OrganKind::Tendon)
             })
             .collect();
         // how far a tight solve with the runtime's attachments moves its shape
@@ -342,13 +334,12 @@ fn counters_report_clamped_joints_and_strains_and_bad_strains_are_typed_errors()
     }));
     runtime.set_strain_source(Box::new(CountingStrains(7)));
     let frame = runtime.step().unwrap();
-    let s = frame.stats();
+    let s = frame.stats;
     assert_eq!(s.clamped_joints, 1);
-    assert_eq!(frame.clamp().clamped[0].0, Dof::DipFlexion(Digit::Index));
-    assert_eq!(frame.pose().get(Dof::DipFlexion(Digit::Index)), 0.0);
+    assert_eq!(frame.clamp.clamped[0].0, Dof::DipFlexion(Digit::Index));
+    assert_eq!(frame.pose.get(Dof::DipFlexion(Digit::Index)), 0.0);
     assert_eq!(s.clamped_strains, 7);
     assert_eq!(s.max_strain_ratio, 1.5);
-    assert_eq!(frame.as_record_frame().stats[0].clamped_strains, 7);
 
     runtime.set_strain_source(Box::new(BadStrains));
     match runtime.step() {

@@ -74,13 +74,13 @@ fn a_sequence_through_the_example_poses_reproduces_their_equilibrium_shapes() {
             runtime.step().expect("step");
         }
         previous = example.pose;
-        let stats = *runtime.frame().expect("a frame").stats();
+        let stats = runtime.frame().expect("a frame").stats;
         // the stored strains of this example, body order
         let strains = assets.example_strains(&model.organs, e);
         reference.problem.set_strains(&strains).expect("valid strains");
         // the bones are at the example pose
         skeleton.set_pose(&example.pose);
-        let bones = runtime.frame().expect("a frame").bones();
+        let bones = runtime.bone_transforms();
         let bone_error = bones
             .iter()
             .zip(skeleton.transforms())

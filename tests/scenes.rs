@@ -134,8 +134,13 @@ fn an_index_finger_motion_simulates_the_index_finger_and_not_the_thumb() {
 fn the_index_finger_scene_follows_the_full_hand_on_the_index_finger() {
     let scene_path = Path::new("assets/scenes/index_wave.toml");
     let scene = Scene::load(scene_path).unwrap();
-    let (mut runtime, plan) =
-        Runtime::from_scene(&scene, scene_path, Path::new("assets/hand"), RuntimeSettings::default()).unwrap();
+    let (mut runtime, plan) = Runtime::from_scene(
+        &scene,
+        scene_path,
+        HandModel::load(scene.model_folder(Path::new("assets/hand"))).unwrap(),
+        RuntimeSettings::default(),
+    )
+    .unwrap();
     assert_eq!(plan.level.level, 0);
     assert!(
         plan.n_frozen() > plan.frozen.len() / 2,
@@ -170,7 +175,7 @@ fn the_index_finger_scene_follows_the_full_hand_on_the_index_finger() {
         "{} vs {whole_factor}",
         runtime.factor_nnz()
     );
-    assert!(runtime.frame().unwrap().stats().converged);
+    assert!(runtime.frame().unwrap().stats.converged);
     let worst = tip(&runtime)
         .iter()
         .zip(tip(&full))

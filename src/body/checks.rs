@@ -7,7 +7,8 @@ use nalgebra::{Isometry3, Vector3};
 
 use super::HandBody;
 use crate::fem::TetLocator;
-use crate::procedural::organs::{OrganKind, bone_sdfs};
+use crate::model::anatomy::OrganKind;
+use crate::model::bone_shape::bone_sdfs;
 use crate::skeleton::HandSkeleton;
 
 /// Barycentric slack for "inside the envelope".

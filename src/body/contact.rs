@@ -39,7 +39,7 @@ use rayon::prelude::*;
 use super::BodySettings;
 use crate::fem::Attachment;
 use crate::mesher::Sdf;
-use crate::procedural::organs::{bone_bounds, bone_sdfs};
+use crate::model::bone_shape::{bone_bounds, bone_sdfs};
 use crate::skeleton::HandSkeleton;
 
 /// Step of the central differences for the SDF gradient, m.

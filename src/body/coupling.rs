@@ -16,7 +16,7 @@ use std::collections::BTreeSet;
 use super::OrganSlice;
 use crate::fem::{Attachment, TetLocator};
 use crate::model::Organ;
-use crate::procedural::organs::OrganKind;
+use crate::model::anatomy::OrganKind;
 use crate::solver::{ProblemError, QuasistaticProblem};
 
 /// Barycentric slack for "inside the envelope tet": the two meshes approximate the same

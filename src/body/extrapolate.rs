@@ -7,7 +7,7 @@
 //! slowly, so the next frame starts from
 //! $$x^0_{n+1} = C_{n+1}(x_n) + \beta\, R_{n+1} c_n,\qquad \beta \in \{1, \tfrac12, 0\},$$
 //! where $R_{n+1}$ turns each vertex's correction with the rotations of its
-//! carrying bones ([`super::carry::CarryWeights::carry_vectors`]), and $\beta$ is
+//! carrying bones ([`crate::model::skinning::CarryWeights::carry_vectors`]), and $\beta$ is
 //! the largest that lowers the energy ([`super::HandBody::extrapolate`]): a
 //! first-order predictor of the quasistatic path with a safeguard, as in the
 //! predictor step of a continuation method (Allgower & Georg 2003, §2.2).
@@ -22,7 +22,7 @@ use super::HandBody;
 impl HandBody {
     /// Turns the displacements `d` (one per vertex) as [`Self::move_bones`]
     /// to `transforms` will carry the tissue (the rotations of the blended
-    /// bone increments, [`super::carry::CarryWeights::carry_vectors`]); call it
+    /// bone increments, [`crate::model::skinning::CarryWeights::carry_vectors`]); call it
     /// before that `move_bones`. Leaves `d` as it is without carry weights.
     pub fn carry_displacements(&self, transforms: &[Isometry3<f64>], d: &mut [Vector3<f64>]) {
         if self.settings.carry && self.transforms.len() == transforms.len() && self.carry.len() == d.len() {

@@ -31,7 +31,6 @@
 //! [`checks`] measures what the ties are meant to ensure: tissue inside bones,
 //! organs outside the envelope, tendons out of their sheaths.
 
-pub mod carry;
 pub mod checks;
 pub mod contact;
 pub mod coupling;
@@ -50,7 +49,9 @@ use sheath::{SheathPath, point_segment_distance};
 
 use crate::fem::{Attachment, Tet4Mesh};
 use crate::model::HandModel;
-use crate::procedural::organs::{OrganKind, bone_sdfs, region_tie_bone};
+use crate::model::anatomy::{OrganKind, region_tie_bone};
+use crate::model::bone_shape::bone_sdfs;
+use crate::model::skinning::CarryWeights;
 use crate::skeleton::{BoneId, HandSkeleton, Pose};
 use crate::solver::{NewtonReport, NewtonSolver, ProblemError, QuasistaticProblem, SolverError};
 
@@ -127,7 +128,7 @@ pub struct HandBody {
     posed: Vec<sheath::PosedPath>,
     transforms: Vec<Isometry3<f64>>,
     /// Skinning weights of the warm start.
-    carry: carry::CarryWeights,
+    carry: CarryWeights,
     skeleton: HandSkeleton,
     settings: BodySettings,
 }
@@ -160,7 +161,7 @@ impl HandBody {
         // (vertex, path, stiffness)
         let mut sheath_springs: Vec<(usize, usize, f64)> = Vec::new();
         // every tendon group's sheath path, in organ order
-        let tendons: Vec<&crate::procedural::organs::TendonGroup> = model
+        let tendons: Vec<&crate::model::anatomy::TendonGroup> = model
             .organs
             .iter()
             .filter(|o| o.kind == OrganKind::Tendon)
@@ -181,7 +182,7 @@ impl HandBody {
             tet_material.extend(std::iter::repeat_n(oi as u16, organ.mesh.n_tets()));
             let h = mean_edge(&organ.mesh);
             let k = |c: f64| c * organ.material.lame.mu * h;
-            let in_region = |p: &Vector3<f64>, regions: &[crate::procedural::organs::BoneRegion]| {
+            let in_region = |p: &Vector3<f64>, regions: &[crate::model::anatomy::BoneRegion]| {
                 region_tie_bone(regions, p, &bone_sdfs, settings.on_bone)
             };
             for (i, p) in organ.mesh.vertices.iter().enumerate() {
@@ -335,12 +336,12 @@ impl HandBody {
             contacts,
             posed: Vec::new(),
             transforms: Vec::new(),
-            carry: carry::CarryWeights::default(),
+            carry: CarryWeights::default(),
             skeleton: sk.clone(),
             settings: *settings,
         };
         if settings.carry {
-            body.carry = carry::CarryWeights::new(&body.problem.mesh.vertices, &bone_sdfs);
+            body.carry = CarryWeights::new(&body.problem.mesh.vertices, &bone_sdfs);
         }
         let mut x = body.problem.mesh.vertices.clone();
         let rest = body.rest.clone();
@@ -522,14 +523,14 @@ fn reseat(sheaths: &[SheathTie], posed: &[sheath::PosedPath], atts: &mut [Attach
 /// $(r + \rho)\tan(\theta/2)$ of the joint (see [`sheath`]), which on the short
 /// distal phalanx reaches the insertion, and sheath springs there pull
 /// against the insertion ties until the tendon tets invert.
-fn sheathed(t: &crate::procedural::organs::TendonGroup, seg: usize) -> bool {
+fn sheathed(t: &crate::model::anatomy::TendonGroup, seg: usize) -> bool {
     let insertion = t.centreline.first().and_then(|c| c.1);
     let (a, b) = (t.centreline[seg].1, t.centreline[seg + 1].1);
     a != insertion && b != insertion
 }
 
 /// True when `p` lies inside the tube of tendon group `t` where a sheath holds it.
-fn in_tendon(p: &Vector3<f64>, t: &crate::procedural::organs::TendonGroup) -> bool {
+fn in_tendon(p: &Vector3<f64>, t: &crate::model::anatomy::TendonGroup) -> bool {
     t.centreline
         .windows(2)
         .enumerate()

@@ -17,6 +17,7 @@ pub mod locate;
 pub mod material;
 pub mod mesh;
 pub mod mesh_io;
+pub mod operators;
 pub mod snh;
 pub mod spd;
 pub mod stvk;

@@ -10,18 +10,19 @@
 //! [`organ_errors`] compares two sets of organ surfaces by name with the
 //! symmetric [`surface_error`]: the distances of every vertex of each
 //! surface to the other surface (closest points of
-//! [`crate::fit::TargetSurface`]), their mean and maximum (a discrete
+//! [`crate::geometry::TargetSurface`]), their mean and maximum (a discrete
 //! Hausdorff distance); the surfaces need not share vertices (a runtime mesh
 //! against a finer scan). [`skin_only`] keeps of the fat/skin envelope only
 //! its outer surface, the skin. An organ with a render surface
 //! ([`crate::model::render_surface`]) is measured by it, as it is drawn.
 
 use super::scans::ScannedOrgan;
-use crate::fit::{SurfaceError, TargetSurface};
+use crate::geometry::{SurfaceError, TargetSurface};
 use crate::mesher::sdf::Sdf;
+use crate::model::anatomy::OrganKind;
+use crate::model::bone_shape::bone_sdfs;
 use crate::model::{HandModel, TriSurface};
 use crate::posespace::StrainSource;
-use crate::procedural::organs::{OrganKind, bone_sdfs};
 use crate::runtime::{Runtime, RuntimeError, RuntimeSettings};
 use crate::skeleton::{NamedPose, Pose};
 
@@ -75,7 +76,7 @@ pub fn runtime_surfaces(
     }));
     for _ in 1..=frames {
         let frame = runtime.step()?;
-        let s = frame.stats();
+        let s = frame.stats;
         run.newton_iterations += s.newton_iterations;
         run.converged &= s.converged;
         run.step_seconds.push(s.seconds.total);
@@ -83,7 +84,7 @@ pub fn runtime_surfaces(
         run.clamped_strains += s.clamped_strains;
     }
     let x = runtime.positions();
-    let bones = runtime.frame().map_or(&[][..], |f| f.bones());
+    let bones = runtime.bone_transforms();
     let organs = model
         .organs
         .iter()

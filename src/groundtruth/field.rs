@@ -6,11 +6,11 @@ use std::ops::Range;
 use nalgebra::Vector3;
 
 use crate::fem::PlasticStrain;
-use crate::fit::error::FiberError;
-use crate::fit::fiber::{EmptyRegion, FiberSettings, organ_fiber_field};
+use crate::fibers::FiberError;
+use crate::fibers::field::{EmptyRegion, FiberSettings, organ_fiber_field};
 use crate::model::HandModel;
+use crate::model::anatomy::OrganKind;
 use crate::posespace::{PoseSpaceError, StrainReport, StrainSource, organ_dofs};
-use crate::procedural::organs::OrganKind;
 use crate::skeleton::{Dof, Pose};
 
 /// How a muscle's contraction depends on the joints it spans.

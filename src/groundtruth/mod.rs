@@ -12,7 +12,7 @@
 //! For a **muscle** $m$ with the joints $D_m$ it spans
 //! ([`crate::posespace::organ_dofs`]), at pose $q$ (angles $\theta_j$, rad) and
 //! in tet $t$ with fiber $f_t$ and harmonic coordinate $u_t \in [0, 1]$ from
-//! origin to insertion ([`crate::fit::fiber`]):
+//! origin to insertion ([`crate::fibers::field`]):
 //! $$x_m(q) = \sum_{j \in D_m} g_{m,j}\,\frac{\theta_j}{r_j},\qquad
 //! \beta(u) = \beta_0 + (1 - \beta_0)\sin(\pi\,\mathrm{clamp}(u, 0, 1)),$$
 //! $$a_t(q) = 1 - c_m\,\beta(u_t)\,\tanh x_m(q),\qquad b_t = a_t^{-1/2},\qquad
@@ -63,4 +63,4 @@ pub use scan_files::{ScanFolder, ScanIndex, ScanOrganEntry, ScanPoseEntry};
 pub use scans::{
     ScanError, ScanReport, ScanSettings, ScannedOrgan, rest_surfaces, save_scan_npy, save_scan_obj, simulate_scan,
 };
-pub use transfer::ground_truth_transfer;
+pub use transfer::{ShippedModelError, ground_truth_transfer, shipped_model};

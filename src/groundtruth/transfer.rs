@@ -1,9 +1,11 @@
 //! Ground-truth transfer: the per-pose strain assets of a model filled with
 //! the ground truth at the example poses, evaluated on the model's own mesh
-//! (until fitting replaces them with fitted strains).
+//! (until fitting replaces them with fitted strains), and the shipped model
+//! made that way ([`shipped_model`]).
 
-use super::GroundTruthField;
-use crate::model::{PoseSpaceAssets, StrainOrigin, StrainStorage};
+use super::{GroundTruthError, GroundTruthField, GroundTruthSettings, example_poses};
+use crate::model::{HandModel, PoseSpaceAssets, StrainOrigin, StrainStorage};
+use crate::procedural::{GenerateError, embed_render_surface, generate_hand};
 use crate::skeleton::NamedPose;
 
 /// The pose-space assets of `field`'s model at `examples`: one strain field
@@ -36,4 +38,27 @@ pub fn ground_truth_transfer(
         examples: examples.to_vec(),
         strains,
     }
+}
+
+/// Why the model with ground-truth pose-space assets could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ShippedModelError {
+    /// The procedural hand.
+    #[error(transparent)]
+    Generate(#[from] GenerateError),
+    /// Its ground truth.
+    #[error("ground truth: {0}")]
+    GroundTruth(#[from] GroundTruthError),
+}
+
+/// The model `handsim generate` ships: the procedural hand at `level`
+/// ([`generate_hand`]) with the envelope's render surface and the pose-space
+/// assets by ground-truth transfer at the [`example_poses`], stored as
+/// float32 (deterministic).
+pub fn shipped_model(level: u8) -> Result<HandModel, ShippedModelError> {
+    let mut model = generate_hand(level)?;
+    embed_render_surface(&mut model)?;
+    let field = GroundTruthField::new(&model, &GroundTruthSettings::default())?;
+    model.pose_space = Some(ground_truth_transfer(&field, &example_poses(), StrainStorage::Float32));
+    Ok(model)
 }

@@ -48,7 +48,7 @@ pub mod stuffing;
 pub use error::MesherError;
 pub use quality::MeshQuality;
 pub use sdf::{
-    Capsule, Cuboid, Difference, Ellipsoid, Intersection, Offset, RoundCone, Sdf, SdfExt, SdfFn, SmoothUnion, Sphere,
-    Transformed, Union, smooth_min,
+    BoxSdf, Capsule, Cuboid, Difference, Ellipsoid, Intersection, Offset, RoundCone, Sdf, SdfExt, SdfFn, SmoothUnion,
+    Sphere, Transformed, Union, smooth_min, union_all,
 };
 pub use stuffing::{ALPHA_LONG, ALPHA_SHORT, StuffedMesh, StuffingSettings, StuffingStats, stuff};

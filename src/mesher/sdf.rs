@@ -115,6 +115,21 @@ pub trait SdfExt: Sdf + Sized {
 
 impl<T: Sdf> SdfExt for T {}
 
+/// A boxed SDF (shapes of different types in one list).
+pub type BoxSdf = Box<dyn Sdf + Send>;
+
+/// The union of `parts` (the first alone if it is the only one).
+///
+/// # Panics
+/// If `parts` is empty.
+pub fn union_all(mut parts: Vec<BoxSdf>) -> BoxSdf {
+    let mut acc = parts.remove(0);
+    for p in parts {
+        acc = acc.union(p).boxed();
+    }
+    acc
+}
+
 /// Bounds grown by `r` metres on every side.
 pub(super) fn grow(b: (Vector3<f64>, Vector3<f64>), r: f64) -> (Vector3<f64>, Vector3<f64>) {
     (b.0 - Vector3::repeat(r), b.1 + Vector3::repeat(r))

@@ -4,9 +4,9 @@
 //! A muscle's fiber field is the harmonic coordinate $u$ of a Laplace
 //! equation between its origin ($u = 0$) and insertion ($u = 1$) and the
 //! normalized gradient $f_t = \nabla u|_t / \|\nabla u|_t\|$ per tet
-//! ([`crate::fit::fiber`], after Saito et al. 2015 and the seed's
+//! ([`crate::fibers`], after Saito et al. 2015 and the seed's
 //! supplementary §1). Its *handle tets* span the contraction subspace
-//! ([`crate::fit::handles`], [`crate::fit::bbw`]). `handsim generate` writes
+//! ([`crate::fibers::handles`], [`crate::fit::contraction::bbw`]). `handsim generate` writes
 //! both for every muscle; `handsim fit` and the recordings (fiber arrows)
 //! read them from the folder:
 //!
@@ -27,12 +27,9 @@ use std::path::Path;
 use nalgebra::Vector3;
 
 use super::error::AssetError;
-use super::hand::Organ;
 use super::manifest::FiberEntry;
 use super::{read_npy_matrix, write_npy};
 use crate::fem::Tet4Mesh;
-use crate::fit::handles::{DEFAULT_HANDLES, automatic_handles, check_handles};
-use crate::fit::{FiberField, MusclePoseSettings, SetupFailure, organ_fiber_field};
 
 /// How far from unit length a stored fiber may be.
 const UNIT_TOLERANCE: f64 = 1e-6;
@@ -48,24 +45,62 @@ pub struct MuscleFibers {
     pub handles: Vec<usize>,
 }
 
-impl MuscleFibers {
-    /// The fiber field of muscle `organ` with the fitter's default settings
-    /// ([`MusclePoseSettings::default`]) and the automatic handles.
-    pub fn compute(organ: &Organ) -> Result<Self, SetupFailure> {
-        let field = organ_fiber_field(organ, &MusclePoseSettings::default().fiber)?;
-        let handles = automatic_handles(&organ.mesh, &field, DEFAULT_HANDLES)?;
-        Ok(Self {
-            coordinate: field.coordinate,
-            directions: field.fibers,
-            handles,
-        })
-    }
+/// Why a handle set is unusable.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum HandleError {
+    /// No handles.
+    #[error("no handles given")]
+    Empty,
+    /// A handle tet the mesh does not have.
+    #[error("handle tet {tet} is out of range (the mesh has {n_tets} tets)")]
+    OutOfRange {
+        /// The tet.
+        tet: usize,
+        /// Tets in the mesh.
+        n_tets: usize,
+    },
+    /// Two handles share a vertex, so their constraints (1 at one, 0 at the
+    /// other) contradict.
+    #[error("handle tets {a} and {b} share vertex {vertex}")]
+    SharedVertex {
+        /// First handle tet.
+        a: usize,
+        /// Second handle tet.
+        b: usize,
+        /// The shared vertex.
+        vertex: usize,
+    },
+    /// Automatic selection found no tet for a quantile that shares no vertex
+    /// with the handles before it.
+    #[error("no handle tet found near Laplace-volume quantile {quantile:.3} that shares no vertex with the others")]
+    NoCandidate {
+        /// The quantile.
+        quantile: f64,
+    },
+}
 
-    /// The fiber field with its frames (as [`crate::fit::fiber_field`]
-    /// builds them from the same fibers).
-    pub fn field(&self, mesh: &Tet4Mesh) -> FiberField {
-        FiberField::from_parts(mesh, self.coordinate.clone(), self.directions.clone())
+/// Checks a handle list: at least one, all in range, no two sharing a vertex
+/// (which also rules out repeats).
+pub fn check_handles(mesh: &Tet4Mesh, handles: &[usize]) -> Result<(), HandleError> {
+    if handles.is_empty() {
+        return Err(HandleError::Empty);
     }
+    let n_tets = mesh.n_tets();
+    if let Some(&tet) = handles.iter().find(|&&t| t >= n_tets) {
+        return Err(HandleError::OutOfRange { tet, n_tets });
+    }
+    for (i, &a) in handles.iter().enumerate() {
+        for &b in &handles[i + 1..] {
+            if let Some(&vertex) = mesh.tets[a].iter().find(|v| mesh.tets[b].contains(v)) {
+                return Err(HandleError::SharedVertex {
+                    a,
+                    b,
+                    vertex: vertex as usize,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Writes the fiber files of `organ` into `dir/folder` and returns the entry.

@@ -1,5 +1,6 @@
-//! The hand model: skeleton and organs, generated procedurally, saved to an
-//! asset folder ([`super::manifest`]) and loaded back with full validation.
+//! The hand model: skeleton and organs, saved to an asset folder
+//! ([`super::manifest`]) and loaded back with full validation. The
+//! procedural generator makes one (`crate::procedural::generate_hand`).
 //!
 //! Loading checks the version, every name (bones, digits, segments, degrees
 //! of freedom, organ kinds, materials), every number (finite; positive
@@ -16,11 +17,8 @@ use super::error::AssetError;
 use super::hand_entries::{bone_from_entry, invalid, organ_from_entry};
 use super::manifest::{self, BoneEntry, DofEntry, Manifest, MaterialEntry, OrganEntry, RegionEntry, TendonEntry};
 use super::{TriSurface, read_json, read_obj, write_json, write_npy, write_obj};
-use crate::fem::locate::TetLocator;
-use crate::fem::topology::boundary_faces;
 use crate::fem::{Material, MaterialKind, Tet4Mesh};
-use crate::procedural::hand::{LevelOfDetail, mesh_organs};
-use crate::procedural::organs::{BoneRegion, OrganKind, Side, TendonGroup, hand_organs};
+use crate::model::anatomy::{BoneRegion, OrganKind, Side, TendonGroup};
 use crate::skeleton::{Bone, BoneId, Dof, HandSkeleton, bone_surface};
 
 /// One soft-tissue organ of the model.
@@ -70,7 +68,7 @@ impl Organ {
                 vertices: r.posed_positions_in(x, &self.mesh, 0, bones),
                 triangles: r.surface.triangles.clone(),
             },
-            None => compact_surface(x, &self.surface),
+            None => TriSurface::compact(x, &self.surface),
         }
     }
 }
@@ -89,23 +87,6 @@ pub struct HandModel {
     pub pose_space: Option<super::PoseSpaceAssets>,
 }
 
-/// Why the procedural hand could not be generated.
-#[derive(Debug, thiserror::Error)]
-pub enum GenerateError {
-    /// No such level.
-    #[error("level of detail {0} does not exist (0..={max})", max = crate::procedural::hand::MAX_LEVEL)]
-    Level(u8),
-    /// The mesher failed on an organ.
-    #[error("meshing organ '{0}': {1}")]
-    Mesh(String, crate::mesher::MesherError),
-    /// A muscle's fiber field or handles could not be built.
-    #[error("fiber field of muscle '{0}': {1}")]
-    Fibers(String, crate::fit::SetupFailure),
-    /// The ground truth for the pose-space assets could not be built.
-    #[error("ground truth: {0}")]
-    GroundTruth(#[from] crate::groundtruth::GroundTruthError),
-}
-
 fn kind_name(k: OrganKind) -> &'static str {
     match k {
         OrganKind::Envelope => "envelope",
@@ -115,85 +96,6 @@ fn kind_name(k: OrganKind) -> &'static str {
 }
 
 impl HandModel {
-    /// Generates the procedural right hand at level of detail `level`
-    /// (deterministic).
-    pub fn generate(level: u8) -> Result<Self, GenerateError> {
-        let lod = LevelOfDetail::level(level).ok_or(GenerateError::Level(level))?;
-        let skeleton = HandSkeleton::procedural_right_hand();
-        let specs = hand_organs(&skeleton);
-        let meshes = mesh_organs(&specs, &lod).map_err(|(name, e)| GenerateError::Mesh(name, e))?;
-        let mut organs: Vec<Organ> = specs
-            .into_iter()
-            .zip(meshes)
-            .map(|(spec, m)| Organ {
-                surface: boundary_faces(&m.mesh.tets),
-                name: spec.name,
-                kind: spec.kind,
-                material: spec.material,
-                mesh: m.mesh,
-                origin: spec.origin,
-                insertion: spec.insertion,
-                tendon: spec.tendon,
-                fibers: None,
-                render_surface: None,
-            })
-            .collect();
-        for organ in organs.iter_mut().filter(|o| o.kind == OrganKind::Muscle) {
-            let fibers =
-                super::MuscleFibers::compute(organ).map_err(|e| GenerateError::Fibers(organ.name.clone(), e))?;
-            organ.fibers = Some(fibers);
-        }
-        Ok(Self {
-            skeleton,
-            organs,
-            level_of_detail: level,
-            pose_space: None,
-        })
-    }
-
-    /// The default shipped model: [`Self::generate`] plus the pose-space
-    /// assets by ground-truth transfer at the example poses of
-    /// [`crate::groundtruth::example_poses`], stored as float32
-    /// (deterministic).
-    pub fn generate_with_pose_space(level: u8) -> Result<Self, GenerateError> {
-        use crate::groundtruth::{GroundTruthField, GroundTruthSettings, example_poses, ground_truth_transfer};
-        let mut model = Self::generate(level)?;
-        model.embed_render_surface()?;
-        let field = GroundTruthField::new(&model, &GroundTruthSettings::default())?;
-        model.pose_space = Some(ground_truth_transfer(
-            &field,
-            &example_poses(),
-            super::StrainStorage::Float32,
-        ));
-        Ok(model)
-    }
-
-    /// Gives the envelope the render surface of its boundary meshed one
-    /// level finer ([`super::render_surface`]; nothing at
-    /// [`crate::procedural::hand::MAX_LEVEL`]).
-    pub fn embed_render_surface(&mut self) -> Result<(), GenerateError> {
-        let Some(finer) = LevelOfDetail::level(self.level_of_detail + 1) else {
-            return Ok(());
-        };
-        let skeleton = HandSkeleton::procedural_right_hand();
-        let specs: Vec<_> = hand_organs(&skeleton)
-            .into_iter()
-            .filter(|s| s.kind == OrganKind::Envelope)
-            .collect();
-        let meshes = mesh_organs(&specs, &finer).map_err(|(name, e)| GenerateError::Mesh(name, e))?;
-        for m in meshes {
-            if let Some(organ) = self.organs.iter_mut().find(|o| o.name == m.name) {
-                let surface = compact_surface(&m.mesh.vertices, &boundary_faces(&m.mesh.tets));
-                // carried only through the finer volume (within a tenth of a tet)
-                let fine = TetLocator::new(&m.mesh.vertices, &m.mesh.tets);
-                let inside = |p: &Vector3<f64>| fine.locate(&m.mesh.vertices, &m.mesh.tets, p, 0.1).is_some();
-                organ.render_surface =
-                    Some(super::EmbeddedSurface::embed_within(&organ.mesh, surface, inside).with_bones(&self.skeleton));
-            }
-        }
-        Ok(())
-    }
-
     /// Total tets over all organs.
     pub fn n_tets(&self) -> usize {
         self.organs.iter().map(|o| o.mesh.n_tets()).sum()
@@ -260,7 +162,7 @@ impl HandModel {
             write_npy(&dir.join(&vertices), &[o.mesh.n_vertices(), 3], &flat)?;
             let idx: Vec<u32> = o.mesh.tets.iter().flatten().copied().collect();
             write_npy(&dir.join(&tets), &[o.mesh.n_tets(), 4], &idx)?;
-            write_obj(&dir.join(&surface), &compact_surface(&o.mesh.vertices, &o.surface))?;
+            write_obj(&dir.join(&surface), &TriSurface::compact(&o.mesh.vertices, &o.surface))?;
             let fibers = o
                 .fibers
                 .as_ref()
@@ -442,25 +344,6 @@ impl HandModel {
             pose_space,
         })
     }
-}
-
-/// The boundary triangles with only their own vertices (for an OBJ file).
-pub(crate) fn compact_surface(vertices: &[Vector3<f64>], faces: &[[u32; 3]]) -> TriSurface {
-    let mut map = vec![u32::MAX; vertices.len()];
-    let mut out = TriSurface {
-        vertices: Vec::new(),
-        triangles: Vec::with_capacity(faces.len()),
-    };
-    for f in faces {
-        out.triangles.push(f.map(|v| {
-            if map[v as usize] == u32::MAX {
-                map[v as usize] = out.vertices.len() as u32;
-                out.vertices.push(vertices[v as usize]);
-            }
-            map[v as usize]
-        }));
-    }
-    out
 }
 
 /// World positions of a bone surface at a bone transform.

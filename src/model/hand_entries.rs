@@ -13,7 +13,7 @@ use super::manifest::{BoneEntry, OrganEntry, RegionEntry};
 use super::{read_index_rows, read_points};
 use crate::fem::topology::boundary_faces;
 use crate::fem::{Material, Tet4Mesh};
-use crate::procedural::organs::{BoneRegion, OrganKind, Side, TendonGroup};
+use crate::model::anatomy::{BoneRegion, OrganKind, Side, TendonGroup};
 use crate::skeleton::{Bone, BoneId, Digit, Dof, HandSkeleton, Segment};
 
 pub(super) fn invalid(path: &Path, item: &str, problem: String) -> AssetError {

@@ -24,7 +24,7 @@
 //! every pose (`unlisted_organs = "identity"`). `source` says where the
 //! strains come from: `"ground-truth transfer"` (the synthetic ground truth
 //! evaluated on this mesh, [`crate::groundtruth`]) or `"fitted"` (`handsim
-//! fit`, [`crate::fit::jobs`]); a strain file whose strains come from
+//! fit`, [`crate::fit::job::plan`]); a strain file whose strains come from
 //! elsewhere than the section's `source` says so in its own `source`. Version 1
 //! folders (no pose space) and version 2 folders (no fiber fields: the
 //! fitter computes them) still load.

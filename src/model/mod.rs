@@ -12,13 +12,15 @@
 //! - [`json`]: serde types as JSON files (pretty, deterministic);
 //! - [`error`]: the error type, [`AssetError`];
 //! - [`manifest`] and [`hand`]: the hand model's asset folder (manifest + arrays +
-//!   surfaces), [`HandModel::generate`], [`HandModel::save`] and the validating
+//!   surfaces), [`HandModel::save`] and the validating
 //!   [`HandModel::load`];
 //! - [`pose_space`]: the per-pose strain assets ([`PoseSpaceAssets`]);
 //! - [`fibers`]: the muscles' fiber fields and handle tets ([`MuscleFibers`]);
 //! - [`render_surface`]: the skin's finer render surface embedded in the envelope ([`EmbeddedSurface`]);
 //!   [`render_carry`]: the bones' share in carrying the part of it outside the coarse mesh.
 
+pub mod anatomy;
+pub mod bone_shape;
 pub mod error;
 pub mod fibers;
 mod file;
@@ -32,12 +34,15 @@ pub mod obj;
 pub mod pose_space;
 pub mod render_carry;
 pub mod render_surface;
+pub mod skinning;
 
+pub use crate::geometry::TriSurface;
+pub use anatomy::{BoneRegion, OrganKind, Side, TendonGroup};
 pub use error::AssetError;
 pub use fibers::MuscleFibers;
-pub use hand::{GenerateError, HandModel, Organ};
+pub use hand::{HandModel, Organ};
 pub use json::{read_json, write_json};
 pub use npy::{NpyArray, NpyElement, read_index_rows, read_npy, read_npy_matrix, read_points, write_npy};
-pub use obj::{TriSurface, read_obj, write_obj, write_ply_ascii};
+pub use obj::{read_obj, write_obj, write_ply_ascii};
 pub use pose_space::{PoseSpaceAssets, StrainOrigin, StrainStorage};
 pub use render_surface::EmbeddedSurface;

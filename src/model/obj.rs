@@ -44,16 +44,7 @@ use nalgebra::Vector3;
 
 use super::error::AssetError;
 use super::file::{read_bytes, write_file};
-
-/// A triangle surface: vertex positions and triangles of 0-based vertex indices
-/// (counter-clockwise seen from outside for a closed, outward-oriented surface).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct TriSurface {
-    /// Vertex positions.
-    pub vertices: Vec<Vector3<f64>>,
-    /// Triangles, as indices into `vertices`.
-    pub triangles: Vec<[u32; 3]>,
-}
+use crate::geometry::TriSurface;
 
 /// The statements [`read_obj`] ignores.
 const IGNORED: [&str; 8] = ["vn", "vt", "vp", "o", "g", "s", "usemtl", "mtllib"];

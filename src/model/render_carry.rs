@@ -10,7 +10,7 @@
 //! holds; the rest moves with the bones. So the vertex is drawn at
 //! $$p(x) = (1 - \alpha)\,\Big(\sum_i w_i x_{t_i} + R_t d\Big) + \alpha \sum_b \beta_b\, T_b T_b^{0\,-1} p,
 //! \qquad \alpha = \frac{|d|}{|d| + t},$$
-//! with the linear-blend-skinning weights $\beta_b$ of [`crate::body::carry`]
+//! with the linear-blend-skinning weights $\beta_b$ of [`super::skinning`]
 //! (the nearest bones' surfaces, $\beta \propto (\phi_b + 2\,\text{mm})^{-2}$)
 //! and $T_b$, $T_b^0$ the posed and rest bone transforms. Inside the mesh
 //! ($d = 0$) $\alpha = 0$; where $q$ lies on a bone (the coarse envelope has
@@ -31,9 +31,9 @@
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use crate::body::carry::CarryWeights;
+use super::skinning::CarryWeights;
 use crate::mesher::sdf::Sdf;
-use crate::procedural::organs::bone_sdfs;
+use crate::model::bone_shape::bone_sdfs;
 use crate::skeleton::{HandSkeleton, Pose};
 
 /// Per render vertex: its bones' skinning weights and their share $\alpha$.

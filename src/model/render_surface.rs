@@ -59,7 +59,7 @@ use crate::fem::locate::TetLocator;
 use crate::fem::mesh::shape_matrix;
 use crate::fem::svd3::rotation_variant_svd;
 use crate::fem::topology::boundary_faces_with_tets;
-use crate::fit::correspondence::closest_on_triangle;
+use crate::geometry::closest_on_triangle;
 use crate::skeleton::HandSkeleton;
 
 /// The longest rest offset a stored embedding may have, m (one that long

@@ -33,7 +33,7 @@
 
 use super::PoseSpaceError;
 use crate::model::Organ;
-use crate::procedural::organs::{BoneRegion, OrganKind, OrganSpec, TendonGroup};
+use crate::model::anatomy::{BoneRegion, OrganKind, TendonGroup};
 use crate::skeleton::{BoneId, Digit, Dof, HandSkeleton};
 
 /// How far beyond the spanned joints a muscle's degrees of freedom reach.
@@ -46,7 +46,7 @@ pub struct OrganDofRule {
 }
 
 /// The parts of an organ that decide which joints affect it; borrowed from a
-/// model [`Organ`] or a procedural [`OrganSpec`].
+/// model [`Organ`] or a procedural organ (`crate::procedural::organs::OrganSpec`).
 #[derive(Clone, Copy, Debug)]
 pub struct OrganAnatomy<'a> {
     /// Tissue kind.
@@ -61,17 +61,6 @@ pub struct OrganAnatomy<'a> {
 
 impl<'a> From<&'a Organ> for OrganAnatomy<'a> {
     fn from(o: &'a Organ) -> Self {
-        Self {
-            kind: o.kind,
-            origin: &o.origin,
-            insertion: &o.insertion,
-            tendon: o.tendon.as_ref(),
-        }
-    }
-}
-
-impl<'a> From<&'a OrganSpec> for OrganAnatomy<'a> {
-    fn from(o: &'a OrganSpec) -> Self {
         Self {
             kind: o.kind,
             origin: &o.origin,

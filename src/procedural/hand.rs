@@ -10,10 +10,11 @@
 
 use rayon::prelude::*;
 
-use super::organs::{OrganKind, OrganSpec};
+use super::organs::OrganSpec;
 use super::tube;
 use crate::fem::Tet4Mesh;
 use crate::mesher::{MeshQuality, MesherError, StuffingSettings, stuff};
+use crate::model::anatomy::OrganKind;
 
 /// Mesh resolution per tissue.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -43,59 +43,10 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::fem::Material;
-use crate::mesher::{Ellipsoid, RoundCone, Sdf, SdfExt};
+use crate::mesher::{BoxSdf, Ellipsoid, RoundCone, SdfExt, union_all};
+use crate::model::anatomy::{BoneRegion, OrganKind, Side, TendonGroup};
+use crate::model::bone_shape::bones_sdf;
 use crate::skeleton::{BoneId, Digit, HandSkeleton, Pose, Segment};
-
-/// A boxed SDF.
-pub type BoxSdf = Box<dyn Sdf + Send>;
-
-/// What kind of tissue an organ is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum OrganKind {
-    /// The fat/skin envelope.
-    Envelope,
-    /// An intrinsic muscle.
-    Muscle,
-    /// A tendon group.
-    Tendon,
-}
-
-/// Palmar (flexor) or dorsal (extensor) side.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Side {
-    /// Palm side.
-    Palmar,
-    /// Back of the hand.
-    Dorsal,
-}
-
-/// Where an organ attaches to a bone: the bone and points of the region, in
-/// the hand frame at the neutral pose (m).
-#[derive(Clone, Debug, PartialEq)]
-pub struct BoneRegion {
-    /// The bone.
-    pub bone: BoneId,
-    /// Centre of the region, m.
-    pub centre: Vector3<f64>,
-    /// Radius of the region, m: organ vertices within it attach to the bone.
-    pub radius: f64,
-}
-
-/// A tendon group's anatomy (seed, Table 1).
-#[derive(Clone, Debug, PartialEq)]
-pub struct TendonGroup {
-    /// The digit.
-    pub digit: Digit,
-    /// Palmar or dorsal.
-    pub side: Side,
-    /// Anatomical members, e.g. `["flexor digitorum superficialis", "flexor digitorum profundus"]`.
-    pub members: Vec<String>,
-    /// Neutral-pose centreline from the insertion to the wrist end, m, with the
-    /// bone whose sheath holds each point (`None` past the wrist).
-    pub centreline: Vec<(Vector3<f64>, Option<BoneId>)>,
-    /// Radius of the tube, m.
-    pub radius: f64,
-}
 
 /// One organ: name, tissue, shape, material, attachments.
 pub struct OrganSpec {
@@ -115,6 +66,17 @@ pub struct OrganSpec {
     pub tendon: Option<TendonGroup>,
     /// Smallest radius of the shape, m: the mesher's spacing must not exceed it.
     pub feature_size: f64,
+}
+
+impl<'a> From<&'a OrganSpec> for crate::posespace::OrganAnatomy<'a> {
+    fn from(o: &'a OrganSpec) -> Self {
+        Self {
+            kind: o.kind,
+            origin: &o.origin,
+            insertion: &o.insertion,
+            tendon: o.tendon.as_ref(),
+        }
+    }
 }
 
 impl std::fmt::Debug for OrganSpec {
@@ -137,21 +99,11 @@ pub const TENDON_YOUNG: f64 = 5e6;
 /// Finger pulp beyond the distal phalanx tip, m.
 pub const PULP: f64 = 4.5e-3;
 
-pub(super) const MM: f64 = 1e-3;
-
-pub use super::bone_shape::{JOINT_BALL, bone_bounds, bone_sdf, bone_sdfs, bones_sdf};
+const MM: f64 = 1e-3;
 
 /// Gap between a tendon and the bone surface under it, m (the sheath wall and
 /// synovium; also keeps the smoothed tube clear of the tapered bones).
 pub const TENDON_CLEARANCE: f64 = 1.2e-3;
-
-pub(super) fn union_all(mut parts: Vec<BoxSdf>) -> BoxSdf {
-    let mut acc = parts.remove(0);
-    for p in parts {
-        acc = acc.union(p).boxed();
-    }
-    acc
-}
 
 fn smooth_union_all(mut parts: Vec<BoxSdf>, k: f64) -> BoxSdf {
     let mut acc = parts.remove(0);
@@ -168,40 +120,6 @@ fn at(t: &[Isometry3<f64>], b: BoneId, x: f64, y: f64, z: f64) -> Vector3<f64> {
 
 fn bone(sk: &HandSkeleton, d: Digit, s: Segment) -> BoneId {
     sk.find(Some(d), s).map_or(BoneId(0), |b| b.id)
-}
-
-/// The region whose ball comes nearest to `p` (the deepest inside, if `p` is
-/// in several); `None` for no regions.
-pub fn nearest_region<'a>(regions: &'a [BoneRegion], p: &Vector3<f64>) -> Option<&'a BoneRegion> {
-    regions
-        .iter()
-        .min_by(|a, b| ((p - a.centre).norm() - a.radius).total_cmp(&((p - b.centre).norm() - b.radius)))
-}
-
-/// The bone that an organ vertex at `p` (neutral pose) is tied to when it lies
-/// in one of `regions`: the region's bone, unless the vertex lies on the
-/// surface of another bone (its SDF in `bones`, indexed by bone id, at most
-/// `on_bone`), then that bone. A region ball is larger than the bone it
-/// names and reaches the bones beside it, and the muscles are cut away from
-/// every bone, so some of its vertices sit on another bone's surface: the
-/// thenar's carpal origin reaches the base of the thumb metacarpal (where the
-/// opponens inserts), the first dorsal interosseous's reaches the thumb
-/// metacarpal (it arises from both metacarpals). Tied to the region's bone, such
-/// a vertex stays put while the other bone turns into it (at the level-0
-/// thumb opposition a thenar vertex ended 1.4 mm inside the thumb
-/// metacarpal). `None` when `p` is in no region.
-pub fn region_tie_bone<S: Sdf>(regions: &[BoneRegion], p: &Vector3<f64>, bones: &[S], on_bone: f64) -> Option<BoneId> {
-    let region = nearest_region(regions, p).filter(|r| (p - r.centre).norm() <= r.radius)?;
-    let own = bones
-        .get(region.bone.0 as usize)
-        .map_or(f64::INFINITY, |s| s.distance(p));
-    let surface = bones
-        .iter()
-        .enumerate()
-        .map(|(b, s)| (b, s.distance(p)))
-        .filter(|&(b, d)| b != region.bone.0 as usize && d <= on_bone && d < own)
-        .min_by(|a, b| a.1.total_cmp(&b.1));
-    Some(surface.map_or(region.bone, |(b, _)| BoneId(b as u16)))
 }
 
 fn digit_chain(sk: &HandSkeleton, d: Digit) -> Vec<BoneId> {

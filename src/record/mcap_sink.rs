@@ -11,9 +11,10 @@
 //! - `/ROOT/tendons`, `foxglove.SceneUpdate`: per frame, a line strip per tendon group;
 //! - `/ROOT/fibers`, `foxglove.SceneUpdate` (when the scene has fibers): per
 //!   frame, a line list per muscle (id `muscles/<organ>/fibers`), one segment
-//!   per fiber arrow, tail to head ([`super::fibers`]);
+//!   per fiber arrow, tail to head ([`crate::runtime::output::FiberSamples`]);
 //! - `/stats`, JSON (`handsim.StepStats`, JSON schema): per frame
-//!   `{"frame", "sim_time", "solves": {<solve>: {<quantity>: value}}}`.
+//!   `{"frame", "sim_time", "stats": {<quantity>: value}}`
+//!   ([`crate::runtime::StepStats::named`]).
 //!
 //! A metadata record `model` holds [`SceneDescription::metadata`]. Message
 //! times (log and publish) are the simulated time in nanoseconds.
@@ -39,7 +40,9 @@ use mcap::records::{MessageHeader, Metadata};
 use mcap::{WriteOptions, Writer};
 
 use super::colormap::{self, BONE, CENTRELINE, FIBER};
-use super::{Frame, RecordError, SceneDescription, Sink};
+use super::{RecordError, Sink, organ_path};
+use crate::math::rotation_of;
+use crate::runtime::{Frame, SceneDescription};
 
 /// Target uncompressed chunk size, bytes (a frame also closes its chunk). 4 MiB.
 pub const CHUNK_SIZE: u64 = 4 << 20;
@@ -50,7 +53,7 @@ pub const CHUNK_SIZE: u64 = 4 << 20;
 pub const ZSTD_LEVEL: u32 = 1;
 
 /// The JSON schema of the `/stats` messages.
-const STATS_SCHEMA: &str = r#"{"title":"handsim.StepStats","type":"object","properties":{"frame":{"type":"integer"},"sim_time":{"type":"number"},"solves":{"type":"object","additionalProperties":{"type":"object","additionalProperties":{"type":"number"}}}}}"#;
+const STATS_SCHEMA: &str = r#"{"title":"handsim.StepStats","type":"object","properties":{"frame":{"type":"integer"},"sim_time":{"type":"number"},"stats":{"type":"object","additionalProperties":{"type":"number"}}}}"#;
 
 #[derive(Clone, Copy, Debug, Default)]
 struct Channels {
@@ -102,11 +105,11 @@ fn colour(c: colormap::Rgba) -> Color {
     Color { r, g, b, a }
 }
 
-fn point(p: &[f32; 3]) -> Point3 {
+fn point(p: &glam::Vec3) -> Point3 {
     Point3 {
-        x: p[0] as f64,
-        y: p[1] as f64,
-        z: p[2] as f64,
+        x: p.x as f64,
+        y: p.y as f64,
+        z: p.z as f64,
     }
 }
 
@@ -204,13 +207,12 @@ impl Sink for McapSink {
         metadata.insert(
             "organ_entities".into(),
             (0..scene.organs.len())
-                .map(|i| scene.organ_path(i))
+                .map(|i| organ_path(scene, i))
                 .collect::<Vec<_>>()
                 .join(","),
         );
         metadata.insert("tendon_groups".into(), scene.tendons.join(","));
         metadata.insert("fiber_muscles".into(), scene.fibers.join(","));
-        metadata.insert("solves".into(), scene.solves.join(","));
         metadata.insert(
             "colour".into(),
             format!(
@@ -259,17 +261,17 @@ impl Sink for McapSink {
                 .iter()
                 .zip(&frame.bones)
                 .map(|(b, iso)| {
-                    let v = iso.translation.vector;
-                    let q = iso.rotation.quaternion();
+                    let v = iso.translation;
+                    let q = rotation_of(iso);
                     FrameTransform {
                         timestamp: timestamp(t),
                         parent_frame_id: root.clone(),
                         child_frame_id: b.name.clone(),
                         translation: Some(Vector3 { x: v.x, y: v.y, z: v.z }),
                         rotation: Some(Quaternion {
-                            x: q.i,
-                            y: q.j,
-                            z: q.k,
+                            x: q.x,
+                            y: q.y,
+                            z: q.z,
                             w: q.w,
                         }),
                     }
@@ -288,7 +290,7 @@ impl Sink for McapSink {
                 .map(|(i, (o, f))| SceneEntity {
                     timestamp: timestamp(t),
                     frame_id: root.clone(),
-                    id: scene.organ_path(i),
+                    id: organ_path(scene, i),
                     metadata: vec![KeyValuePair {
                         key: "organ".into(),
                         value: o.name.clone(),
@@ -360,7 +362,7 @@ impl Sink for McapSink {
                             .origins
                             .iter()
                             .zip(&arrows.vectors)
-                            .flat_map(|(o, v)| [*o, [o[0] + v[0], o[1] + v[1], o[2] + v[2]]])
+                            .flat_map(|(o, v)| [*o, *o + *v])
                             .map(|p| point(&p))
                             .collect();
                         lines(
@@ -376,20 +378,13 @@ impl Sink for McapSink {
             let data = encode(&fibers, "fiber scene update")?;
             self.write(channel, t, &data)?;
         }
-        let solves: serde_json::Map<String, serde_json::Value> = scene
-            .solves
+        let named: serde_json::Map<String, serde_json::Value> = frame
+            .stats
+            .named()
             .iter()
-            .zip(&frame.stats)
-            .map(|(name, s)| {
-                let m: serde_json::Map<String, serde_json::Value> = s
-                    .named()
-                    .iter()
-                    .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
-                    .collect();
-                (name.clone(), serde_json::Value::Object(m))
-            })
+            .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
             .collect();
-        let stats = serde_json::json!({"frame": frame.index, "sim_time": frame.sim_time, "solves": solves});
+        let stats = serde_json::json!({"frame": frame.index, "sim_time": frame.sim_time, "stats": named});
         let data = serde_json::to_vec(&stats).map_err(|e| RecordError::Encode {
             what: "stats".into(),
             message: e.to_string(),

@@ -1,5 +1,5 @@
 //! The recorder: frames go over a bounded channel to a writer thread that owns
-//! the sinks, so the simulation thread only checks a frame and moves it.
+//! the sinks, so the simulation thread only checks a frame and copies it.
 //!
 //! The channel holds [`RecorderSettings::queue`] frames; when the writer falls
 //! behind by more than that, [`Recorder::record`] blocks (backpressure: memory
@@ -14,7 +14,8 @@ use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
-use super::{Frame, RecordError, SceneDescription, Sink};
+use super::{RecordError, RecordingSettings, Sink, check_frame, file_sinks};
+use crate::runtime::{Frame, SceneDescription};
 
 /// Recorder settings.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -88,20 +89,29 @@ impl Recorder {
         }
     }
 
+    /// A recorder of `scene` to the files of `files` (the MCAP file is
+    /// created here, the `.rrd` when the writer starts), named `files.name`.
+    pub fn files(scene: &SceneDescription, files: &RecordingSettings) -> Result<Self, RecordError> {
+        let sinks = file_sinks(files.rrd.as_deref(), files.mcap.as_deref())?;
+        let mut scene = scene.clone();
+        scene.name.clone_from(&files.name);
+        Ok(Self::new(scene, sinks, files.recorder))
+    }
+
     /// The scene being recorded.
     pub fn scene(&self) -> &SceneDescription {
         &self.scene
     }
 
-    /// Checks `frame` against the scene and hands it to the writer thread
+    /// Checks `frame` against the scene and hands a copy to the writer thread
     /// (blocks while the queue is full). Returns the writer's error if it has stopped.
-    pub fn record(&mut self, frame: Frame) -> Result<(), RecordError> {
+    pub fn record(&mut self, frame: &Frame) -> Result<(), RecordError> {
         let start = Instant::now();
-        frame.check(&self.scene)?;
+        check_frame(frame, &self.scene)?;
         let Some(tx) = &self.tx else {
             return Err(self.stopped());
         };
-        let frame = Box::new(frame);
+        let frame = Box::new(frame.clone());
         let result = match tx.try_send(frame) {
             Ok(()) => Ok(()),
             Err(std::sync::mpsc::TrySendError::Full(frame)) => {

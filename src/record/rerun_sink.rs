@@ -9,10 +9,11 @@
 //!   (the viewer does not compute them) and strain colours every frame;
 //! - `ROOT/tendons/<group>/centreline`: `LineStrips3D` every frame;
 //! - `ROOT/muscles/<organ>/fibers`: `Arrows3D` of the deformed fibers every
-//!   frame ([`super::fibers`]);
-//! - `stats/<quantity>/<solve>`: `Scalars` (Newton iterations, residual,
-//!   step time in ms, energy, inverted tets, line-search failures, clamped
-//!   strains, converged).
+//!   frame ([`crate::runtime::output::FiberSamples`]);
+//! - `stats/<quantity>`: `Scalars` of the step statistics
+//!   ([`crate::runtime::StepStats::named`]: Newton iterations, residual,
+//!   solve and step time in ms, energy, inverted tets, line-search stalls,
+//!   clamped strains and joints, converged).
 //!
 //! Timelines: `frame` (sequence) and `sim_time` (duration, s). A blueprint is
 //! sent first: the 3D view of everything, a second 3D view without the skin
@@ -31,7 +32,10 @@ use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
 use rerun::{Arrows3D, LineStrips3D, Mesh3D, RecordingStream, RecordingStreamBuilder, Scalars, Transform3D};
 
 use super::colormap::{self, BONE, CENTRELINE, FIBER};
-use super::{Frame, OrganKind, RecordError, SceneDescription, Sink};
+use super::{RecordError, Sink, organ_path};
+use crate::math::rotation_of;
+use crate::model::OrganKind;
+use crate::runtime::{Frame, SceneDescription};
 
 /// Where the rerun data goes.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -45,7 +49,7 @@ pub enum RerunTarget {
     Connect(Option<String>),
 }
 
-/// Statistics shown as plots in the blueprint (all of [`super::StepStats::named`] are logged).
+/// Statistics shown as plots in the blueprint (all of [`crate::runtime::StepStats::named`] are logged).
 pub const PLOTTED_STATS: [&str; 5] = ["newton_iterations", "residual", "step_ms", "energy", "inverted_tets"];
 
 /// Writes a recording with the rerun SDK.
@@ -149,9 +153,9 @@ fn send_blueprint(rec: &RecordingStream, scene: &SceneDescription) -> Result<(),
         eye.log(
             format!("{path}/EyeControls3D"),
             &EyeControls3D::new()
-                .with_position(camera.position)
-                .with_look_target(camera.look_target)
-                .with_eye_up(camera.up),
+                .with_position(camera.position.to_array())
+                .with_look_target(camera.look_target.to_array())
+                .with_eye_up(camera.up.to_array()),
         )?;
     }
     eye.flush_blocking()
@@ -186,7 +190,7 @@ impl Sink for RerunSink {
         for bone in &scene.bones {
             rec.log_static(
                 format!("{root}/bones/{}", bone.name),
-                &Mesh3D::new(bone.vertices.iter().copied())
+                &Mesh3D::new(bone.vertices.iter().map(|v| v.to_array()))
                     .with_triangle_indices(bone.triangles.iter().copied())
                     .with_vertex_normals(bone_normals(&bone.vertices, &bone.triangles))
                     .with_albedo_factor(BONE),
@@ -194,7 +198,7 @@ impl Sink for RerunSink {
         }
         for (i, organ) in scene.organs.iter().enumerate() {
             rec.log_static(
-                format!("{root}/{}", scene.organ_path(i)),
+                format!("{root}/{}", organ_path(scene, i)),
                 &Mesh3D::update_fields().with_triangle_indices(organ.triangles.iter().copied()),
             )?;
         }
@@ -217,29 +221,26 @@ impl Sink for RerunSink {
         rec.set_time_sequence("frame", frame.index as i64);
         rec.set_duration_secs("sim_time", frame.sim_time);
         for (bone, t) in scene.bones.iter().zip(&frame.bones) {
-            let v = t.translation.vector;
-            let q = t.rotation.quaternion();
+            let v = t.translation.as_vec3();
+            let q = rotation_of(t).as_quat();
             rec.log(
                 format!("{root}/bones/{}", bone.name),
-                &Transform3D::from_translation_rotation(
-                    [v.x as f32, v.y as f32, v.z as f32],
-                    rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]),
-                ),
+                &Transform3D::from_translation_rotation(v.to_array(), rerun::Quaternion::from_xyzw(q.to_array())),
             )?;
         }
         for (i, (organ, data)) in scene.organs.iter().zip(&frame.organs).enumerate() {
             rec.log(
-                format!("{root}/{}", scene.organ_path(i)),
+                format!("{root}/{}", organ_path(scene, i)),
                 &Mesh3D::update_fields()
-                    .with_vertex_positions(data.positions.iter().copied())
-                    .with_vertex_normals(data.normals.iter().copied())
+                    .with_vertex_positions(data.positions.iter().map(|p| p.to_array()))
+                    .with_vertex_normals(data.normals.iter().map(|n| n.to_array()))
                     .with_vertex_colors(colormap::strain_colours(organ.kind, &data.strain, scene.strain_range)),
             )?;
         }
         for (name, line) in scene.tendons.iter().zip(&frame.tendons) {
             rec.log(
                 format!("{root}/tendons/{name}/centreline"),
-                &LineStrips3D::new([line.clone()])
+                &LineStrips3D::new([line.iter().map(|p| p.to_array()).collect::<Vec<_>>()])
                     .with_radii([0.0006f32])
                     .with_colors([CENTRELINE]),
             )?;
@@ -247,16 +248,14 @@ impl Sink for RerunSink {
         for (name, arrows) in scene.fibers.iter().zip(&frame.fibers) {
             rec.log(
                 format!("{root}/muscles/{name}/fibers"),
-                &Arrows3D::from_vectors(arrows.vectors.iter().copied())
-                    .with_origins(arrows.origins.iter().copied())
+                &Arrows3D::from_vectors(arrows.vectors.iter().map(|v| v.to_array()))
+                    .with_origins(arrows.origins.iter().map(|o| o.to_array()))
                     .with_radii([0.0002f32])
                     .with_colors([FIBER]),
             )?;
         }
-        for (solve, stats) in scene.solves.iter().zip(&frame.stats) {
-            for (quantity, value) in stats.named() {
-                rec.log(format!("stats/{quantity}/{solve}"), &Scalars::single(value))?;
-            }
+        for (quantity, value) in frame.stats.named() {
+            rec.log(format!("stats/{quantity}"), &Scalars::single(value))?;
         }
         Ok(())
     }
@@ -276,11 +275,8 @@ impl Sink for RerunSink {
 }
 
 /// Area-weighted vertex normals of a small static mesh.
-fn bone_normals(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<[f32; 3]> {
-    let pos: Vec<nalgebra::Vector3<f64>> = vertices
-        .iter()
-        .map(|v| nalgebra::Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64))
-        .collect();
+fn bone_normals(vertices: &[glam::Vec3], triangles: &[[u32; 3]]) -> Vec<[f32; 3]> {
+    let pos: Vec<nalgebra::Vector3<f64>> = vertices.iter().map(|v| crate::math::vector3(v.as_dvec3())).collect();
     crate::fem::topology::surface_vertex_normals(&pos, triangles)
         .iter()
         .map(|n| [n.x as f32, n.y as f32, n.z as f32])

@@ -1,9 +1,12 @@
-//! What a step gives back: the frame (bones, organ surfaces, tendons) and
-//! its statistics.
+//! What a step gives back: the frame (bones, organ surfaces, tendon paths,
+//! fiber arrows) with its statistics, in glam types ([`crate::math`]).
+//!
+//! The frame is the runtime's one output: an app reads it, and a recorder
+//! ([`crate::record::Recorder`]) consumes it as it is, with the static
+//! [`super::SceneDescription`] that names its arrays.
 
-use nalgebra::Isometry3;
+use glam::{DAffine3, Vec3};
 
-use crate::record::{Frame, OrganFrame};
 use crate::skeleton::{ClampReport, Pose};
 use crate::solver::{NewtonReport, SolveSeconds};
 
@@ -20,8 +23,6 @@ pub struct StepSeconds {
     pub solve: SolveSeconds,
     /// Building the frame (surfaces, normals, colours, centrelines).
     pub frame: f64,
-    /// Handing the frame to the recorder (0 without one).
-    pub record: f64,
     /// The whole step.
     pub total: f64,
 }
@@ -34,12 +35,13 @@ impl std::ops::AddAssign for StepSeconds {
         self.bones += b.bones;
         self.solve += b.solve;
         self.frame += b.frame;
-        self.record += b.record;
         self.total += b.total;
     }
 }
 
-/// What one step did: counters, not errors (STYLE).
+/// What one step did: counters, not errors. A step's anomalies (clamped
+/// joints and strains, line-search stalls, inverted tets, a solve that did
+/// not converge) are counted here; `Err` is for a step that could not run.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StepStats {
     /// Frame index (0 for the first step).
@@ -79,65 +81,98 @@ pub struct StepStats {
     pub extrapolation: f64,
 }
 
-/// The last step's output (read only).
-#[derive(Clone, Debug, Default)]
-pub struct RuntimeFrame {
-    pub(super) frame: Frame,
-    pub(super) pose: Pose,
-    pub(super) clamp: ClampReport,
-    pub(super) stats: StepStats,
-    pub(super) report: NewtonReport,
+impl StepStats {
+    /// The statistics of a solve alone (a scene that is not the runtime's:
+    /// no pose, strain source or warm start), at frame `frame`, time `time`.
+    pub fn from_report(frame: u64, time: f64, report: &NewtonReport) -> Self {
+        Self {
+            frame,
+            time,
+            seconds: StepSeconds {
+                solve: report.seconds,
+                total: report.seconds.total,
+                ..StepSeconds::default()
+            },
+            newton_iterations: report.iterations,
+            residual: report.residual,
+            converged: report.converged,
+            energy: report.energy,
+            line_search_stalls: report.line_search_stalls,
+            inverted_tets: report.inverted_tets,
+            factorizations: report.factorizations,
+            cg_iterations: report.cg_iterations,
+            chord_steps: report.chord_steps,
+            ..Self::default()
+        }
+    }
+
+    /// `(name, value)` of the statistics a recording plots, in plot order;
+    /// the names are the rerun entity names under `stats/` and the JSON keys
+    /// of the MCAP `/stats` messages.
+    pub fn named(&self) -> [(&'static str, f64); 10] {
+        [
+            ("newton_iterations", self.newton_iterations as f64),
+            ("residual", self.residual),
+            ("solve_ms", self.seconds.solve.total * 1e3),
+            ("step_ms", self.seconds.total * 1e3),
+            ("energy", self.energy),
+            ("inverted_tets", self.inverted_tets as f64),
+            ("line_search_stalls", self.line_search_stalls as f64),
+            ("clamped_strains", self.clamped_strains as f64),
+            ("clamped_joints", self.clamped_joints as f64),
+            ("converged", if self.converged { 1.0 } else { 0.0 }),
+        ]
+    }
 }
 
-impl RuntimeFrame {
-    /// Frame index.
-    pub fn index(&self) -> u64 {
-        self.frame.index
-    }
+/// One organ's surface in one frame (arrays of the
+/// [`super::OrganSurface::n_vertices`] of the scene description).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OrganFrame {
+    /// (n_vertices) surface vertex positions, m.
+    pub positions: Vec<Vec3>,
+    /// (n_vertices) unit vertex normals (area-weighted).
+    pub normals: Vec<Vec3>,
+    /// (n_vertices) colour scalar: the elastic strain magnitude
+    /// ([`super::output`]), dimensionless.
+    pub strain: Vec<f32>,
+}
 
-    /// Clock time of the pose, s.
-    pub fn time(&self) -> f64 {
-        self.stats.time
-    }
+/// One muscle's fiber arrows in one frame ([`super::output::FiberSamples`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FiberArrows {
+    /// Arrow tails, m.
+    pub origins: Vec<Vec3>,
+    /// Arrow vectors (tail to head), m.
+    pub vectors: Vec<Vec3>,
+}
 
+/// One step's output. Its arrays follow the order of the runtime's
+/// [`super::SceneDescription`] ([`super::Runtime::scene`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Frame {
+    /// Frame index since the runtime was built (the `frame` timeline).
+    pub index: u64,
+    /// Clock time of the pose, s (restarts at 0 with [`super::Runtime::play`]).
+    pub time: f64,
+    /// Simulated time since the runtime was built, s: `index / fps` (the
+    /// `sim_time` timeline of a recording).
+    pub sim_time: f64,
     /// The pose solved for (clamped to the joint limits), radians.
-    pub fn pose(&self) -> &Pose {
-        &self.pose
-    }
-
+    pub pose: Pose,
     /// What the joint limits clamped.
-    pub fn clamp(&self) -> &ClampReport {
-        &self.clamp
-    }
-
-    /// (n_bones) world-from-bone transforms, in [`crate::skeleton::HandSkeleton::bones`] order.
-    pub fn bones(&self) -> &[Isometry3<f64>] {
-        &self.frame.bones
-    }
-
-    /// (n_organs) organ surfaces (positions, normals, strain colour scalar),
-    /// in [`super::Runtime::scene`]'s organ order (which names them and holds their triangles).
-    pub fn organs(&self) -> &[OrganFrame] {
-        &self.frame.organs
-    }
-
+    pub clamp: ClampReport,
+    /// (n_bones) world-from-bone transforms, in
+    /// [`crate::skeleton::HandSkeleton::bones`] order.
+    pub bones: Vec<DAffine3>,
+    /// (n_organs) organ surfaces.
+    pub organs: Vec<OrganFrame>,
     /// (n_tendons) material centreline of each tendon group, insertion first, m.
-    pub fn tendons(&self) -> &[Vec<[f32; 3]>] {
-        &self.frame.tendons
-    }
-
+    pub tendons: Vec<Vec<Vec3>>,
+    /// (n_fibers) fiber arrows of each muscle that has them.
+    pub fibers: Vec<FiberArrows>,
     /// Step statistics.
-    pub fn stats(&self) -> &StepStats {
-        &self.stats
-    }
-
+    pub stats: StepStats,
     /// The Newton solve's full report.
-    pub fn report(&self) -> &NewtonReport {
-        &self.report
-    }
-
-    /// The frame as the recorder takes it.
-    pub fn as_record_frame(&self) -> &Frame {
-        &self.frame
-    }
+    pub report: NewtonReport,
 }

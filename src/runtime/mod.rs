@@ -1,6 +1,6 @@
 //! The embeddable runtime: a hand model, a pose source and a strain source,
 //! stepped frame by frame into bone transforms, organ surfaces, tendon paths
-//! and statistics, recorded or not.
+//! and statistics ([`Frame`]).
 //!
 //! One step ([`Runtime::step`]) is the pipeline of the paper's runtime
 //! (Zheng et al. 2022, §3), in this order:
@@ -18,7 +18,7 @@
 //! 5. projected Newton finds the equilibrium $\min_x E(x)$ from that warm
 //!    start ([`HandBody::solve`]);
 //! 6. the frame is built (surfaces, normals, strain colours, tendon
-//!    centrelines) and handed to the recorder, if one is attached.
+//!    centrelines, [`output`]) with the step's statistics.
 //!
 //! The clock advances by $1/\text{fps}$ per step (frame $n$ after the
 //! restart is at $t = n/\text{fps}$); [`Runtime::play`] restarts it
@@ -26,16 +26,18 @@
 //! with the same model, settings, sources and rayon thread count give
 //! bit-identical frames (assembly sums per-thread buffers in a fixed order).
 //!
-//! The recording sinks are behind the cargo features `rerun` and `mcap`;
-//! without them a [`Recorder`] can still be attached (with sinks of one's
-//! own), and asking [`RecordingSettings`] for a file whose feature is off is a
-//! [`RuntimeError::Record`].
+//! The frame is the runtime's output, in glam types ([`crate::math`]): an app
+//! reads it, and a recorder ([`crate::record::Recorder`]) takes it as it is
+//! (`recorder.record(runtime.step()?)`), with the [`SceneDescription`] of
+//! [`Runtime::scene`] logged once.
 //!
 //! # References
 //! - Zheng, M., Wang, B., Huang, J., Barbič, J. (2022). Simulation of hand anatomy using medical imaging. ACM TOG 41(6).
 
+mod description;
 mod frame;
 pub mod motion;
+pub mod output;
 pub mod scene;
 mod settings;
 pub mod stats;
@@ -45,10 +47,11 @@ use std::time::Instant;
 
 use nalgebra::Vector3;
 
-pub use frame::{RuntimeFrame, StepSeconds, StepStats};
+pub use description::{BoneMesh, Camera, OrganSurface, SceneDescription};
+pub use frame::{FiberArrows, Frame, OrganFrame, StepSeconds, StepStats};
 pub use motion::{Interpolation, Keyframe, Location, Motion, MotionError};
 pub use scene::{Scene, SceneError, SceneMotion, ScenePlan};
-pub use settings::{RecordingSettings, RuntimeError, RuntimeSettings};
+pub use settings::{RuntimeError, RuntimeSettings};
 pub use stats::StatsSummary;
 
 use crate::body::HandBody;
@@ -56,10 +59,9 @@ use crate::body::extrapolate::Extrapolation;
 use crate::fem::PlasticStrain;
 use crate::model::HandModel;
 use crate::posespace::{IdentityStrains, StrainSource};
-use crate::record::hand::HandFrameBuilder;
-use crate::record::{Recorder, RecordingSummary, SceneDescription};
 use crate::skeleton::{Pose, Skeleton};
 use crate::solver::{NewtonSettings, NewtonSolver};
+use output::HandFrameBuilder;
 
 /// Where the runtime gets the pose at each time.
 pub trait PoseSource: Send {
@@ -130,8 +132,7 @@ pub struct Runtime {
     poses: Box<dyn PoseSource>,
     strain_source: Box<dyn StrainSource>,
     state: SimState,
-    last: Option<RuntimeFrame>,
-    recorder: Option<Recorder>,
+    last: Option<Frame>,
     /// Vertices to freeze once the next step is solved ([`Runtime::freeze_after_first_step`]).
     pending_freeze: Option<Vec<bool>>,
 }
@@ -143,7 +144,6 @@ impl std::fmt::Debug for Runtime {
             .field("settings", &self.settings)
             .field("frames", &self.state.frames)
             .field("time", &self.time())
-            .field("recording", &self.recorder.is_some())
             .finish_non_exhaustive()
     }
 }
@@ -163,8 +163,7 @@ impl Runtime {
     /// Its strains are interpolated across pose space from the model's
     /// per-pose strain assets ([`crate::posespace::HandPoseSpace`],
     /// log-Euclidean) when it has them, and neutral ([`IdentityStrains`])
-    /// otherwise; [`Runtime::set_strain_source`] replaces them. Starts the
-    /// recorder of [`RuntimeSettings::record`], if any.
+    /// otherwise; [`Runtime::set_strain_source`] replaces them.
     pub fn new(model: HandModel, settings: RuntimeSettings) -> Result<Self, RuntimeError> {
         if !(settings.fps.is_finite() && settings.fps > 0.0) {
             return Err(RuntimeError::Settings {
@@ -193,7 +192,7 @@ impl Runtime {
             frames: 0,
             clock_start: 0,
         };
-        let mut runtime = Self {
+        Ok(Self {
             model,
             settings,
             builder,
@@ -201,13 +200,8 @@ impl Runtime {
             strain_source,
             state,
             last: None,
-            recorder: None,
             pending_freeze: None,
-        };
-        if let Some(files) = runtime.settings.record.clone() {
-            runtime.record_to(&files)?;
-        }
-        Ok(runtime)
+        })
     }
 
     /// Uses `source` for the plastic strains from the next step on.
@@ -238,8 +232,8 @@ impl Runtime {
         self.state.solver.factor_nnz()
     }
 
-    /// Builds (and records) only the organs for which `wanted(name)` holds;
-    /// call before recording starts.
+    /// Builds only the organs for which `wanted(name)` holds (the frames and
+    /// [`Runtime::scene`] leave the others out); call before recording starts.
     pub fn retain_organs(&mut self, wanted: impl Fn(&str) -> bool) {
         self.builder.retain_organs(wanted);
     }
@@ -263,28 +257,8 @@ impl Runtime {
         self.state.clock_start = self.state.frames;
     }
 
-    /// Records every following frame with `recorder` (replacing, and
-    /// finishing, one attached before). Build it on [`Runtime::scene`].
-    pub fn attach_recorder(&mut self, recorder: Recorder) -> Result<Option<RecordingSummary>, RuntimeError> {
-        let old = self.recorder.replace(recorder);
-        Ok(old.map(Recorder::finish).transpose()?)
-    }
-
-    /// Records every following frame to the files of `files` (as [`Runtime::attach_recorder`]).
-    pub fn record_to(&mut self, files: &RecordingSettings) -> Result<Option<RecordingSummary>, RuntimeError> {
-        let sinks = crate::record::file_sinks(files.rrd.as_deref(), files.mcap.as_deref())?;
-        let mut scene = self.builder.scene().clone();
-        scene.name.clone_from(&files.name);
-        self.attach_recorder(Recorder::new(scene, sinks, files.recorder))
-    }
-
-    /// Stops recording: waits for the writer to finish the files.
-    pub fn finish_recording(&mut self) -> Result<Option<RecordingSummary>, RuntimeError> {
-        Ok(self.recorder.take().map(Recorder::finish).transpose()?)
-    }
-
     /// Advances one frame: the pipeline of the module docs. Returns the new frame.
-    pub fn step(&mut self) -> Result<&RuntimeFrame, RuntimeError> {
+    pub fn step(&mut self) -> Result<&Frame, RuntimeError> {
         let start = Instant::now();
         let lap = |since: &mut Instant| {
             let s = since.elapsed().as_secs_f64();
@@ -345,18 +319,9 @@ impl Runtime {
         }
         since = Instant::now();
 
-        // 6. the frame, to the recorder if one is attached
-        let sim_time = frame as f64 / self.settings.fps;
-        let mut record_frame = self
-            .builder
-            .frame(frame, sim_time, skeleton.transforms(), body, x, &report);
-        record_frame.stats[0].clamped_strains = u32::try_from(strain_report.clamped_tets).unwrap_or(u32::MAX);
+        // 6. the frame: the surfaces and paths, with the step's statistics
+        let geometry = self.builder.frame(skeleton.transforms(), body, x);
         let frame_seconds = lap(&mut since);
-        if let Some(recorder) = self.recorder.as_mut() {
-            recorder.record(record_frame.clone())?;
-        }
-        let record_seconds = lap(&mut since);
-
         let stats = StepStats {
             frame,
             time,
@@ -366,7 +331,6 @@ impl Runtime {
                 bones: bone_seconds,
                 solve: report.seconds,
                 frame: frame_seconds,
-                record: record_seconds,
                 total: start.elapsed().as_secs_f64(),
             },
             newton_iterations: report.iterations,
@@ -384,17 +348,20 @@ impl Runtime {
             extrapolation,
         };
         *frames += 1;
-        Ok(self.last.insert(RuntimeFrame {
-            frame: record_frame,
+        Ok(self.last.insert(Frame {
+            index: frame,
+            time,
+            sim_time: frame as f64 / self.settings.fps,
             pose,
             clamp,
             stats,
             report,
+            ..geometry
         }))
     }
 
     /// The last step's frame (`None` before the first step).
-    pub fn frame(&self) -> Option<&RuntimeFrame> {
+    pub fn frame(&self) -> Option<&Frame> {
         self.last.as_ref()
     }
 
@@ -424,6 +391,20 @@ impl Runtime {
         &self.model
     }
 
+    /// (n_bones) the bone transforms of the last step (world from bone), in
+    /// f64 for numerical work; [`Frame::bones`] holds them for an app.
+    pub fn bone_transforms(&self) -> &[nalgebra::Isometry3<f64>] {
+        self.state.skeleton.transforms()
+    }
+
+    /// The rapier world that mirrors the bones (kinematic bodies with a
+    /// collider each, moved to every step's pose): for an app's queries
+    /// against the bones (ray casts, intersections, the bones' velocities)
+    /// or its own bodies beside them.
+    pub fn skeleton_world(&self) -> &crate::skeleton::SkeletonWorld {
+        self.state.skeleton.world()
+    }
+
     /// The combined body (organ slices, attachments).
     pub fn body(&self) -> &HandBody {
         &self.state.body
@@ -434,8 +415,9 @@ impl Runtime {
         &self.settings
     }
 
-    /// What a recording of this runtime logs once: bone meshes, organ names,
-    /// kinds and surface triangles, tendon names (the order of the frame's arrays).
+    /// The static description of the frames: bone meshes, organ names,
+    /// kinds and surface triangles, tendon names (the order of the frame's
+    /// arrays); what a recording logs once.
     pub fn scene(&self) -> &SceneDescription {
         self.builder.scene()
     }

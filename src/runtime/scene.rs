@@ -38,9 +38,10 @@ use std::path::{Path, PathBuf};
 
 use super::{Motion, MotionError, Runtime, RuntimeError, RuntimeSettings};
 use crate::body::HandBody;
-use crate::model::{AssetError, GenerateError, HandModel};
+use crate::model::anatomy::OrganKind;
+use crate::model::bone_shape::bone_sdf;
+use crate::model::{AssetError, HandModel};
 use crate::posespace::{OrganDofRule, organ_dofs_with};
-use crate::procedural::organs::{OrganKind, bone_sdf};
 use crate::skeleton::{Dof, Pose};
 
 /// The skin mean error of a level of detail, as charted.
@@ -154,15 +155,25 @@ pub enum SceneError {
     /// The model cannot be loaded.
     #[error(transparent)]
     Asset(#[from] AssetError),
-    /// The finer model cannot be generated.
-    #[error(transparent)]
-    Generate(#[from] GenerateError),
+    /// The model given is not at the level the error budget chose.
+    #[error("the scene's error budget needs the level-{wanted} model; the model given is level {given}")]
+    Level {
+        /// The level the budget chose.
+        wanted: u8,
+        /// The model's level.
+        given: u8,
+    },
     /// The runtime cannot be set up.
     #[error(transparent)]
     Runtime(#[from] RuntimeError),
 }
 
 impl Scene {
+    /// The model folder the scene names, else `default` (the shipped level-0 model).
+    pub fn model_folder<'a>(&'a self, default: &'a Path) -> &'a Path {
+        self.model.as_deref().unwrap_or(default)
+    }
+
     /// Reads a scene file; relative paths in it are relative to its folder.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
         let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
@@ -343,22 +354,27 @@ pub fn frozen_vertices(model: &HandModel, body: &HandBody, moving: &[Dof], margi
 }
 
 impl Runtime {
-    /// A runtime for `scene` (read from `scene_path`; `default_model` is the
-    /// level-0 model folder when the scene names none) playing its motion, with
-    /// the plan of what it simulates. The first step solves the whole hand;
-    /// from the second on only the plan's free vertices.
+    /// A runtime for `scene` (read from `scene_path`) on `model`, playing the
+    /// scene's motion, with the plan of what it simulates. `model` must be
+    /// at the level of detail the scene's error budget chooses
+    /// ([`Scene::level`]; level 0 is the model folder [`Scene::model_folder`],
+    /// finer levels the generated model with ground-truth strains). The
+    /// first step solves the whole hand; from the second on only the plan's
+    /// free vertices.
     pub fn from_scene(
         scene: &Scene,
         scene_path: &Path,
-        default_model: &Path,
+        model: HandModel,
         settings: RuntimeSettings,
     ) -> Result<(Self, ScenePlan), SceneError> {
         let level = scene.level()?;
         let motion = scene.load_motion(scene_path)?;
-        let model = match level.level {
-            0 => HandModel::load(scene.model.as_deref().unwrap_or(default_model))?,
-            l => HandModel::generate_with_pose_space(l)?,
-        };
+        if model.level_of_detail != level.level {
+            return Err(SceneError::Level {
+                wanted: level.level,
+                given: model.level_of_detail,
+            });
+        }
         if let Some(wanted) = &scene.organs
             && let Some(name) = wanted.iter().find(|n| model.organ(n).is_none())
         {

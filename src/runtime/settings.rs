@@ -1,49 +1,9 @@
-//! The runtime's settings (solver, body, clock, recording) and its errors.
-
-use std::path::{Path, PathBuf};
+//! The runtime's settings (solver, body, clock) and its errors.
 
 use crate::body::BodySettings;
-use crate::model::{AssetError, GenerateError};
+use crate::model::AssetError;
 use crate::posespace::PoseSpaceError;
-use crate::record::{RecordError, RecorderSettings};
 use crate::solver::{FactorPrecision, NewtonSettings, ProblemError, SolverError};
-
-/// Files to record to.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RecordingSettings {
-    /// rerun `.rrd` file (feature `rerun`). Default none.
-    pub rrd: Option<PathBuf>,
-    /// MCAP file (feature `mcap`). Default none.
-    pub mcap: Option<PathBuf>,
-    /// Recording name (rerun application id). Default `handsim_hand`.
-    pub name: String,
-    /// Writer-thread queue.
-    pub recorder: RecorderSettings,
-}
-
-impl Default for RecordingSettings {
-    fn default() -> Self {
-        Self {
-            rrd: None,
-            mcap: None,
-            name: "handsim_hand".into(),
-            recorder: RecorderSettings::default(),
-        }
-    }
-}
-
-impl RecordingSettings {
-    /// `<dir>/<stem>.rrd` and `<dir>/<stem>.mcap`, each only where its cargo
-    /// feature is on; the recording is named `handsim_<stem>`.
-    pub fn files(dir: &Path, stem: &str) -> Self {
-        Self {
-            rrd: cfg!(feature = "rerun").then(|| dir.join(format!("{stem}.rrd"))),
-            mcap: cfg!(feature = "mcap").then(|| dir.join(format!("{stem}.mcap"))),
-            name: format!("handsim_{stem}"),
-            recorder: RecorderSettings::default(),
-        }
-    }
-}
 
 /// Runtime settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -129,8 +89,6 @@ pub struct RuntimeSettings {
     pub extrapolate: bool,
     /// Frames per second of the clock (a step advances it by 1/fps), > 0. Default 30.
     pub fps: f64,
-    /// Record from the first step to these files. Default none.
-    pub record: Option<RecordingSettings>,
 }
 
 impl RuntimeSettings {
@@ -157,7 +115,6 @@ impl Default for RuntimeSettings {
             },
             extrapolate: true,
             fps: 30.0,
-            record: None,
         }
     }
 }
@@ -168,9 +125,6 @@ pub enum RuntimeError {
     /// The model's asset folder is invalid.
     #[error("loading the hand model: {0}")]
     Model(#[from] AssetError),
-    /// The procedural model could not be generated.
-    #[error("generating the hand model: {0}")]
-    Generate(#[from] GenerateError),
     /// The combined body could not be built.
     #[error("building the body: {0}")]
     Body(#[source] ProblemError),
@@ -215,7 +169,4 @@ pub enum RuntimeError {
         #[source]
         source: SolverError,
     },
-    /// The recording failed.
-    #[error("recording: {0}")]
-    Record(#[from] RecordError),
 }

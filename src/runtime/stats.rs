@@ -105,7 +105,7 @@ impl fmt::Display for StatsSummary {
         let other_solve = n.total - n.assembly - n.factorization - n.solve - n.line_search;
         writeln!(
             f,
-            "  time split    {:.2} s: Newton {:.2} s (assembly {:.2}, factorization {:.2}, triangular/PCG solves {:.2}, line search {:.2}, seats/contact/other {:.2}), strains {:.2}, bones + warm start {:.2}, frame {:.2}, record {:.2}",
+            "  time split    {:.2} s: Newton {:.2} s (assembly {:.2}, factorization {:.2}, triangular/PCG solves {:.2}, line search {:.2}, seats/contact/other {:.2}), strains {:.2}, bones + warm start {:.2}, frame {:.2}",
             t.total,
             n.total,
             n.assembly,
@@ -115,8 +115,7 @@ impl fmt::Display for StatsSummary {
             other_solve,
             t.strains,
             t.bones,
-            t.frame,
-            t.record
+            t.frame
         )?;
         write!(
             f,

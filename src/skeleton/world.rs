@@ -1,18 +1,25 @@
 //! The bones as rapier rigid bodies: the only module that touches rapier's
 //! types.
 //!
-//! Every bone is a kinematic position-based body. Posing computes the exact
-//! forward-kinematics transforms ([`super::HandSkeleton::forward_kinematics`]),
-//! hands them to rapier with `set_next_kinematic_position`, and steps the
-//! pipeline once: rapier moves the bodies exactly there and derives their
-//! velocities (motors would lag; see TOOLCHAIN.md). Each bone also carries a
-//! capsule collider (a sensor: bones do not collide with each other) for
-//! later proximity queries.
+//! **What rapier does here.** The transforms the tissue follows come from
+//! the skeleton's own forward kinematics
+//! ([`super::HandSkeleton::forward_kinematics`], nalgebra, exact). rapier
+//! mirrors them for the app around the simulation: every bone is a
+//! kinematic position-based body with a collider (a capsule, the carpus a
+//! box; sensors, so the bones do not collide with each other), and each
+//! step hands the body its transform with `set_next_kinematic_position` and
+//! steps the pipeline once, so rapier moves the bodies exactly there and
+//! derives their velocities (a motor would lag the prescribed angles by
+//! 1e-2 to 1 rad). An app reads the world through
+//! `crate::runtime::Runtime::skeleton_world`: the bodies and colliders for
+//! its own queries (rays, intersections with its objects) and the bones'
+//! velocities. Nothing in the simulation reads the world back.
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Vector3};
 use rapier3d_f64::prelude::*;
 
 use super::kinematics::HandSkeleton;
+use crate::math::{dquat, dvec3, isometry3, vector3};
 
 /// Time step used when moving the kinematic bodies, s (rapier derives body
 /// velocities from it). Default 1/30.
@@ -33,19 +40,11 @@ impl std::fmt::Debug for SkeletonWorld {
 }
 
 fn to_rapier(t: &Isometry3<f64>) -> Pose {
-    let q = t.rotation.quaternion();
-    Pose::from_parts(
-        Vector::new(t.translation.x, t.translation.y, t.translation.z),
-        Rotation::from_xyzw(q.i, q.j, q.k, q.w),
-    )
+    Pose::from_parts(dvec3(&t.translation.vector), dquat(&t.rotation))
 }
 
 fn from_rapier(p: &Pose) -> Isometry3<f64> {
-    let (t, r) = (p.translation, p.rotation);
-    Isometry3::from_parts(
-        Translation3::new(t.x, t.y, t.z),
-        UnitQuaternion::new_normalize(Quaternion::new(r.w, r.x, r.y, r.z)),
-    )
+    isometry3(p.rotation, p.translation)
 }
 
 impl SkeletonWorld {
@@ -84,6 +83,16 @@ impl SkeletonWorld {
         self.world.step();
     }
 
+    /// The rapier world (bodies, colliders, the query pipeline's inputs).
+    pub fn physics(&self) -> &PhysicsWorld {
+        &self.world
+    }
+
+    /// The body of every bone, in [`HandSkeleton::bones`] order.
+    pub fn handles(&self) -> &[RigidBodyHandle] {
+        &self.handles
+    }
+
     /// Current transform of every body, as rapier holds it.
     pub fn body_transforms(&self) -> Vec<Isometry3<f64>> {
         self.handles
@@ -104,8 +113,7 @@ impl SkeletonWorld {
             .iter()
             .map(|&h| {
                 self.world.bodies.get(h).map_or(Vector3::zeros(), |b| {
-                    let v = b.velocity_at_point(b.position().translation);
-                    Vector3::new(v.x, v.y, v.z)
+                    vector3(b.velocity_at_point(b.position().translation))
                 })
             })
             .collect()

@@ -3,6 +3,7 @@
 //! projected Newton with a backtracking line search.
 
 pub mod cholesky;
+pub mod dirichlet;
 pub mod frozen;
 pub mod newton;
 mod newton_report;

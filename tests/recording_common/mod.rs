@@ -1,6 +1,6 @@
 //! Shared helpers of the recording tests: a small synthetic scene (two bones,
 //! a skin box around a muscle spindle with fibers along it, one tendon line,
-//! one solve) whose frames
+//! the step statistics) whose frames
 //! stretch the tissue and turn the distal bone, and the Python tools that read
 //! recordings back (`HANDSIM_PYTHON`, set up by `.ci/run`).
 #![allow(dead_code)]
@@ -10,10 +10,11 @@ use std::process::Command;
 
 use handsim::fem::Material;
 use handsim::fem::topology::boundary_faces;
+use handsim::model::OrganKind;
 use handsim::procedural::{box_grid, spindle};
-use handsim::record::fibers::FiberSamples;
-use handsim::record::surface::SurfaceMap;
-use handsim::record::{BoneMesh, Frame, OrganKind, SceneDescription, StepStats};
+use handsim::runtime::output::fibers::FiberSamples;
+use handsim::runtime::output::surface::SurfaceMap;
+use handsim::runtime::{BoneMesh, Frame, SceneDescription, StepSeconds, StepStats};
 use handsim::solver::QuasistaticProblem;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -30,7 +31,7 @@ pub struct Synthetic {
 }
 
 fn cube(size: f32) -> BoneMesh {
-    let v = |x: f32, y: f32, z: f32| [x * size, y * size, z * size];
+    let v = |x: f32, y: f32, z: f32| glam::Vec3::new(x, y, z) * size;
     let vertices = vec![
         v(0., 0., 0.),
         v(1., 0., 0.),
@@ -89,7 +90,6 @@ pub fn synthetic() -> Synthetic {
     let along = vec![Vector3::y(); problems[1].mesh.n_tets()];
     let fibers = FiberSamples::new("belly", &problems[1].mesh, 0, &along);
     scene.fibers = vec!["belly".into()];
-    scene.solves = vec!["hand".into()];
     scene.metadata.insert("model".into(), "synthetic test scene".into());
     Synthetic {
         scene,
@@ -134,24 +134,31 @@ impl Synthetic {
             .map(|((p, m), x)| m.frame(p, x, &[], Vector3::zeros()))
             .collect();
         let fibers = vec![self.fibers.arrows(&self.problems[1].mesh, &positions[1])];
-        let tendon = (0..5).map(|k| [0.0, 0.01 * k as f32 * stretch as f32, 0.012]).collect();
+        let tendon = (0..5)
+            .map(|k| glam::Vec3::new(0.0, 0.01 * k as f32 * stretch as f32, 0.012))
+            .collect();
         Frame {
             index: i,
+            time: i as f64 / 30.0,
             sim_time: i as f64 / 30.0,
-            bones: Self::bones(i),
+            bones: Self::bones(i).iter().map(handsim::math::daffine3).collect(),
             organs,
             tendons: vec![tendon],
             fibers,
-            stats: vec![StepStats {
-                newton_iterations: 3 + i as u32,
+            stats: StepStats {
+                frame: i,
+                time: i as f64 / 30.0,
+                newton_iterations: 3 + i as usize,
                 converged: true,
                 residual: 1e-7,
-                step_seconds: 0.01 * i as f64,
+                seconds: StepSeconds {
+                    total: 0.01 * i as f64,
+                    ..StepSeconds::default()
+                },
                 energy: 0.5 * i as f64,
-                clamped_strains: 0,
-                inverted_tets: 0,
-                line_search_failures: 0,
-            }],
+                ..StepStats::default()
+            },
+            ..Frame::default()
         }
     }
 }
