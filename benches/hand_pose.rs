@@ -62,10 +62,10 @@ fn run(model: &HandModel, frames: usize, tolerance: f64, runtime: bool) -> Run {
     } else {
         settings
     };
-    let mut body = HandBody::new(model, &body_settings).expect("body");
+    let (body, mut state) = HandBody::new(model, &body_settings).expect("body");
     let mut skeleton = Skeleton::new(model.skeleton.clone());
-    let mut solver = NewtonSolver::new(&body.problem, settings).expect("solver");
-    let mut x = body.problem.mesh.vertices.clone();
+    let mut solver = NewtonSolver::new(&state.problem, settings).expect("solver");
+    let mut x = state.problem.mesh.vertices.clone();
     let mut warm = Extrapolation::default();
     let mut out = Run {
         tolerance,
@@ -79,11 +79,11 @@ fn run(model: &HandModel, frames: usize, tolerance: f64, runtime: bool) -> Run {
         let t = Instant::now();
         skeleton.set_pose(&Pose::lerp(&Pose::default(), &Pose::fist(), f as f64 / frames as f64));
         if extrapolate {
-            warm.start(&mut body, skeleton.transforms(), &mut x);
+            warm.start(&body, &mut state, skeleton.transforms(), &mut x);
         } else {
-            body.move_bones(skeleton.transforms(), &mut x);
+            body.move_bones(&mut state, skeleton.transforms(), &mut x);
         }
-        let report = body.solve(&mut solver, &mut x).expect("solve");
+        let report = body.solve(&mut state, &mut solver, &mut x).expect("solve");
         warm.finish(&x);
         out.seconds.push(t.elapsed().as_secs_f64());
         out.iterations.push(report.iterations);
@@ -125,7 +125,7 @@ fn main() {
         reference.tolerance
     );
     println!("|---|---|---|---|---|---|---|---|");
-    let body = HandBody::new(&model, &BodySettings::default()).expect("body");
+    let (body, state) = HandBody::new(&model, &BodySettings::default()).expect("body");
     let mut farthest = Vec::new();
     for r in &runs {
         let d: Vec<f64> = r.x.iter().zip(&reference.x).map(|(a, b)| (a - b).norm()).collect();
@@ -137,7 +137,7 @@ fn main() {
                 .iter()
                 .find(|o| o.vertices.contains(&v))
                 .map_or("?", |o| o.name.as_str());
-            let p = body.problem.mesh.vertices[v] * 1e3;
+            let p = state.problem.mesh.vertices[v] * 1e3;
             farthest.push(format!(
                 "tolerance {:.0e}: farthest at vertex {v} ({organ}, at rest ({:.1}, {:.1}, {:.1}) mm), {:.3} mm",
                 r.tolerance,

@@ -33,12 +33,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     // HANDSIM_HISTORY=1 prints every frame's residual history
     let history = std::env::var("HANDSIM_HISTORY").is_ok_and(|v| v == "1");
-    let mut body = HandBody::new(&model, &body_settings)?;
+    let (body, mut state) = HandBody::new(&model, &body_settings)?;
     println!(
         "hand at level of detail {lod}: {} organs, {} tets, {} vertices, {} bone ties",
         body.organs.len(),
-        body.problem.mesh.n_tets(),
-        body.problem.mesh.n_vertices(),
+        state.problem.mesh.n_tets(),
+        state.problem.mesh.n_vertices(),
         body.n_ties()
     );
     let mut skeleton = Skeleton::new(model.skeleton.clone());
@@ -46,8 +46,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         max_iterations: 100,
         ..Default::default()
     };
-    let mut solver = NewtonSolver::new(&body.problem, settings)?;
-    let mut x = body.problem.mesh.vertices.clone();
+    let mut solver = NewtonSolver::new(&state.problem, settings)?;
+    let mut x = state.problem.mesh.vertices.clone();
     let fist = match args.get(3).map(String::as_str) {
         None | Some("fist") => Pose::fist(),
         Some("index-mcp") => {
@@ -67,8 +67,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for f in 1..=frames {
         let pose = Pose::lerp(&Pose::default(), &fist, f as f64 / frames as f64);
         skeleton.set_pose(&pose);
-        body.move_bones(skeleton.transforms(), &mut x);
-        let report = body.solve(&mut solver, &mut x)?;
+        body.move_bones(&mut state, skeleton.transforms(), &mut x);
+        let report = body.solve(&mut state, &mut solver, &mut x)?;
         println!("frame {f:2}: {report}");
         if history {
             let h: Vec<String> = report.residual_history.iter().map(|r| format!("{r:.1e}")).collect();
@@ -80,7 +80,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
             // where the residual is left: the vertices with the largest gradient
             let mut g = vec![nalgebra::Vector3::zeros(); x.len()];
-            body.problem.energy_gradient(&x, &mut g);
+            state.problem.energy_gradient(&x, &mut g);
             let mut order: Vec<usize> = (0..x.len()).collect();
             order.sort_by(|a, b| g[*b].norm().total_cmp(&g[*a].norm()));
             for &v in order.iter().take(4) {
@@ -89,7 +89,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .iter()
                     .find(|o| o.vertices.contains(&v))
                     .map_or("?", |o| o.name.as_str());
-                let atts: Vec<String> = body
+                let atts: Vec<String> = state
                     .problem
                     .attachments
                     .attachments
@@ -121,14 +121,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "coupling: {} muscle vertices tied to the envelope, {} outside it at rest",
         body.coupling.tied, body.coupling.outside
     );
-    for (name, n) in body.inverted_per_organ(&x) {
+    for (name, n) in body.inverted_per_organ(&state, &x) {
         if n > 0 {
             println!("  {name:24} {n} inverted tets");
         }
     }
     // where the inverted tets are: the nearest joint centre of each
     let transforms = skeleton.transforms();
-    for (t, tet) in body.problem.mesh.tets.iter().enumerate() {
+    for (t, tet) in state.problem.mesh.tets.iter().enumerate() {
         if handsim::fem::mesh::signed_volume(&x, tet) <= 0.0 {
             let c = tet.iter().map(|&v| x[v as usize]).sum::<nalgebra::Vector3<f64>>() / 4.0;
             let (b, d) = model
@@ -165,15 +165,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             p.bones
         );
     }
-    for (name, n) in body.outside_envelope(&x) {
+    for (name, n) in body.outside_envelope(&state, &x) {
         if n > 0 {
             println!("  {name:24} {n} vertices out of the envelope");
         }
     }
-    for (name, d) in body.sheath_deviation(&x) {
+    for (name, d) in body.sheath_deviation(&state, &x) {
         println!("  {name:24} {:.2} mm off its sheath at most", d * 1e3);
     }
-    for (name, e) in body.tendon_excursions(&x) {
+    for (name, e) in body.tendon_excursions(&state, &x) {
         println!("  {name:24} excursion {:+.1} mm", e * 1e3);
     }
     Ok(())

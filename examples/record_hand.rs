@@ -14,7 +14,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use handsim::body::{BodySettings, HandBody};
+use handsim::body::{BodySettings, BodyState, HandBody};
 use handsim::record::{Recorder, RecorderSettings, file_sinks};
 use handsim::runtime::output::HandFrameBuilder;
 use handsim::runtime::{Frame, StepStats};
@@ -32,12 +32,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let frames: usize = args.first().and_then(|s| s.parse().ok()).unwrap_or(6);
     let fraction: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(0.5);
     let model = handsim::procedural::generate_hand(0)?;
-    let mut body = HandBody::new(&model, &BodySettings::default())?;
+    let (body, mut state) = HandBody::new(&model, &BodySettings::default())?;
     println!(
         "hand at level of detail 0: {} organs, {} tets, {} vertices; {frames} frames to {:.0} % of the fist, recording {}",
         body.organs.len(),
-        body.problem.mesh.n_tets(),
-        body.problem.mesh.n_vertices(),
+        state.problem.mesh.n_tets(),
+        state.problem.mesh.n_vertices(),
         fraction * 100.0,
         if record { "on" } else { "off" }
     );
@@ -46,12 +46,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         max_iterations: 100,
         ..Default::default()
     };
-    let mut solver = NewtonSolver::new(&body.problem, settings)?;
-    let mut x = body.problem.mesh.vertices.clone();
+    let mut solver = NewtonSolver::new(&state.problem, settings)?;
+    let mut x = state.problem.mesh.vertices.clone();
     let target = Pose::lerp(&Pose::default(), &Pose::fist(), fraction);
 
     let t = Instant::now();
-    let builder = HandFrameBuilder::new(&model, &body);
+    let builder = HandFrameBuilder::new(&model, &body, &state.problem);
     let setup_seconds = t.elapsed().as_secs_f64();
     let mut recorder = if record {
         let dir = Path::new("recordings");
@@ -83,7 +83,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let (mut build_seconds, mut solve_seconds) = (0.0, 0.0);
     let mut record_frame =
-        |f: usize, skeleton: &Skeleton, body: &HandBody, x: &[Vector3<f64>], report: &NewtonReport| {
+        |f: usize, skeleton: &Skeleton, state: &BodyState, x: &[Vector3<f64>], report: &NewtonReport| {
             if let Some(rec) = recorder.as_mut() {
                 let t = Instant::now();
                 let time = f as f64 * FRAME_SECONDS;
@@ -94,7 +94,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     pose: *skeleton.pose(),
                     stats: StepStats::from_report(f as u64, time, report),
                     report: report.clone(),
-                    ..builder.frame(skeleton.transforms(), body, x)
+                    ..builder.frame(skeleton.transforms(), &state.problem, x)
                 };
                 build_seconds += t.elapsed().as_secs_f64();
                 rec.record(&frame)
@@ -102,16 +102,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 Ok(())
             }
         };
-    record_frame(0, &skeleton, &body, &x, &NewtonReport::default())?;
+    record_frame(0, &skeleton, &state, &x, &NewtonReport::default())?;
     for f in 1..=frames {
         let t = Instant::now();
         let pose = Pose::lerp(&Pose::default(), &target, f as f64 / frames as f64);
         skeleton.set_pose(&pose);
-        body.move_bones(skeleton.transforms(), &mut x);
-        let report = body.solve(&mut solver, &mut x)?;
+        body.move_bones(&mut state, skeleton.transforms(), &mut x);
+        let report = body.solve(&mut state, &mut solver, &mut x)?;
         solve_seconds += t.elapsed().as_secs_f64();
         println!("frame {f:2}: {report}");
-        record_frame(f, &skeleton, &body, &x, &report)?;
+        record_frame(f, &skeleton, &state, &x, &report)?;
     }
     println!(
         "posing and solving: {:.1} ms per frame (mean of {frames})",

@@ -222,7 +222,7 @@ fn play(
         motion.keyframes().len(),
         motion.end(),
         motion.interpolation,
-        runtime.body().problem.mesh.n_tets()
+        runtime.body_state().problem.mesh.n_tets()
     );
     // the files are opened once the model and the motion have loaded
     let mut recorder = if no_record {

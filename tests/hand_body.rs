@@ -7,16 +7,16 @@ use handsim::solver::{NewtonSettings, NewtonSolver};
 #[test]
 fn small_index_flexion_reaches_equilibrium_and_moves_its_tendons() {
     let model = handsim::procedural::generate_hand(0).unwrap();
-    let mut body = HandBody::new(&model, &BodySettings::default()).unwrap();
+    let (body, mut state) = HandBody::new(&model, &BodySettings::default()).unwrap();
     assert_eq!(body.organs.len(), model.organs.len());
     assert_eq!(body.tendon_ends.len(), 10);
     assert!(body.tendon_ends.iter().all(|e| !e.vertices.is_empty()));
     let mut skeleton = Skeleton::new(model.skeleton.clone());
     let settings = NewtonSettings::default();
-    let mut solver = NewtonSolver::new(&body.problem, settings).unwrap();
-    let mut x = body.problem.mesh.vertices.clone();
+    let mut solver = NewtonSolver::new(&state.problem, settings).unwrap();
+    let mut x = state.problem.mesh.vertices.clone();
     // the neutral pose is the rest state
-    let rest = body.solve(&mut solver, &mut x).unwrap();
+    let rest = body.solve(&mut state, &mut solver, &mut x).unwrap();
     assert!(rest.converged && rest.iterations == 0, "{rest}");
     let mut pose = Pose::default();
     pose.set(Dof::McpFlexion(Digit::Index), 20f64.to_radians());
@@ -24,8 +24,8 @@ fn small_index_flexion_reaches_equilibrium_and_moves_its_tendons() {
     // a 20° jump in one frame: re-seat the tendons in their sheaths once more
     // after the first solve (the sheath assignment follows the solution)
     for _ in 0..2 {
-        body.move_bones(skeleton.transforms(), &mut x);
-        let report = body.solve(&mut solver, &mut x).unwrap();
+        body.move_bones(&mut state, skeleton.transforms(), &mut x);
+        let report = body.solve(&mut state, &mut solver, &mut x).unwrap();
         assert!(report.converged, "{report}");
         assert_eq!(report.inverted_tets, 0, "{report}");
     }
@@ -48,7 +48,7 @@ fn small_index_flexion_reaches_equilibrium_and_moves_its_tendons() {
             );
         }
     }
-    let exc: std::collections::HashMap<String, f64> = body.tendon_excursions(&x).into_iter().collect();
+    let exc: std::collections::HashMap<String, f64> = body.tendon_excursions(&state, &x).into_iter().collect();
     // flexion pulls the palmar (flexor) group out proximally, draws the dorsal one in
     assert!(exc["tendon_index_palmar"] < -1e-3, "{exc:?}");
     assert!(exc["tendon_index_dorsal"] > 0.0, "{exc:?}");
@@ -64,10 +64,10 @@ fn index_flexor_excursion_over_mcp_flexion_matches_its_moment_arm() {
     // Ketchum et al. (1978): FDP moment arm at the index MCP 10.1 mm, so
     // flexing the MCP 0 -> 90° draws the tendon about r * pi/2 = 15.9 mm.
     let model = handsim::procedural::generate_hand(0).unwrap();
-    let mut body = HandBody::new(&model, &BodySettings::default()).unwrap();
+    let (body, mut state) = HandBody::new(&model, &BodySettings::default()).unwrap();
     let mut skeleton = Skeleton::new(model.skeleton.clone());
-    let mut solver = NewtonSolver::new(&body.problem, NewtonSettings::default()).unwrap();
-    let mut x = body.problem.mesh.vertices.clone();
+    let mut solver = NewtonSolver::new(&state.problem, NewtonSettings::default()).unwrap();
+    let mut x = state.problem.mesh.vertices.clone();
     let frames = 6;
     for f in 1..=frames {
         let mut pose = Pose::default();
@@ -76,11 +76,11 @@ fn index_flexor_excursion_over_mcp_flexion_matches_its_moment_arm() {
             std::f64::consts::FRAC_PI_2 * f as f64 / frames as f64,
         );
         skeleton.set_pose(&pose);
-        body.move_bones(skeleton.transforms(), &mut x);
-        let report = body.solve(&mut solver, &mut x).unwrap();
+        body.move_bones(&mut state, skeleton.transforms(), &mut x);
+        let report = body.solve(&mut state, &mut solver, &mut x).unwrap();
         assert!(report.converged && report.inverted_tets == 0, "frame {f}: {report}");
     }
-    let exc: std::collections::HashMap<String, f64> = body.tendon_excursions(&x).into_iter().collect();
+    let exc: std::collections::HashMap<String, f64> = body.tendon_excursions(&state, &x).into_iter().collect();
     let expected = 10.1e-3 * std::f64::consts::FRAC_PI_2;
     let got = -exc["tendon_index_palmar"];
     // passes at level 0; `cargo run --release --example pose_hand -- 10 0 index-mcp` prints it
@@ -103,18 +103,18 @@ const SHEATH_TOLERANCE: f64 = 1.5e-3;
 /// frames, checking every frame, and then the final state.
 fn pose_and_check(target: &Pose, frames: usize) {
     let model = handsim::procedural::generate_hand(0).unwrap();
-    let mut body = HandBody::new(&model, &BodySettings::default()).unwrap();
+    let (body, mut state) = HandBody::new(&model, &BodySettings::default()).unwrap();
     let mut skeleton = Skeleton::new(model.skeleton.clone());
     let settings = NewtonSettings {
         max_iterations: 100,
         ..Default::default()
     };
-    let mut solver = NewtonSolver::new(&body.problem, settings).unwrap();
-    let mut x = body.problem.mesh.vertices.clone();
+    let mut solver = NewtonSolver::new(&state.problem, settings).unwrap();
+    let mut x = state.problem.mesh.vertices.clone();
     for f in 1..=frames {
         skeleton.set_pose(&Pose::lerp(&Pose::default(), target, f as f64 / frames as f64));
-        body.move_bones(skeleton.transforms(), &mut x);
-        let report = body.solve(&mut solver, &mut x).unwrap();
+        body.move_bones(&mut state, skeleton.transforms(), &mut x);
+        let report = body.solve(&mut state, &mut solver, &mut x).unwrap();
         assert!(report.converged, "frame {f}: {report}");
         assert_eq!(report.inverted_tets, 0, "frame {f}: {report}");
     }
@@ -129,7 +129,7 @@ fn pose_and_check(target: &Pose, frames: usize) {
             p.max_depth * 1e3
         );
     }
-    for (name, d) in body.sheath_deviation(&x) {
+    for (name, d) in body.sheath_deviation(&state, &x) {
         assert!(d < SHEATH_TOLERANCE, "{name} is {:.2} mm off its sheath", d * 1e3);
     }
 }

@@ -232,8 +232,8 @@ fn a_failing_sink_stops_the_recording_and_reports_its_error() {
 #[test]
 fn hand_frames_describe_the_level0_hand() {
     let model = handsim::procedural::generate_hand(0).unwrap();
-    let body = HandBody::new(&model, &BodySettings::default()).unwrap();
-    let builder = HandFrameBuilder::new(&model, &body);
+    let (body, state) = HandBody::new(&model, &BodySettings::default()).unwrap();
+    let builder = HandFrameBuilder::new(&model, &body, &state.problem);
     let scene = builder.scene();
     assert_eq!(scene.bones.len(), model.skeleton.bones.len());
     assert_eq!(scene.organs.len(), model.organs.len());
@@ -247,8 +247,8 @@ fn hand_frames_describe_the_level0_hand() {
     assert!(paths.iter().any(|p| p.starts_with("tendons/")));
 
     let mut skeleton = Skeleton::new(model.skeleton.clone());
-    let x = body.problem.mesh.vertices.clone();
-    let frame = builder.frame(skeleton.transforms(), &body, &x);
+    let x = state.problem.mesh.vertices.clone();
+    let frame = builder.frame(skeleton.transforms(), &state.problem, &x);
     check_frame(&frame, scene).unwrap();
     let max = frame.organs.iter().flat_map(|o| &o.strain).fold(0f32, |a, &b| a.max(b));
     assert!(max < 1e-6, "rest pose strain {max}");
@@ -269,7 +269,7 @@ fn hand_frames_describe_the_level0_hand() {
     }
     // the bone transforms are the skeleton's, so a posed frame carries the pose
     skeleton.set_pose(&Pose::fist());
-    let posed = builder.frame(skeleton.transforms(), &body, &x);
+    let posed = builder.frame(skeleton.transforms(), &state.problem, &x);
     let transforms: Vec<_> = skeleton.transforms().iter().map(handsim::math::daffine3).collect();
     assert_eq!(posed.bones, transforms);
     assert_ne!(posed.bones, frame.bones);

@@ -71,15 +71,15 @@ fn the_render_surface_is_exact_at_rest_and_follows_rigid_motions() {
 #[test]
 fn the_recording_draws_the_skin_by_its_render_surface() {
     let model = shipped();
-    let body = HandBody::new(model, &BodySettings::default()).unwrap();
-    let builder = HandFrameBuilder::new(model, &body);
+    let (body, state) = HandBody::new(model, &BodySettings::default()).unwrap();
+    let builder = HandFrameBuilder::new(model, &body, &state.problem);
     let scene = builder.scene();
     let i = scene.organs.iter().position(|o| o.kind == OrganKind::Envelope).unwrap();
     let r = skin().render_surface.as_ref().unwrap();
     assert_eq!(scene.organs[i].n_vertices, r.n_vertices());
     assert_eq!(scene.organs[i].triangles, r.surface.triangles);
-    let x = body.problem.mesh.vertices.clone();
-    let frame = builder.frame(&[], &body, &x);
+    let x = state.problem.mesh.vertices.clone();
+    let frame = builder.frame(&[], &state.problem, &x);
     assert_eq!(frame.organs[i].positions.len(), r.n_vertices());
     for (p, q) in frame.organs[i].positions.iter().zip(&r.surface.vertices) {
         let d = handsim::math::vector3(p.as_dvec3()) - q;

@@ -226,11 +226,11 @@ fn the_extrapolated_warm_start_is_taken_saves_iterations_and_lets_the_tendons_sl
             })
             .collect();
         // how far a tight solve with the runtime's attachments moves its shape
-        let mut reference = handsim::body::HandBody::new(runtime.model(), &runtime.settings().body).unwrap();
-        reference
+        let (_, mut reference_state) = handsim::body::HandBody::new(runtime.model(), &runtime.settings().body).unwrap();
+        reference_state
             .problem
             .attachments
-            .clone_from(&runtime.body().problem.attachments);
+            .clone_from(&runtime.body_state().problem.attachments);
         let tight = handsim::solver::NewtonSettings {
             tolerance: 1e-8,
             max_iterations: 100,
@@ -238,9 +238,9 @@ fn the_extrapolated_warm_start_is_taken_saves_iterations_and_lets_the_tendons_sl
             exact_hessian_retry: 1.0,
             ..Default::default()
         };
-        let mut solver = handsim::solver::NewtonSolver::new(&reference.problem, tight).unwrap();
+        let mut solver = handsim::solver::NewtonSolver::new(&reference_state.problem, tight).unwrap();
         let mut x = runtime.positions().to_vec();
-        assert!(solver.solve(&reference.problem, &mut x).unwrap().converged);
+        assert!(solver.solve(&reference_state.problem, &mut x).unwrap().converged);
         let moved = x
             .iter()
             .zip(runtime.positions())

@@ -53,9 +53,9 @@ fn a_sequence_through_the_example_poses_reproduces_their_equilibrium_shapes() {
     let mut settings = RuntimeSettings::default();
     settings.newton.factor_precision = FactorPrecision::Double;
     let mut runtime = Runtime::new(model.clone(), settings.clone()).expect("runtime");
-    let mut reference = HandBody::new(&model, &settings.body).expect("body");
+    let (reference, mut reference_state) = HandBody::new(&model, &settings.body).expect("body");
     let mut solver = NewtonSolver::new(
-        &reference.problem,
+        &reference_state.problem,
         NewtonSettings {
             tolerance: 1e-8,
             max_iterations: 100,
@@ -77,7 +77,7 @@ fn a_sequence_through_the_example_poses_reproduces_their_equilibrium_shapes() {
         let stats = runtime.frame().expect("a frame").stats;
         // the stored strains of this example, body order
         let strains = assets.example_strains(&model.organs, e);
-        reference.problem.set_strains(&strains).expect("valid strains");
+        reference_state.problem.set_strains(&strains).expect("valid strains");
         // the bones are at the example pose
         skeleton.set_pose(&example.pose);
         let bones = runtime.bone_transforms();
@@ -92,14 +92,14 @@ fn a_sequence_through_the_example_poses_reproduces_their_equilibrium_shapes() {
             example.name
         );
         // the same attachments (bone ties, sheath seats, contact planes) as the runtime
-        reference
+        reference_state
             .problem
             .attachments
-            .clone_from(&runtime.body().problem.attachments);
+            .clone_from(&runtime.body_state().problem.attachments);
         let mut x = runtime.positions().to_vec();
         let start = x.clone();
-        let start_energy = reference.problem.energy(&x);
-        let report = solver.solve(&reference.problem, &mut x).expect("reference solve");
+        let start_energy = reference_state.problem.energy(&x);
+        let report = solver.solve(&reference_state.problem, &mut x).expect("reference solve");
         let (far, moved) = x
             .iter()
             .zip(&start)

@@ -103,7 +103,7 @@ fn an_index_finger_motion_simulates_the_index_finger_and_not_the_thumb() {
     let model = HandModel::load(Path::new("assets/hand")).unwrap();
     let runtime = Runtime::new(model.clone(), RuntimeSettings::default()).unwrap();
     let body = runtime.body();
-    let (frozen, whole) = frozen_vertices(&model, body, &moving, 0.03);
+    let (frozen, whole) = frozen_vertices(&model, body, runtime.body_state(), &moving, 0.03);
     for name in ["tendon_index_palmar", "tendon_index_dorsal", "lumbrical_1"] {
         assert!(whole.iter().any(|w| w == name), "{name} not simulated whole: {whole:?}");
     }
@@ -126,7 +126,7 @@ fn an_index_finger_motion_simulates_the_index_finger_and_not_the_thumb() {
         skin.vertices.len()
     );
     // no joint moves: nothing to simulate
-    let (all, none) = frozen_vertices(&model, body, &[], 0.03);
+    let (all, none) = frozen_vertices(&model, body, runtime.body_state(), &[], 0.03);
     assert!(all.iter().all(|&f| f) && none.is_empty());
 }
 
@@ -188,7 +188,7 @@ fn the_index_finger_scene_follows_the_full_hand_on_the_index_finger() {
     );
     let moved = tip(&runtime)
         .iter()
-        .zip(&runtime.body().problem.mesh.vertices)
+        .zip(&runtime.body_state().problem.mesh.vertices)
         .map(|(a, b)| (a - b).norm())
         .fold(0.0, f64::max);
     assert!(moved > 2e-3, "the index finger hardly moved: {:.2} mm", moved * 1e3);

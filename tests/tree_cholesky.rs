@@ -135,12 +135,12 @@ fn tree_parallel_factor_of_the_hand_hessian_matches_faer() {
     use handsim::model::HandModel;
     use handsim::solver::{AssemblyBuffers, FillOrdering, HessianPattern};
     let model = HandModel::load("assets/hand".as_ref()).expect("shipped hand");
-    let body = HandBody::new(&model, &BodySettings::default()).unwrap();
-    let x = body.problem.mesh.vertices.clone();
+    let (_, state) = HandBody::new(&model, &BodySettings::default()).unwrap();
+    let x = state.problem.mesh.vertices.clone();
     for ordering in [FillOrdering::Amd, FillOrdering::VertexAmd] {
-        let pattern = HessianPattern::new(&body.problem.mesh, &body.problem.attachments, ordering).unwrap();
+        let pattern = HessianPattern::new(&state.problem.mesh, &state.problem.attachments, ordering).unwrap();
         let mut buffers = AssemblyBuffers::default();
-        body.problem.assemble(&x, &pattern, true, &mut buffers);
+        state.problem.assemble(&x, &pattern, true, &mut buffers);
         // the rest-pose Hessian is nearly singular (solutions of the two
         // factorizations differ along its soft modes by far more than
         // round-off): a small shift makes the comparison well posed
@@ -236,11 +236,11 @@ fn single_precision_factor_of_the_hand_hessian_gives_the_double_direction() {
     use handsim::model::HandModel;
     use handsim::solver::{AssemblyBuffers, FillOrdering, HessianPattern};
     let model = HandModel::load("assets/hand".as_ref()).expect("shipped hand");
-    let body = HandBody::new(&model, &BodySettings::default()).unwrap();
-    let x = body.problem.mesh.vertices.clone();
-    let pattern = HessianPattern::new(&body.problem.mesh, &body.problem.attachments, FillOrdering::Amd).unwrap();
+    let (_, state) = HandBody::new(&model, &BodySettings::default()).unwrap();
+    let x = state.problem.mesh.vertices.clone();
+    let pattern = HessianPattern::new(&state.problem.mesh, &state.problem.attachments, FillOrdering::Amd).unwrap();
     let mut buffers = AssemblyBuffers::default();
-    body.problem.assemble(&x, &pattern, true, &mut buffers);
+    state.problem.assemble(&x, &pattern, true, &mut buffers);
     let values = buffers.values();
     let n = pattern.n_dofs;
     let b: Vec<f64> = (0..n).map(|i| ((i * 13) % 7) as f64 - 3.0).collect();

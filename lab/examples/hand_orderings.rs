@@ -18,12 +18,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let auto_only = args.iter().any(|a| a == "--auto-only");
     let lod: u8 = args.iter().find_map(|s| s.parse().ok()).unwrap_or(0);
     let model = handsim::procedural::generate_hand(lod)?;
-    let body = HandBody::new(&model, &BodySettings::default())?;
-    let x = body.problem.mesh.vertices.clone();
+    let (_, state) = HandBody::new(&model, &BodySettings::default())?;
+    let x = state.problem.mesh.vertices.clone();
     println!(
         "hand body, level {lod}: {} tets, {} DOFs",
-        body.problem.mesh.n_tets(),
-        3 * body.problem.mesh.n_vertices()
+        state.problem.mesh.n_tets(),
+        3 * state.problem.mesh.n_vertices()
     );
     let orderings: &[FillOrdering] = if auto_only {
         &[]
@@ -39,11 +39,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     for &ordering in orderings {
         let t = Instant::now();
-        let pattern = HessianPattern::new(&body.problem.mesh, &body.problem.attachments, ordering)?;
+        let pattern = HessianPattern::new(&state.problem.mesh, &state.problem.attachments, ordering)?;
         let mut chol = SparseCholesky::new(&pattern, faer::Par::Seq)?;
         let sym = t.elapsed().as_secs_f64();
         let mut buffers = AssemblyBuffers::default();
-        body.problem.assemble(&x, &pattern, true, &mut buffers);
+        state.problem.assemble(&x, &pattern, true, &mut buffers);
         let factor_ms = median_ms(5, || {
             chol.factorize(&pattern, buffers.values()).expect("factorize");
         });
@@ -54,9 +54,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
 
-    let pattern = HessianPattern::new(&body.problem.mesh, &body.problem.attachments, FillOrdering::Auto)?;
+    let pattern = HessianPattern::new(&state.problem.mesh, &state.problem.attachments, FillOrdering::Auto)?;
     let mut buffers = AssemblyBuffers::default();
-    body.problem.assemble(&x, &pattern, true, &mut buffers);
+    state.problem.assemble(&x, &pattern, true, &mut buffers);
     println!(
         "\n| ordering Auto | factorization | numeric factorization ms, median (min) of 15 | triangular solve ms, median (min) |"
     );

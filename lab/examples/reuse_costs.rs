@@ -35,23 +35,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     } else {
         handsim::procedural::generate_hand(0)?
     };
-    let mut body = HandBody::new(&model, &BodySettings::default())?;
+    let (body, mut state) = HandBody::new(&model, &BodySettings::default())?;
     let mut skeleton = handsim::skeleton::Skeleton::new(model.skeleton.clone());
     let settings = NewtonSettings {
         tolerance: 1e-4,
         max_iterations: 100,
         ..Default::default()
     };
-    let mut solver = NewtonSolver::new(&body.problem, settings)?;
-    let mut x = body.problem.mesh.vertices.clone();
+    let mut solver = NewtonSolver::new(&state.problem, settings)?;
+    let mut x = state.problem.mesh.vertices.clone();
     let pose = |s: &mut Skeleton, f: f64| s.set_pose(&Pose::lerp(&Pose::default(), &Pose::fist(), f));
     for f in 1..=10 {
         pose(&mut skeleton, f as f64 / 30.0);
-        body.move_bones(skeleton.transforms(), &mut x);
-        body.solve(&mut solver, &mut x)?;
+        body.move_bones(&mut state, skeleton.transforms(), &mut x);
+        body.solve(&mut state, &mut solver, &mut x)?;
     }
     let pattern = solver.pattern().clone();
-    let problem = &body.problem;
+    let problem = &state.problem;
     let mut buffers = AssemblyBuffers::default();
     problem.assemble(&x, &pattern, true, &mut buffers);
     let mut chol = SparseCholesky::new(&pattern, Par::Seq)?;
@@ -115,8 +115,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &mut ws,
     );
     pose(&mut skeleton, 11.0 / 30.0);
-    body.move_bones(skeleton.transforms(), &mut x);
-    let problem = &body.problem;
+    body.move_bones(&mut state, skeleton.transforms(), &mut x);
+    let problem = &state.problem;
     problem.assemble(&x, &pattern, true, &mut buffers);
     pattern.to_permuted(buffers.gradient(), &mut v);
     let b: Vec<f64> = v.iter().map(|g| -g).collect();

@@ -57,7 +57,7 @@ fn play(label: String, mut runtime: Runtime, frames: usize) -> Result<Run, Box<d
         run.iterations += frame.stats.newton_iterations;
         run.skin.push(frame.organs[skin].positions.clone());
     }
-    let problem = &runtime.body().problem;
+    let problem = &runtime.body_state().problem;
     run.free_vertices = problem.mesh.n_vertices() - problem.frozen().map_or(0, |f| f.count());
     run.factor_nnz = runtime.factor_nnz();
     Ok(run)

@@ -35,9 +35,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let assets = model.pose_space.clone().ok_or("the hand has no per-pose strains")?;
     let settings = RuntimeSettings::default();
     let mut runtime = Runtime::new(model.clone(), settings.clone())?;
-    let mut reference = HandBody::new(&model, &settings.body)?;
+    let (reference, mut reference_state) = HandBody::new(&model, &settings.body)?;
     let mut solver = NewtonSolver::new(
-        &reference.problem,
+        &reference_state.problem,
         NewtonSettings {
             tolerance: 1e-8,
             max_iterations: 100,
@@ -65,14 +65,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             continue;
         }
         let strains = assets.example_strains(&model.organs, e);
-        reference.problem.set_strains(&strains)?;
-        reference
+        reference_state.problem.set_strains(&strains)?;
+        reference_state
             .problem
             .attachments
-            .clone_from(&runtime.body().problem.attachments);
+            .clone_from(&runtime.body_state().problem.attachments);
         let mut x = runtime.positions().to_vec();
-        let report = solver.solve(&reference.problem, &mut x)?;
-        reference.problem.assemble(&x, &pattern, false, &mut buffers);
+        let report = solver.solve(&reference_state.problem, &mut x)?;
+        reference_state.problem.assemble(&x, &pattern, false, &mut buffers);
         let values = buffers.values();
         let definite = cholesky.factorize_unshifted(&pattern, values).is_ok();
         if !definite {

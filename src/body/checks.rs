@@ -5,7 +5,7 @@
 
 use nalgebra::{Isometry3, Vector3};
 
-use super::HandBody;
+use super::{BodyState, HandBody};
 use crate::fem::TetLocator;
 use crate::model::anatomy::OrganKind;
 use crate::model::bone_shape::bone_sdfs;
@@ -76,12 +76,12 @@ impl HandBody {
 
     /// Per muscle and tendon: how many of its vertices that lie inside the
     /// envelope at rest are outside the envelope at `x`.
-    pub fn outside_envelope(&self, x: &[Vector3<f64>]) -> Vec<(String, usize)> {
+    pub fn outside_envelope(&self, state: &BodyState, x: &[Vector3<f64>]) -> Vec<(String, usize)> {
         let Some(env) = self.organs.iter().find(|o| o.kind == OrganKind::Envelope) else {
             return Vec::new();
         };
-        let rest = &self.problem.mesh.vertices;
-        let tets = &self.problem.mesh.tets[env.tets.clone()];
+        let rest = &state.problem.mesh.vertices;
+        let tets = &state.problem.mesh.tets[env.tets.clone()];
         let at_rest = TetLocator::new(rest, tets);
         let posed = TetLocator::new(x, tets);
         self.organs
@@ -104,7 +104,7 @@ impl HandBody {
     /// Per tendon group: the largest distance of a sheathed vertex from its
     /// sheath, across the tendon, m (call after [`HandBody::move_bones`] for
     /// the pose `x` was solved in).
-    pub fn sheath_deviation(&self, x: &[Vector3<f64>]) -> Vec<(String, f64)> {
+    pub fn sheath_deviation(&self, state: &BodyState, x: &[Vector3<f64>]) -> Vec<(String, f64)> {
         self.organs
             .iter()
             .filter(|o| o.kind == OrganKind::Tendon)
@@ -114,7 +114,7 @@ impl HandBody {
                     .iter()
                     .filter(|s| o.vertices.contains(&s.vertex))
                     .map(|s| {
-                        let a = &self.problem.attachments.attachments[s.attachment];
+                        let a = &state.problem.attachments.attachments[s.attachment];
                         let r = a.point(x) - a.target;
                         a.slide.map_or(r, |d| r - d * d.dot(&r)).norm()
                     })

@@ -1,6 +1,6 @@
 //! The extrapolated warm start of a frame in a sequence.
 //!
-//! Carrying the tissue with the bones ([`super::carry`]) puts the bone ties on
+//! Carrying the tissue with the bones ([`crate::model::skinning`]) puts the bone ties on
 //! their targets, but not the rest of the tissue on its new equilibrium. Along
 //! a smooth motion what Newton then adds, the *correction*
 //! $c_n = x_n - C_n(x_{n-1})$ (the solution minus its carried start), changes
@@ -17,16 +17,16 @@
 
 use nalgebra::{Isometry3, Vector3};
 
-use super::HandBody;
+use super::{BodyState, HandBody};
 
 impl HandBody {
     /// Turns the displacements `d` (one per vertex) as [`Self::move_bones`]
     /// to `transforms` will carry the tissue (the rotations of the blended
     /// bone increments, [`crate::model::skinning::CarryWeights::carry_vectors`]); call it
     /// before that `move_bones`. Leaves `d` as it is without carry weights.
-    pub fn carry_displacements(&self, transforms: &[Isometry3<f64>], d: &mut [Vector3<f64>]) {
-        if self.settings.carry && self.transforms.len() == transforms.len() && self.carry.len() == d.len() {
-            self.carry.carry_vectors(&self.transforms, transforms, d);
+    pub fn carry_displacements(&self, state: &BodyState, transforms: &[Isometry3<f64>], d: &mut [Vector3<f64>]) {
+        if self.settings.carry && state.transforms.len() == transforms.len() && self.carry.len() == d.len() {
+            self.carry.carry_vectors(&state.transforms, transforms, d);
         }
     }
 
@@ -35,20 +35,20 @@ impl HandBody {
     /// the energy, with the tendons re-seated and the contact planes placed
     /// for the moved tissue, and returns that $\beta$ (0: neither did; `x`
     /// and the seats are as they were).
-    pub fn extrapolate(&mut self, x: &mut [Vector3<f64>], correction: &[Vector3<f64>]) -> f64 {
-        let e0 = self.problem.energy(x);
+    pub fn extrapolate(&self, state: &mut BodyState, x: &mut [Vector3<f64>], correction: &[Vector3<f64>]) -> f64 {
+        let e0 = state.problem.energy(x);
         let mut trial = x.to_vec();
         for beta in [1.0, 0.5] {
             for ((t, p), d) in trial.iter_mut().zip(x.iter()).zip(correction) {
                 *t = p + beta * d;
             }
-            self.refresh_seats(&trial);
-            if self.problem.energy(&trial) < e0 {
+            self.refresh_seats(state, &trial);
+            if state.problem.energy(&trial) < e0 {
                 x.copy_from_slice(&trial);
                 return beta;
             }
         }
-        self.refresh_seats(x);
+        self.refresh_seats(state, x);
         0.0
     }
 }
@@ -72,16 +72,22 @@ impl Extrapolation {
     /// The warm start of the next solve: [`HandBody::move_bones`] to
     /// `transforms`, then the last correction added where it lowers the
     /// energy. Returns $\beta$ (0 without a correction).
-    pub fn start(&mut self, body: &mut HandBody, transforms: &[Isometry3<f64>], x: &mut [Vector3<f64>]) -> f64 {
+    pub fn start(
+        &mut self,
+        body: &HandBody,
+        state: &mut BodyState,
+        transforms: &[Isometry3<f64>],
+        x: &mut [Vector3<f64>],
+    ) -> f64 {
         let have = self.correction.len() == x.len();
         if have {
-            body.carry_displacements(transforms, &mut self.correction);
+            body.carry_displacements(state, transforms, &mut self.correction);
         }
-        body.move_bones(transforms, x);
+        body.move_bones(state, transforms, x);
         self.carried.clear();
         self.carried.extend_from_slice(x);
         if have {
-            body.extrapolate(x, &self.correction)
+            body.extrapolate(state, x, &self.correction)
         } else {
             0.0
         }

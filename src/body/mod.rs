@@ -101,11 +101,11 @@ pub struct TendonEnd {
     pub axis: Vector3<f64>,
 }
 
-/// The combined body of a hand model.
+/// The combined body of a hand model, compiled once from it and never
+/// changed by a step (the model half of [`HandBody::new`]; the per-step half
+/// is [`BodyState`], as MuJoCo's `mjModel` and `mjData`).
 #[derive(Clone, Debug)]
 pub struct HandBody {
-    /// The quasistatic problem of all organs.
-    pub problem: QuasistaticProblem,
     /// Where each organ is.
     pub organs: Vec<OrganSlice>,
     /// Proximal ends of the tendon groups.
@@ -120,17 +120,37 @@ pub struct HandBody {
     sheaths: Vec<SheathTie>,
     /// Per tendon group: its sheath path.
     sheath_paths: Vec<SheathPath>,
-    /// Rest transforms of the bones.
+    /// (n_bones) rest transforms of the bones.
     rest: Vec<Isometry3<f64>>,
     /// Tissue-on-bone contact springs.
     contacts: Vec<contact::ContactSpring>,
-    /// The sheath paths and bone transforms of the last [`HandBody::move_bones`].
-    posed: Vec<sheath::PosedPath>,
-    transforms: Vec<Isometry3<f64>>,
     /// Skinning weights of the warm start.
     carry: CarryWeights,
     skeleton: HandSkeleton,
     settings: BodySettings,
+}
+
+/// Everything a step changes in the body: the quasistatic problem at the
+/// current step (its plastic strains, the attachment targets that follow the
+/// bones, the tendons' sheath seats, the contact planes, the frozen
+/// vertices) and the bones it was posed at.
+#[derive(Clone, Debug)]
+pub struct BodyState {
+    /// The quasistatic problem of all organs (the rest mesh, materials and
+    /// attachments, with this step's targets and strains).
+    pub problem: QuasistaticProblem,
+    /// (n_tendon_groups) the sheath paths posed at `transforms`.
+    posed: Vec<sheath::PosedPath>,
+    /// (n_bones) the bone transforms of the last [`HandBody::move_bones`].
+    transforms: Vec<Isometry3<f64>>,
+}
+
+impl BodyState {
+    /// (n_bones) the bone transforms of the last [`HandBody::move_bones`]
+    /// (world from bone; the rest transforms after [`HandBody::new`]).
+    pub fn transforms(&self) -> &[Isometry3<f64>] {
+        &self.transforms
+    }
 }
 
 pub(crate) fn mean_edge(mesh: &Tet4Mesh) -> f64 {
@@ -139,8 +159,8 @@ pub(crate) fn mean_edge(mesh: &Tet4Mesh) -> f64 {
 }
 
 impl HandBody {
-    /// Builds the combined body at the neutral pose.
-    pub fn new(model: &HandModel, settings: &BodySettings) -> Result<Self, ProblemError> {
+    /// Builds the combined body of `model` and its state at the neutral pose.
+    pub fn new(model: &HandModel, settings: &BodySettings) -> Result<(Self, BodyState), ProblemError> {
         let sk = &model.skeleton;
         let rest = sk.forward_kinematics(&Pose::default());
         let bone_sdfs = bone_sdfs(sk, &rest);
@@ -322,8 +342,12 @@ impl HandBody {
         } else {
             pieces::PieceReport::default()
         };
-        let mut body = Self {
-            problem,
+        let carry = if settings.carry {
+            CarryWeights::new(&problem.mesh.vertices, &bone_sdfs)
+        } else {
+            CarryWeights::default()
+        };
+        let body = Self {
             organs,
             tendon_ends,
             couplings,
@@ -334,19 +358,18 @@ impl HandBody {
             sheath_paths,
             rest,
             contacts,
-            posed: Vec::new(),
-            transforms: Vec::new(),
-            carry: CarryWeights::default(),
+            carry,
             skeleton: sk.clone(),
             settings: *settings,
         };
-        if settings.carry {
-            body.carry = CarryWeights::new(&body.problem.mesh.vertices, &bone_sdfs);
-        }
-        let mut x = body.problem.mesh.vertices.clone();
-        let rest = body.rest.clone();
-        let _ = body.move_bones(&rest, &mut x);
-        Ok(body)
+        let mut state = BodyState {
+            problem,
+            posed: Vec::new(),
+            transforms: Vec::new(),
+        };
+        let mut x = state.problem.mesh.vertices.clone();
+        let _ = body.move_bones(&mut state, &body.rest, &mut x);
+        Ok((body, state))
     }
 
     /// Carries the tissue `x` with the bones from the last call's transforms to
@@ -359,44 +382,41 @@ impl HandBody {
     /// vertices near a bone ([`contact`]). Returns how many vertices are in
     /// contact range. [`HandBody::solve`] repeats the re-seating and the
     /// contact planes after every Newton step.
-    pub fn move_bones(&mut self, transforms: &[Isometry3<f64>], x: &mut [Vector3<f64>]) -> usize {
-        if self.settings.carry && self.transforms.len() == transforms.len() && self.carry.len() == x.len() {
-            self.carry.carry(&self.transforms, transforms, x);
+    pub fn move_bones(&self, state: &mut BodyState, transforms: &[Isometry3<f64>], x: &mut [Vector3<f64>]) -> usize {
+        if self.settings.carry && state.transforms.len() == transforms.len() && self.carry.len() == x.len() {
+            self.carry.carry(&state.transforms, transforms, x);
         }
-        self.posed = self
+        state.posed = self
             .sheath_paths
             .iter()
             .map(|p| p.posed(&self.rest, transforms))
             .collect();
-        self.transforms = transforms.to_vec();
+        state.transforms = transforms.to_vec();
         for tie in &self.ties {
             let t = &transforms[tie.bone.0 as usize];
-            let att = &mut self.problem.attachments.attachments[tie.attachment];
+            let att = &mut state.problem.attachments.attachments[tie.attachment];
             att.target = (t * Point3::from(tie.local)).coords;
             if let Some(s) = tie.slide {
                 att.slide = Some(t * s);
             }
         }
-        self.refresh_seats(x)
+        self.refresh_seats(state, x)
     }
 
     /// Re-seats every tendon vertex in its sheath and places the contact
     /// planes for the tissue at `x` (what [`Self::solve`] does after each of
     /// its first Newton steps). Returns how many vertices are in contact range.
-    fn refresh_seats(&mut self, x: &[Vector3<f64>]) -> usize {
-        let Self {
-            problem,
-            sheaths,
-            posed,
-            contacts,
-            transforms,
-            skeleton,
-            settings,
-            ..
-        } = self;
-        let atts = &mut problem.attachments.attachments;
-        reseat(sheaths, posed, atts, x);
-        contact::place(skeleton, transforms, contacts, settings, atts, x)
+    fn refresh_seats(&self, state: &mut BodyState, x: &[Vector3<f64>]) -> usize {
+        let atts = &mut state.problem.attachments.attachments;
+        reseat(&self.sheaths, &state.posed, atts, x);
+        contact::place(
+            &self.skeleton,
+            &state.transforms,
+            &self.contacts,
+            &self.settings,
+            atts,
+            x,
+        )
     }
 
     /// Solves the equilibrium at the bones of the last
@@ -408,17 +428,24 @@ impl HandBody {
     /// converged, the contact planes are re-placed where the tissue ended and
     /// the solve continues if they changed the equilibrium
     /// ([`BodySettings::contact_rounds`]).
-    pub fn solve(&mut self, solver: &mut NewtonSolver, x: &mut [Vector3<f64>]) -> Result<NewtonReport, SolverError> {
+    pub fn solve(
+        &self,
+        state: &mut BodyState,
+        solver: &mut NewtonSolver,
+        x: &mut [Vector3<f64>],
+    ) -> Result<NewtonReport, SolverError> {
         let Self {
-            problem,
             sheaths,
-            posed,
             contacts,
-            transforms,
             skeleton,
             settings,
             ..
         } = self;
+        let BodyState {
+            problem,
+            posed,
+            transforms,
+        } = state;
         let mut left = settings.refresh_steps;
         let mut report = solver.solve_with(problem, x, |problem, x| {
             if left > 0 {
@@ -459,12 +486,12 @@ impl HandBody {
             .collect()
     }
 
-    /// Inverted tets ($\det F \le 0$) of each organ at positions `x`.
-    pub fn inverted_per_organ(&self, x: &[Vector3<f64>]) -> Vec<(String, usize)> {
+    /// Inverted tets ($\det F \le 0$) of each organ at positions `x` of `state`'s mesh.
+    pub fn inverted_per_organ(&self, state: &BodyState, x: &[Vector3<f64>]) -> Vec<(String, usize)> {
         self.organs
             .iter()
             .map(|o| {
-                let n = self.problem.mesh.tets[o.tets.clone()]
+                let n = state.problem.mesh.tets[o.tets.clone()]
                     .iter()
                     .filter(|t| crate::fem::mesh::signed_volume(x, t) <= 0.0)
                     .count();
@@ -481,7 +508,7 @@ impl HandBody {
     /// Excursion of every tendon group at positions `x`: how far its proximal
     /// end moved distally (into the hand) along its axis, m (negative: out of
     /// the hand, proximally).
-    pub fn tendon_excursions(&self, x: &[Vector3<f64>]) -> Vec<(String, f64)> {
+    pub fn tendon_excursions(&self, state: &BodyState, x: &[Vector3<f64>]) -> Vec<(String, f64)> {
         self.tendon_ends
             .iter()
             .map(|e| {
@@ -489,7 +516,7 @@ impl HandBody {
                 let d: f64 = e
                     .vertices
                     .iter()
-                    .map(|&v| (x[v] - self.problem.mesh.vertices[v]).dot(&e.axis))
+                    .map(|&v| (x[v] - state.problem.mesh.vertices[v]).dot(&e.axis))
                     .sum::<f64>()
                     / n;
                 (e.name.clone(), -d)

@@ -115,25 +115,27 @@ pub fn simulate_scan(
         pose: pose.name.clone(),
         source,
     };
-    let mut body = HandBody::new(model, &settings.body).map_err(problem)?;
-    let mut solver = NewtonSolver::new(&body.problem, settings.newton).map_err(|source| ScanError::Solver {
+    let (body, mut state) = HandBody::new(model, &settings.body).map_err(problem)?;
+    let mut solver = NewtonSolver::new(&state.problem, settings.newton).map_err(|source| ScanError::Solver {
         pose: pose.name.clone(),
         source,
     })?;
     let mut skeleton = Skeleton::new(model.skeleton.clone());
-    let mut x = body.problem.mesh.vertices.clone();
+    let mut x = state.problem.mesh.vertices.clone();
     let frames = settings.frames.max(1);
     let mut iterations = 0;
     let mut last = None;
     for f in 1..=frames {
         let q = Pose::lerp(&Pose::default(), &pose.pose, f as f64 / frames as f64);
-        body.problem.set_strains(&field.body_strains(&q)).map_err(problem)?;
+        state.problem.set_strains(&field.body_strains(&q)).map_err(problem)?;
         skeleton.set_pose(&q);
-        body.move_bones(skeleton.transforms(), &mut x);
-        let report = body.solve(&mut solver, &mut x).map_err(|source| ScanError::Solver {
-            pose: pose.name.clone(),
-            source,
-        })?;
+        body.move_bones(&mut state, skeleton.transforms(), &mut x);
+        let report = body
+            .solve(&mut state, &mut solver, &mut x)
+            .map_err(|source| ScanError::Solver {
+                pose: pose.name.clone(),
+                source,
+            })?;
         iterations += report.iterations;
         last = Some(report);
     }
@@ -147,7 +149,7 @@ pub fn simulate_scan(
             surface: o.posed_display_surface(&x[slice.vertices.clone()], skeleton.transforms()),
         })
         .collect();
-    let inverted_tets = body.inverted_per_organ(&x).iter().map(|(_, n)| n).sum();
+    let inverted_tets = body.inverted_per_organ(&state, &x).iter().map(|(_, n)| n).sum();
     Ok((
         organs,
         ScanReport {

@@ -54,8 +54,8 @@ pub use scene::{Scene, SceneError, SceneMotion, ScenePlan};
 pub use settings::{RuntimeError, RuntimeSettings};
 pub use stats::StatsSummary;
 
-use crate::body::HandBody;
 use crate::body::extrapolate::Extrapolation;
+use crate::body::{BodyState, HandBody};
 use crate::fem::PlasticStrain;
 use crate::model::HandModel;
 use crate::posespace::{IdentityStrains, StrainSource};
@@ -94,8 +94,9 @@ impl<F: FnMut(f64) -> Pose + Send> PoseSource for F {
 struct SimState {
     /// The posed bones (current clamped pose, transforms, rapier world).
     skeleton: Skeleton,
-    /// All organs as one quasistatic problem with its attachments.
-    body: HandBody,
+    /// The body's per-step state: the problem with this step's strains and
+    /// attachment targets, the posed sheaths.
+    body: BodyState,
     /// Newton solver bound to the body's pattern (symbolic Cholesky reused).
     solver: NewtonSolver,
     /// (n_vertices) solved positions of the combined mesh, m; the next warm start.
@@ -114,7 +115,7 @@ struct SimState {
 
 /// Freezes `mask` in `body`'s problem and rebuilds the solver for it.
 fn freeze(
-    body: &mut HandBody,
+    body: &mut BodyState,
     solver: &mut NewtonSolver,
     mask: Option<Vec<bool>>,
     settings: NewtonSettings,
@@ -127,6 +128,8 @@ fn freeze(
 /// The embeddable hand simulation (module docs).
 pub struct Runtime {
     model: HandModel,
+    /// The body compiled from the model (never changed by a step).
+    body: HandBody,
     settings: RuntimeSettings,
     builder: HandFrameBuilder,
     poses: Box<dyn PoseSource>,
@@ -172,9 +175,9 @@ impl Runtime {
                 requirement: "finite and positive",
             });
         }
-        let body = HandBody::new(&model, &settings.body).map_err(RuntimeError::Body)?;
+        let (compiled, body) = HandBody::new(&model, &settings.body).map_err(RuntimeError::Body)?;
         let solver = NewtonSolver::new(&body.problem, settings.newton).map_err(RuntimeError::Solver)?;
-        let builder = HandFrameBuilder::new(&model, &body);
+        let builder = HandFrameBuilder::new(&model, &compiled, &body.problem);
         let strain_source: Box<dyn StrainSource> = match model.pose_space {
             Some(_) => Box::new(
                 crate::posespace::HandPoseSpace::new(&model, &Default::default())
@@ -194,6 +197,7 @@ impl Runtime {
         };
         Ok(Self {
             model,
+            body: compiled,
             settings,
             builder,
             poses: Box::new(Pose::default()),
@@ -299,16 +303,17 @@ impl Runtime {
         //    correction of its carried start, turned with the bones, is added
         //    where it lowers the energy
         let extrapolation = if self.settings.extrapolate {
-            warm.start(body, skeleton.transforms(), x)
+            warm.start(&self.body, body, skeleton.transforms(), x)
         } else {
-            body.move_bones(skeleton.transforms(), x);
+            self.body.move_bones(body, skeleton.transforms(), x);
             0.0
         };
         let bone_seconds = lap(&mut since);
 
         // 5. quasistatic equilibrium, warm started from the previous frame
-        let report = body
-            .solve(solver, x)
+        let report = self
+            .body
+            .solve(body, solver, x)
             .map_err(|source| RuntimeError::Solve { frame, source })?;
         warm.finish(x);
         if let Some(mask) = self.pending_freeze.take() {
@@ -320,7 +325,7 @@ impl Runtime {
         since = Instant::now();
 
         // 6. the frame: the surfaces and paths, with the step's statistics
-        let geometry = self.builder.frame(skeleton.transforms(), body, x);
+        let geometry = self.builder.frame(skeleton.transforms(), &body.problem, x);
         let frame_seconds = lap(&mut since);
         let stats = StepStats {
             frame,
@@ -383,7 +388,7 @@ impl Runtime {
 
     /// Excursion of every tendon group at the last solve, m ([`HandBody::tendon_excursions`]).
     pub fn tendon_excursions(&self) -> Vec<(String, f64)> {
-        self.state.body.tendon_excursions(&self.state.x)
+        self.body.tendon_excursions(&self.state.body, &self.state.x)
     }
 
     /// The static model.
@@ -407,6 +412,12 @@ impl Runtime {
 
     /// The combined body (organ slices, attachments).
     pub fn body(&self) -> &HandBody {
+        &self.body
+    }
+
+    /// The body's state at the last step: its quasistatic problem (rest
+    /// mesh, this step's strains and attachment targets) and posed sheaths.
+    pub fn body_state(&self) -> &BodyState {
         &self.state.body
     }
 

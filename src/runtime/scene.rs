@@ -37,7 +37,7 @@
 use std::path::{Path, PathBuf};
 
 use super::{Motion, MotionError, Runtime, RuntimeError, RuntimeSettings};
-use crate::body::HandBody;
+use crate::body::{BodyState, HandBody};
 use crate::model::anatomy::OrganKind;
 use crate::model::bone_shape::bone_sdf;
 use crate::model::{AssetError, HandModel};
@@ -305,7 +305,13 @@ impl ScenePlan {
 
 /// The vertices of `body` that stay frozen when only `moving` joints move:
 /// see the module docs. Returns the mask and the organs simulated whole.
-pub fn frozen_vertices(model: &HandModel, body: &HandBody, moving: &[Dof], margin: f64) -> (Vec<bool>, Vec<String>) {
+pub fn frozen_vertices(
+    model: &HandModel,
+    body: &HandBody,
+    state: &BodyState,
+    moving: &[Dof],
+    margin: f64,
+) -> (Vec<bool>, Vec<String>) {
     let sk = &model.skeleton;
     let rest = sk.forward_kinematics(&Pose::default());
     // a bone moves when its joint or any joint above it moves
@@ -335,7 +341,7 @@ pub fn frozen_vertices(model: &HandModel, body: &HandBody, moving: &[Dof], margi
         sdfs.iter().any(|s| s.distance(p) <= margin)
     };
     let rule = OrganDofRule { neighbour_joints: 1 };
-    let mut frozen = vec![true; body.problem.mesh.n_vertices()];
+    let mut frozen = vec![true; state.problem.mesh.n_vertices()];
     let mut whole = Vec::new();
     for slice in &body.organs {
         let affected = slice.kind != OrganKind::Envelope
@@ -347,7 +353,7 @@ pub fn frozen_vertices(model: &HandModel, body: &HandBody, moving: &[Dof], margi
             whole.push(slice.name.clone());
         }
         for v in slice.vertices.clone() {
-            frozen[v] = !(affected || near(&body.problem.mesh.vertices[v]));
+            frozen[v] = !(affected || near(&state.problem.mesh.vertices[v]));
         }
     }
     (frozen, whole)
@@ -390,7 +396,13 @@ impl Runtime {
         }
         let mut runtime = Runtime::new(model, settings)?;
         let moving = moving_dofs(&motion);
-        let (frozen, whole) = frozen_vertices(&runtime.model, runtime.body(), &moving, scene.margin_mm * 1e-3);
+        let (frozen, whole) = frozen_vertices(
+            &runtime.model,
+            runtime.body(),
+            runtime.body_state(),
+            &moving,
+            scene.margin_mm * 1e-3,
+        );
         if let Some(wanted) = &scene.organs {
             runtime.retain_organs(|name| wanted.iter().any(|w| w == name));
         }

@@ -28,6 +28,7 @@ use crate::math::{daffine3, vec3};
 use crate::model::{HandModel, OrganKind};
 use crate::runtime::{BoneMesh, Camera, Frame, SceneDescription};
 use crate::skeleton::bone_surface;
+use crate::solver::QuasistaticProblem;
 
 /// One tendon group's centreline bins.
 #[derive(Clone, Debug, PartialEq)]
@@ -64,8 +65,9 @@ impl HandFrameBuilder {
     /// Length of tendon material per centreline point, m. 2 mm.
     pub const CENTRELINE_STEP: f64 = 2e-3;
 
-    /// Describes `model` as combined in `body` (organs are matched by name).
-    pub fn new(model: &HandModel, body: &HandBody) -> Self {
+    /// Describes `model` as combined in `body`, whose problem (rest mesh) is
+    /// `problem` (organs are matched by name).
+    pub fn new(model: &HandModel, body: &HandBody, problem: &QuasistaticProblem) -> Self {
         let mut scene = SceneDescription::new("handsim_hand");
         // skin and tendons strain a lot while posing: full highlight at 50 %
         scene.strain_range = 0.5;
@@ -90,7 +92,7 @@ impl HandFrameBuilder {
                 continue;
             };
             if let Some(f) = organ.fibers.as_ref().filter(|f| f.directions.len() == slice.tets.len()) {
-                let samples = FiberSamples::new(&slice.name, &body.problem.mesh, slice.tets.start, &f.directions);
+                let samples = FiberSamples::new(&slice.name, &problem.mesh, slice.tets.start, &f.directions);
                 if !samples.is_empty() {
                     scene.fibers.push(slice.name.clone());
                     fibers.push(samples);
@@ -104,7 +106,7 @@ impl HandFrameBuilder {
                 _ => SurfaceMap::new(
                     &slice.name,
                     slice.kind,
-                    &body.problem,
+                    &problem,
                     slice.tets.clone(),
                     organ.surface.iter().map(|t| t.map(|v| v + v0)),
                 ),
@@ -122,7 +124,7 @@ impl HandFrameBuilder {
                 let n_bins = ((length / Self::CENTRELINE_STEP).ceil() as usize).max(1);
                 let mut bins = vec![Vec::new(); n_bins];
                 for v in slice.vertices.clone() {
-                    let s = arc_length(&line, &cumulative, &body.problem.mesh.vertices[v]);
+                    let s = arc_length(&line, &cumulative, &problem.mesh.vertices[v]);
                     let b = ((s / length.max(f64::MIN_POSITIVE)) * n_bins as f64) as usize;
                     bins[b.min(n_bins - 1)].push(v as u32);
                 }
@@ -138,8 +140,8 @@ impl HandFrameBuilder {
         let m = &mut scene.metadata;
         m.insert("model".into(), "handsim procedural right hand".into());
         m.insert("level_of_detail".into(), model.level_of_detail.to_string());
-        m.insert("tets".into(), body.problem.mesh.n_tets().to_string());
-        m.insert("vertices".into(), body.problem.mesh.n_vertices().to_string());
+        m.insert("tets".into(), problem.mesh.n_tets().to_string());
+        m.insert("vertices".into(), problem.mesh.n_vertices().to_string());
         m.insert(
             "surface_vertices".into(),
             surfaces.iter().map(|s| s.n_vertices()).sum::<usize>().to_string(),
@@ -153,7 +155,7 @@ impl HandFrameBuilder {
         );
         m.insert("generator".into(), format!("handsim {}", env!("CARGO_PKG_VERSION")));
         // look at the palm from a little to the radial side, fingers up
-        let (lo, hi) = body.problem.mesh.bounding_box();
+        let (lo, hi) = problem.mesh.bounding_box();
         let (c, size) = ((lo + hi) / 2.0, (hi - lo).max());
         scene.camera = Some(Camera {
             position: vec3(&(c + Vector3::new(0.3, -0.05, 0.85) * size)),
@@ -186,17 +188,18 @@ impl HandFrameBuilder {
         &self.scene
     }
 
-    /// The geometry of the frame at positions `x` (of `body.problem`'s mesh)
+    /// The geometry of the frame at positions `x` of `problem` (the body's,
+    /// [`crate::body::BodyState::problem`])
     /// with the bone transforms `bones` (world from bone, e.g.
     /// `Skeleton::transforms()`): bones, organ surfaces, tendon centrelines
     /// and fiber arrows. The caller fills in the rest (index, times, pose,
     /// statistics): [`crate::runtime::Runtime::step`] does.
-    pub fn frame(&self, bones: &[Isometry3<f64>], body: &HandBody, x: &[Vector3<f64>]) -> Frame {
+    pub fn frame(&self, bones: &[Isometry3<f64>], problem: &QuasistaticProblem, x: &[Vector3<f64>]) -> Frame {
         // the organs in parallel (the skin's render surface is the largest part)
         let organs = self
             .surfaces
             .par_iter()
-            .map(|s| s.frame(&body.problem, x, bones, Vector3::zeros()))
+            .map(|s| s.frame(&problem, x, bones, Vector3::zeros()))
             .collect();
         let tendons = self
             .tendons
@@ -211,7 +214,7 @@ impl HandFrameBuilder {
                     .collect()
             })
             .collect();
-        let fibers = self.fibers.iter().map(|f| f.arrows(&body.problem.mesh, x)).collect();
+        let fibers = self.fibers.iter().map(|f| f.arrows(&problem.mesh, x)).collect();
         Frame {
             bones: bones.iter().map(daffine3).collect(),
             organs,
