@@ -1,4 +1,4 @@
-//! `handsim fit` (issue 6, items 5–6): the job list and its shards, the
+//! `handsim fit`: the job list and its shards, the
 //! scan folders it reads, the merge of shard outputs (equal to an unsharded
 //! run, and a typed error for every way shard outputs can be wrong), and the
 //! fitted model it writes (manifest says fitted, loads and validates).

@@ -1,4 +1,4 @@
-//! Muscle fiber fields and bounded biharmonic weights (issue 6, items 1–2):
+//! Muscle fiber fields and bounded biharmonic weights:
 //! fibers along a straight spindle's axis and along a curved tube's
 //! centreline, orthonormal frames, typed errors for bad regions, and BBW
 //! weights that are bounded, interpolate their handles, form a partition of

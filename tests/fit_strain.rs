@@ -7,7 +7,7 @@
 //!
 //! The "scan" of the fit test is the equilibrium surface under the known
 //! strain on the **same mesh** (so the fit can reach it exactly; the
-//! shipped-organ benchmark `examples/fit_strain.rs` also fits against the
+//! shipped-organ benchmark `lab/examples/fit_strain.rs` also fits against the
 //! hand body's scans).
 
 mod common;

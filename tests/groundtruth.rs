@@ -1,4 +1,4 @@
-//! The synthetic ground truth and the per-pose strain assets (issue 5):
+//! The synthetic ground truth and the per-pose strain assets:
 //! the ground-truth field (SPD, volume preserving, identity at the neutral
 //! pose and for tendons and the envelope, smooth in the pose), the example
 //! and validation pose sets, the asset round trip, the specific typed error

@@ -134,21 +134,19 @@ fn pose_and_check(target: &Pose, frames: usize) {
     }
 }
 
-// The three acceptance checks of the posed hand, measured at level 0
-// (2026-12-14, session 8; `cargo run --release --example pose_hand -- 30 0
-// fist`, `-- 10 0 extension`, `-- 10 0 opposition`). The fist converges every
-// frame (4-63 iterations with the solver's defaults; up to frame 19 4-43,
-// where the softer fat took 4-18), no tet inverts, the skin is at most
-// 0.73 mm inside a phalanx and the palmar tendons 0.28 mm, sheaths within
-// 0.47 mm. It passes since the fat is
-// nearly incompressible (nu 0.48; with 0.45, 3 fat tets at the PIP creases
-// inverted) and the contact plane lies 0.25 mm under the bone surface, or at
-// a vertex's rest depth (0.5 mm left skin 1.5 mm inside). The opposition converges every frame (12-36
-// iterations), no tet inverts, the thenar is at most 0.77 mm inside a bone; it
+// The three acceptance checks of the posed hand, at level 0 (`cargo run
+// --release --example pose_hand -- 30 0 fist`, `-- 10 0 extension`, `-- 10 0
+// opposition` print the iterations, the deepest vertices and the sheath
+// deviations). The fist converges every frame and no tet inverts; it passes
+// since the fat is nearly incompressible (nu 0.48; at 0.45 fat tets at the
+// PIP creases invert) and the contact plane lies 0.25 mm under the bone
+// surface, or at a vertex's rest depth (at 0.5 mm the skin ends 1.5 mm
+// inside). The opposition converges every frame and no tet inverts; it
 // passes since positive CMC abduction carries the thumb metacarpal palmarly
-// (before, it turned it into the index metacarpal and 17 tets inverted) and
-// thenar origin vertices on the thumb metacarpal's surface are tied to it, not
-// to the carpus (one of them ended 1.4 mm inside the metacarpal).
+// (the other way it turns the thumb metacarpal into the index metacarpal and
+// tets invert) and thenar origin vertices on the thumb metacarpal's surface
+// are tied to it, not to the carpus (tied to the carpus, one ends 1.4 mm
+// inside the metacarpal).
 
 #[test]
 fn full_fist_reaches_equilibrium_without_inverted_tets_or_tissue_in_bone() {

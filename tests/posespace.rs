@@ -1,4 +1,4 @@
-//! Pose-space interpolation (SPEC §3): exactness at the example poses, SPD
+//! Pose-space interpolation: exactness at the example poses, SPD
 //! and range everywhere (also far outside the joint limits), weights that
 //! form a partition of unity, continuity, duplicate examples, clamping, and
 //! the typed errors.
@@ -22,7 +22,7 @@ fn deg(d: f64) -> f64 {
     d.to_radians()
 }
 
-/// An MRI-session-like example set (issue 5): neutral, fist, extension, thumb
+/// An example set like the grips of a hand MRI session: neutral, fist, extension, thumb
 /// opposition, pinch, tripod, spread, hook, and a half fist.
 fn example_poses() -> Vec<Pose> {
     use Digit::*;

@@ -162,7 +162,7 @@ fn the_single_precision_factor_gives_the_double_precision_shapes() {
         far * 1e6
     );
     assert!(far > 0.0, "the two precisions ran different factorizations");
-    // session 15: 0.04 µm, the same 7 iterations
+    // 0.04 µm apart, the same 7 iterations either way
     assert!(far < 1e-6, "shapes {:.2} µm apart", far * 1e6);
     assert!(
         its_single <= its_double + 2,
@@ -178,8 +178,8 @@ fn the_single_precision_factor_gives_the_double_precision_shapes() {
 /// after each of the first 40 Newton steps,
 /// [`handsim::body::BodySettings::refresh_steps`]):
 /// the seats fixed after the first step let the tendons slide less than the
-/// joints ask, and a start that has already slid them lags less (0.1 mm
-/// against 0.7 mm of the index flexor's 14.7 mm excursion when written),
+/// joints ask, and a start that has already slid them lags less (0.28 mm
+/// against 4.0 mm, summed over the ten groups),
 /// and a tight solve with the runtime's attachments moves either last frame
 /// by at most 0.1 mm (as in `tests/runtime_examples.rs`).
 #[test]
@@ -259,7 +259,7 @@ fn the_extrapolated_warm_start_is_taken_saves_iterations_and_lets_the_tendons_sl
     let (without, _, off, _, _, moved_off) = run(false, false);
     let (_, _, reference, x_ref, _, _) = run(false, true);
     // the extrapolated solve is an equilibrium within the tolerance as well
-    // (21 µm when written, 3 µm carried only; tests/runtime_examples.rs allows 100 µm)
+    // (the same 100 µm that tests/runtime_examples.rs allows)
     assert!(
         moved_on <= 0.1e-3 && moved_off <= 0.1e-3,
         "a tight solve moves the last frame by {moved_on} m extrapolated, {moved_off} m carried only"

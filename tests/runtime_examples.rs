@@ -1,5 +1,5 @@
 //! The runtime, driven through every example pose of the shipped hand,
-//! reproduces the example-pose equilibrium shapes (issue 5): at each example
+//! reproduces the example-pose equilibrium shapes: at each example
 //! pose, the strains it interpolates are the example's stored strains, and
 //! the shape it solved for is the equilibrium of those strains.
 //!
@@ -11,30 +11,24 @@
 //! runtime's shape with exact Newton steps from the second step on (as the
 //! runtime solves). The runtime's shape must already be that equilibrium
 //! within the runtime's tolerance, so the tight solve moves it by at most a
-//! few tens of micrometres. Measured 2026-12-15 (session 13: the loose
-//! pieces of the envelope tied, `body::pieces`, the strains refitted; the
-//! runtime's default of tolerance 1e-2, projected first steps, exact Hessian
-//! from the second step): at most 76 µm, the tripod (which ends at a
-//! residual of 1.4e-3), the fist 30 µm, the others at most 29 µm; at
-//! tolerance 1e-3, 13 µm. Before the pieces were tied (session 8, tolerance
-//! 1e-3) it was 89 µm, every move above 12 µm at skin vertex 1577, which
-//! turned with a 24-tet piece about the one edge joining it to the rest of
-//! the envelope (an exact-Hessian eigenvalue of 1e-13 N/m,
-//! `examples/soft_modes.rs`); a reference that projected its first step
-//! then moved the key pinch 148 µm along it, and at tolerance 1e-2 the
-//! shapes were up to 384 µm off, which fails.
+//! few tens of micrometres: at the runtime's defaults at most 76 µm (the
+//! tripod, which ends at a residual of 1.4e-3), the fist 30 µm, the others
+//! at most 29 µm; at tolerance 1e-3, 13 µm. This needs the envelope's loose
+//! pieces tied (`body::pieces`): a 24-tet piece joined to the rest of the
+//! envelope by one edge turns about it (an exact-Hessian eigenvalue of
+//! 1e-13 N/m, `cargo run --release -p handsim-lab --example soft_modes`),
+//! and left free it carries skin vertex 1577 along that soft mode, at the
+//! runtime's tolerance beyond the 100 µm the test allows.
 //!
 //! The runtime here factors in `f64` ([`FactorPrecision::Double`]), not in
 //! the default `f32`: where a solve stops under the tolerance depends on its
 //! Newton path, and the factor's precision changes the path after these
 //! jumps between example poses. With the `f32` factor the tight solve moves
-//! every other example as much as with `f64`, to 0.02 µm (at most 49.5 µm,
-//! the fist, which ends at a residual of 5.2e-3; session 14's assets), but
-//! the key pinch, whose last solve took another
-//! path and stopped at a residual of 7.2e-3 instead of 6.9e-4, 129 µm from
-//! its tight equilibrium instead of 33 µm (session 15): the tolerance's
-//! slack along a soft mode, not the factor's error. The two precisions are
-//! compared on a smooth motion in `tests/runtime.rs`.
+//! nine of the ten examples as with `f64` (to 0.02 µm), but the key pinch's
+//! last solve takes another path and stops at a residual of 7.2e-3 instead
+//! of 6.9e-4, 129 µm from its tight equilibrium instead of 33 µm: the
+//! tolerance's slack along a soft mode, not the factor's error. The two
+//! precisions are compared on a smooth motion in `tests/runtime.rs`.
 
 use handsim::body::HandBody;
 use handsim::model::HandModel;

@@ -90,7 +90,7 @@ fn shipped_hand_matches_the_generator() {
         "{} mm",
         report.summary.after_mean_mm
     );
-    // the shipped folder stays small (issue 3: under 10 MB), without the scans
+    // the shipped folder stays small (under 10 MB), without the scans
     // `handsim fit` caches in assets/hand/scans (ignored by git)
     let bytes: u64 = walk(&dir);
     assert!(bytes < 10 << 20, "assets/hand is {bytes} bytes");

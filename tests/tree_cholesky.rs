@@ -256,7 +256,7 @@ fn single_precision_factor_of_the_hand_hessian_gives_the_double_direction() {
     let err = rel_diff(&xs, &xd);
     let r = matvec(&pattern.col_ptr, &pattern.row_idx, values, &xs);
     let res = rel_diff(&r, &b);
-    // session 15: 4.3e-6 and 1.6e-6; a Newton step at the runtime's tolerance needs far less
+    // 4.3e-6 and 1.6e-6 on the shipped hand; a Newton step at the runtime's tolerance needs far less
     println!("hand Hessian: f32 solution {err:.2e} from the f64 one, relative residual {res:.2e}");
     assert!(err < 1e-3, "f32 solution {err:.2e} from the f64 one");
     assert!(res < 1e-3, "f32 solution's relative residual {res:.2e}");

@@ -2,7 +2,7 @@
 //! muscle its tets, the Laplace solve's time, the handles, the active-set
 //! iterations per handle and the weights' time, as a markdown table.
 //!
-//! Run: `cargo run --release --no-default-features --example fiber_fields [-- LOD [HANDLES [REPEATS]]]`
+//! Run: `cargo run --release -p handsim-lab --no-default-features --example fiber_fields [-- LOD [HANDLES [REPEATS]]]`
 //!
 //! Times are the fastest of REPEATS runs (default 5), as the benchmark
 //! machine is shared.

@@ -2,7 +2,7 @@
 //! of the hand at every example pose: a markdown table per (muscle, pose) and
 //! the median and largest time per muscle per pose.
 //!
-//! Run: `cargo run --release --no-default-features --example fit_eq2 [-- LOD [HANDLES [REPEATS]]]`
+//! Run: `cargo run --release -p handsim-lab --no-default-features --example fit_eq2 [-- LOD [HANDLES [REPEATS]]]`
 //!
 //! Per muscle, the fiber field, the automatic handles and the bounded
 //! biharmonic basis are computed once (their time is printed, not counted);

@@ -1,4 +1,4 @@
-//! Benchmark of the full plastic-strain fit (SPEC §4.4) on shipped organs:
+//! Benchmark of the full plastic-strain fit ([`handsim::fit::strain`]) on shipped organs:
 //! for each (muscle, example pose), fit the per-tet strains of the muscle
 //! alone, tied to the posed bones, starting from the identity, so that its
 //! equilibrium matches a synthetic scan of that pose, and print iterations,
@@ -46,7 +46,7 @@
 //!   no face, only edges or vertices, and it is shorter than the level-1
 //!   one), with strains at the stretch bounds.
 //!
-//! `cargo run --release --no-default-features --example fit_strain -- [--level L]
+//! `cargo run --release -p handsim-lab --no-default-features --example fit_strain -- [--level L]
 //! [--scan-level L] [--target organ|scan|both] [--organs a,b,..] [--poses p,q,..] [--nearest-ties]`
 
 use std::time::Instant;

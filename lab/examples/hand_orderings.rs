@@ -4,7 +4,7 @@
 //! tree-parallel factorization on two (`solver::tree_cholesky`), in `f64` and
 //! in `f32` (`FactorPrecision::Single`), alternately, with the triangular solve.
 //!
-//! Run: `cargo run --release --example hand_orderings [-- LOD] [--auto-only]`
+//! Run: `cargo run --release -p handsim-lab --example hand_orderings [-- LOD] [--auto-only]`
 //! (`--auto-only`: only the second table).
 
 use std::time::Instant;

@@ -1,4 +1,4 @@
-//! The handsim side of the peer benchmark (`benches/peers/run.sh`): one
+//! The handsim side of the peer benchmark (`lab/peers/run.sh`): one
 //! quasistatic problem written to a folder of `.npy` files, and handsim's
 //! projected Newton solve of it, timed.
 //!
@@ -31,7 +31,7 @@
 //!   `handsim_x.npy` (n, 3) and `handsim_round_ROUND.json` (seconds per
 //!   stage, iterations, residuals).
 //!
-//! Run: `cargo run --release --no-default-features --example peer_problem -- write DIR`,
+//! Run: `cargo run --release -p handsim-lab --no-default-features --example peer_problem -- write DIR`,
 //! then `... -- solve DIR 0`.
 
 use std::path::{Path, PathBuf};

@@ -1,4 +1,4 @@
-//! The accuracy harness of the pose space (issue 5): at the held-out
+//! The accuracy harness of the pose space: at the held-out
 //! validation poses, how far the runtime's organ surfaces lie from the
 //! ground-truth scans, for log-Euclidean and linear interpolation of the
 //! per-pose strains, and for the ground truth itself evaluated on the runtime
@@ -15,7 +15,7 @@
 //! iterations and the median step time, then the means over the poses. The
 //! first row compares the two levels' rest surfaces (the meshing floor).
 //!
-//! Run: `cargo run --release --example pose_space_accuracy [-- OPTIONS]`
+//! Run: `cargo run --release -p handsim-lab --example pose_space_accuracy [-- OPTIONS]`
 //! (about ten minutes on 2 cores): `--scan-lod L` (default 1), `--frames N`
 //! (default 6), `--poses a,b` (default all), `--examples` (the example poses
 //! instead: the runtime must reproduce them), `--csv FILE` (every organ's

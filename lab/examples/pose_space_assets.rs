@@ -6,7 +6,7 @@
 //! the ground truth (largest and mean Frobenius distance over the muscles'
 //! tets), for the log-Euclidean and the linear blend.
 //!
-//! Run: `cargo run --release --no-default-features --example pose_space_assets [-- LOD]`.
+//! Run: `cargo run --release -p handsim-lab --no-default-features --example pose_space_assets [-- LOD]`.
 
 use std::time::Instant;
 

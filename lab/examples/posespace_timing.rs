@@ -3,7 +3,7 @@
 //! strains; both blends. Also times building the interpolator (validation,
 //! logs, per-node means) and the interpolation at the example poses themselves.
 //!
-//! `cargo run --release --no-default-features --example posespace_timing [n_tets] [n_examples]`
+//! `cargo run --release -p handsim-lab --no-default-features --example posespace_timing [n_tets] [n_examples]`
 //! (`RAYON_NUM_THREADS=1` for one core).
 
 use std::time::Instant;

@@ -10,7 +10,7 @@
 //! (default 15), interleaved so that they share the host's noise, and the
 //! median is printed.
 //!
-//! Run: `cargo run --release --no-default-features --example reuse_costs [-- REPS]`
+//! Run: `cargo run --release -p handsim-lab --no-default-features --example reuse_costs [-- REPS]`
 
 use std::time::Instant;
 

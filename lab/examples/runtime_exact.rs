@@ -4,7 +4,7 @@
 //! 1e-2, retried only a decade below a rejection), on the first frames of the
 //! built-in motion with the shipped hand and its pose-space strains.
 //!
-//! Run: `cargo run --release --example runtime_exact [-- FRAMES [REPEATS]]`
+//! Run: `cargo run --release -p handsim-lab --example runtime_exact [-- FRAMES [REPEATS]]`
 //! (default 40 frames, 3 repeats). The two settings alternate, REPEATS runs
 //! each; prints per setting the median step time over all its runs, the
 //! Newton iterations, factorizations, PCG steps, exact steps and rejections

@@ -3,7 +3,7 @@
 //! and compares every frame's positions with those of the tightest tolerance
 //! (the first given; default 1e-6, the solver's default).
 //!
-//! Run: `cargo run --release --example runtime_tolerance [-- FRAMES [TOL...]]`
+//! Run: `cargo run --release -p handsim-lab --example runtime_tolerance [-- FRAMES [TOL...]]`
 //! (default 40 frames: open → fist → open; tolerances 1e-6 1e-5 1e-4 1e-3).
 //! Prints, per tolerance, the median and max step time, the Newton
 //! iterations, and distances to the reference over all frames, in µm: the

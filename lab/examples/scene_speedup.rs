@@ -1,4 +1,4 @@
-//! The index-finger scene against the full hand (issue 7 item 5): the same
+//! The index-finger scene against the full hand: the same
 //! motion (`assets/scenes/index_wave.csv`: the index MCP, PIP and DIP flex
 //! to 60°, 70°, 40° and open again over 2 s) played once on the whole
 //! level-0 hand and once per margin as the scene of
@@ -13,7 +13,7 @@
 //! phalanx at rest) and of the whole skin from the full-hand run, frame by
 //! frame.
 //!
-//! Run: `cargo run --release --no-default-features --example scene_speedup [-- FRAMES [MARGIN_MM...]]`
+//! Run: `cargo run --release -p handsim-lab --no-default-features --example scene_speedup [-- FRAMES [MARGIN_MM...]]`
 //! (default: the whole motion, margins 10, 20 and 30 mm).
 
 use std::path::Path;

@@ -8,7 +8,7 @@
 //! shape there, and two solves may end far apart along it.
 //!
 //! ```sh
-//! cargo run --release --example soft_modes -- [MODES] [POSE...]
+//! cargo run --release -p handsim-lab --example soft_modes -- [MODES] [POSE...]
 //! ```
 //! MODES (default 4) eigenpairs per pose; POSE names example poses
 //! (default: all). The runtime is driven through the example poses in order

@@ -1,4 +1,4 @@
-//! Speed against accuracy (issue 7): sweep the knobs that trade time for
+//! Speed against accuracy: sweep the knobs that trade time for
 //! error, and measure each setting's median step time and its surface error
 //! against the ground-truth scans at the held-out validation poses.
 //!
@@ -24,7 +24,7 @@
 //! TrueType font to measure and draw its text (DejaVu Sans; `--font FILE`
 //! for another); without one, only the CSV is written.
 //!
-//! Run: `cargo run --release --example speed_vs_accuracy -- --scans DIR`
+//! Run: `cargo run --release -p handsim-lab --example speed_vs_accuracy -- --scans DIR`
 //! with DIR from `handsim scans --lod 1 --frames 4 --out DIR --only
 //! relaxed,half_fist,...` (the 9 validation poses; without `--scans` they
 //! are simulated first, about 2.5 minutes). `--only a,b` runs only the
@@ -303,7 +303,7 @@ where
     )?
     .label("setting")
     .legend(|(x, y)| Circle::new((x + 10, y), 5, BLUE.filled()));
-    // names where they do not overprint (the README table lists every
+    // names where they do not overprint (the table in docs/performance.md lists every
     // setting): the default first (always), then the front, then the rest, each only
     // if its label's box (about 8 px per character of the 13 px font on a
     // 1000 × 700 chart, from where the text starts, in decades of each log

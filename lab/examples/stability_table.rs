@@ -1,9 +1,9 @@
-//! The stability table (SPEC §1, principle 2; issue 7 item 4): every case in
+//! The stability table: every case in
 //! which a known method fails, with that method and ours side by side —
 //! inverted tets, the largest plastic-strain eigenvalue ratio, whether the
 //! solve converged, and the case's own measure.
 //!
-//! Run: `cargo run --release --no-default-features --example stability_table [-- SOAK_POSES [--no-hand]]`
+//! Run: `cargo run --release -p handsim-lab --no-default-features --example stability_table [-- SOAK_POSES [--no-hand]]`
 //!
 //! - **straight muscle** (`scenes::straight_muscle`): insertions 20 % closer;
 //!   $F_p = I$ against the seed's Eq. 2 contraction fit.

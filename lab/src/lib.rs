@@ -1,7 +1,7 @@
 //! Small self-contained scenes: experiments from the paper that the examples
 //! print and the tests check.
 //!
-//! Most of them are the **stability cases** of SPEC §1, principle 2: each
+//! Most of them are **stability cases**: each
 //! reproduces a method that the seed (Zheng et al. 2022, supplementary §2)
 //! or the literature reports to fail and runs our method beside it
 //! (`tests/stability_*.rs` assert the comparison, `examples/stability_table.rs`

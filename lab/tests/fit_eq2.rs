@@ -1,4 +1,4 @@
-//! The seed's Eq. 2 initial guess (and Eq. 1 for comparison; issue 6 item 3):
+//! The seed's Eq. 2 initial guess (and Eq. 1 for comparison):
 //! finite-difference checks of the contraction derivatives of one tet
 //! (material level) and of the assembled coupled gradient and Hessian of the
 //! whole objective, in the subspace and per tet; the straight muscle whose

@@ -1,4 +1,4 @@
-//! Stability where methods fail (SPEC §1, principle 2; issue 7 item 4.2):
+//! Stability where methods fail:
 //! extrapolation in pose space. On the shipped model's pose space
 //! (`assets/hand`, ground-truth strains: volume preserving, $\det F_p = 1$),
 //! the log-Euclidean blend (ours) and the linear blend are pushed:

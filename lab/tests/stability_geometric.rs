@@ -1,4 +1,4 @@
-//! Stability where methods fail (SPEC §1, principle 2; issue 7 item 4): the
+//! Stability where methods fail: the
 //! seed's abandoned geometric shape-modeling fit (supplementary §2.2, Eq. 7:
 //! positions by $\|L F(x)\|^2 + \alpha E_{MI}$, strains by polar
 //! decomposition) against our plastic-strain fit, on a bar whose target is

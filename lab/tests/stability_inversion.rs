@@ -1,4 +1,4 @@
-//! Stability where methods fail (SPEC §1, principle 2; issue 7 item 4.4): the
+//! Stability where methods fail: the
 //! material under inversion. St. Venant–Kirchhoff sees $F$ only through
 //! $F^TF$, so a reflected tet costs nothing and a compressed one collapses;
 //! stable neo-Hookean pushes inverted tets back. Each start of

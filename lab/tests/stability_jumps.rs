@@ -1,4 +1,4 @@
-//! Stability where methods fail (SPEC §1, principle 2; issue 7 item 4.3):
+//! Stability where methods fail:
 //! large pose jumps. A joint flexed 90° in one frame (`scenes::hinge`: a bar
 //! of nearly incompressible tissue over a hinge, one end tied to a fixed bone,
 //! the other to the flexing bone) is solved by the runtime's method —

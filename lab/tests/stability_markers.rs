@@ -1,4 +1,4 @@
-//! Stability where methods fail (SPEC §1, principle 2; issue 7 item 4): the
+//! Stability where methods fail: the
 //! seed's abandoned pose-space fit with sparse markers (supplementary §2.1,
 //! Eq. 5 for one pose: $\|L s_k\|^2 + \alpha E_{MI} + \gamma\|s_k - \bar s_k\|^2$
 //! under the equilibrium) against our per-pose fit to the dense scan, on a

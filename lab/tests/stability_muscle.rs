@@ -1,4 +1,4 @@
-//! Stability where methods fail (SPEC §1, principle 2; issue 7 item 4.1):
+//! Stability where methods fail:
 //! the seed's straight muscle whose insertions come 20 % closer (supplementary
 //! §1). The method that fails — no contraction degree of freedom, $F_p = I$ —
 //! leaves the nearly incompressible muscle no way to shorten, and it bends

@@ -1,5 +1,5 @@
 //! Measurements of a posed body against what its constraints are meant to
-//! ensure (SPEC §2): no tissue inside a bone, muscles and tendons inside the
+//! ensure: no tissue inside a bone, muscles and tendons inside the
 //! envelope, tendons in their sheaths. Tests and examples use them; none is
 //! on the solver's hot path.
 

@@ -1,5 +1,4 @@
-//! Contact of the soft tissue with the bones: no tissue passes through bone
-//! (SPEC §2).
+//! Contact of the soft tissue with the bones: no tissue passes through bone.
 //!
 //! Every envelope, muscle and tendon vertex that is not tied to a bone
 //! carries a unilateral contact spring ([`crate::fem::Attachment::contact`]).
@@ -26,12 +25,13 @@
 //! tissue ended ([`super::BodySettings::contact_rounds`]).
 //!
 //! Measured on the level-0 fist in 15 frames (`cargo run --release --example
-//! pose_hand -- 15 0 fist`, 2026-12-14): without contact the deepest skin
-//! vertex ends 4.4 mm inside a bone (92 vertices deeper than 0.5 mm); with
-//! contact 50, 1.2 mm (67 vertices), at about 1.5–2× the Newton iterations.
-//! Before the joints had their articular balls, the tissue in the groove
-//! between two rounded bone ends was pinched as the joint flexed and Newton
-//! needed 4–8× the iterations.
+//! pose_hand -- 15 0 fist`, with `HANDSIM_CONTACT=0` for no contact): without
+//! contact the deepest skin vertex ends 4.4 mm inside a bone (92 vertices
+//! deeper than 0.5 mm); with contact 50, 1.2 mm (67 vertices), at about
+//! 1.5–2× the Newton iterations. The joints' articular balls keep the
+//! contact smooth: without them the tissue in the groove between two
+//! rounded bone ends is pinched as the joint flexes, and Newton needs
+//! several times the iterations.
 
 use nalgebra::{Isometry3, Vector3};
 use rayon::prelude::*;

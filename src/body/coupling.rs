@@ -7,7 +7,7 @@
 //! $$E_{\mathrm{tie}} = \frac{k}{2}\,\Bigl\lVert x_v - \sum_{a=1}^{4} w_a x_a \Bigr\rVert^2,
 //! \qquad k = c\,\mu_{\mathrm{muscle}}\,\bar h_{\mathrm{muscle}},$$
 //! so the muscle moves with the fat around it and pushes the skin out when it
-//! bulges (SPEC §2, "coupling between organs"). A muscle vertex that no
+//! bulges. A muscle vertex that no
 //! envelope tet contains (it pokes out of the envelope or into a bone) is left
 //! untied and counted.
 

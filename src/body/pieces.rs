@@ -4,11 +4,12 @@
 //! between bone and skin), isosurface stuffing can leave a piece of it joined
 //! to the rest only at an edge or a vertex: its tets share no face with the
 //! rest. Such a piece turns freely about that edge, a mode of zero energy
-//! (found by `examples/soft_modes.rs`: the shipped level-0 envelope had a
-//! 24-tet piece on the thumb whose exact-Hessian eigenvalue was $10^{-13}$
-//! N/m, so its equilibrium was not defined, and the exact Hessian at a
-//! stable rest pose factorized as indefinite). The tissue itself is
-//! continuous: the gap is the mesh's, not the anatomy's.
+//! (`cargo run --release -p handsim-lab --example soft_modes` finds such
+//! modes: untied, the shipped level-0 envelope's 24-tet piece on the thumb
+//! has an exact-Hessian eigenvalue of $10^{-13}$ N/m, so its equilibrium is
+//! not defined, and the exact Hessian at a stable rest pose factorizes as
+//! indefinite). The tissue itself is continuous: the gap is the mesh's, not
+//! the anatomy's.
 //!
 //! So every vertex $x_v$ of a piece (a face-connected component of the
 //! organ's tets other than its largest) that the piece does not share with
@@ -21,10 +22,10 @@
 //! the same tie that holds the muscles in the envelope ([`super::coupling`]),
 //! zero at rest and invariant to rigid motions, so the piece moves as the
 //! tissue next to it deforms. Searching only next to the piece matters: on
-//! the level-0 envelope a piece on the side of the index fingertip lay
+//! the level-0 envelope a piece on the side of the index fingertip lies
 //! deeper (in barycentric units) in a tet of the middle finger, across the
-//! gap between them, than in any index tet, and the tie glued the two
-//! fingers' skins together (7 mm of skin error when they spread).
+//! gap between them, than in any index tet, and a tie there would glue the
+//! two fingers' skins together (7 mm of skin error when they spread).
 
 use std::collections::BTreeSet;
 use std::ops::Range;

@@ -42,7 +42,7 @@ pub struct BodySettings {
     /// rest of the solve, so that the tail of the solve converges as fast as
     /// Newton on a fixed problem. Default 1. Re-seating after every step
     /// converges only linearly (the Newton Hessian does not see the seat move)
-    /// and, on the level-0 fist, cycled between neighbouring seats.
+    /// and, on the level-0 fist, cycles between neighbouring seats.
     pub refresh_steps: usize,
     /// [`super::HandBody::move_bones`] carries the tissue with the bones
     /// ([`super::carry`]) before the solve, so that it starts near the new
@@ -52,13 +52,13 @@ pub struct BodySettings {
     /// where the tissue ended, and if that leaves the solve unconverged (tissue
     /// that came into a bone after the planes were placed) it continues, at
     /// most this many times. Default 2: without it, the equilibrium depends on
-    /// where the tissue was after the first step (the level-0 pinch ended up
+    /// where the tissue was after the first step (the level-0 pinch ends up
     /// to 1.6 mm from the equilibrium of its final contacts).
     pub contact_rounds: usize,
     /// A contact round continues the solve only if the re-placed planes
     /// raise the relative residual above this (new contacts deep enough to
     /// matter), else the solve ends there. Default 1e-2: continuing on every
-    /// small change cost 1.6× the Newton iterations of the demo motion.
+    /// small change costs 1.6× the Newton iterations of the demo motion.
     pub contact_round_residual: f64,
 }
 

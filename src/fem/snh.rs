@@ -1,4 +1,4 @@
-//! Stable neo-Hookean energy (Smith, de Goes, Kim 2018), in the form of SPEC §2:
+//! Stable neo-Hookean energy (Smith, de Goes, Kim 2018), in the form
 //! $$\psi(F) = \frac{\mu}{2}\left(\|F\|_F^2 - 3\right) + \frac{\lambda'}{2}\left(J - \alpha\right)^2 - \frac{\mu^2}{2\lambda'},
 //! \qquad \lambda' = \lambda + \mu,\quad \alpha = 1 + \frac{\mu}{\lambda'},\quad J = \det F,$$
 //! whose last term makes $\psi(I) = 0$; with $\lambda' = \lambda + \mu$ the

@@ -1,6 +1,7 @@
 //! Accuracy against the synthetic scans: how far the runtime's organ
-//! surfaces at a pose lie from the ground-truth scan of that pose (issue 5's
-//! accuracy harness, `examples/pose_space_accuracy.rs`).
+//! surfaces at a pose lie from the ground-truth scan of that pose (what the
+//! accuracy harness, `cargo run --release -p handsim-lab --example
+//! pose_space_accuracy`, measures).
 //!
 //! [`runtime_surfaces`] drives a [`Runtime`] from the neutral pose to the pose
 //! along the same path as [`super::simulate_scan`] (frame $f$ of $n$ at

@@ -1,8 +1,8 @@
-//! The synthetic ground truth (SPEC §5, issue 5): a hidden, pose-dependent
-//! plastic strain field for every organ of the hand, the example poses in
-//! which "scans" exist and the held-out validation poses, and the transfer of
-//! the ground truth at the example poses to the shipped mesh (the per-pose
-//! strain assets, until fitting writes fitted ones).
+//! The synthetic ground truth: a hidden, pose-dependent plastic strain
+//! field for every organ of the hand, the example poses in which "scans"
+//! exist and the held-out validation poses, and the transfer of the ground
+//! truth at the example poses to the shipped mesh (the per-pose strain
+//! assets, until fitting writes fitted ones).
 //!
 //! **For tests and benchmarks only**: the runtime never reads this field; it
 //! reads the per-pose strain assets of a model ([`crate::model::PoseSpaceAssets`])

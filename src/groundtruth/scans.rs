@@ -1,5 +1,5 @@
 //! Synthetic scans: each organ's surface at an example or validation pose,
-//! from a reference simulation of the ground-truth strains (SPEC §5).
+//! from a reference simulation of the ground-truth strains.
 //!
 //! For a pose $q$, the whole hand ([`HandBody`]) starts at rest in the
 //! neutral pose and goes to $q$ in [`ScanSettings::frames`] frames; frame

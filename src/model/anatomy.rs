@@ -74,7 +74,7 @@ pub fn nearest_region<'a>(regions: &'a [BoneRegion], p: &Vector3<f64>) -> Option
 /// opponens inserts), the first dorsal interosseous's reaches the thumb
 /// metacarpal (it arises from both metacarpals). Tied to the region's bone, such
 /// a vertex stays put while the other bone turns into it (at the level-0
-/// thumb opposition a thenar vertex ended 1.4 mm inside the thumb
+/// thumb opposition a thenar vertex ends 1.4 mm inside the thumb
 /// metacarpal). `None` when `p` is in no region.
 pub fn region_tie_bone<S: Sdf>(regions: &[BoneRegion], p: &Vector3<f64>, bones: &[S], on_bone: f64) -> Option<BoneId> {
     let region = nearest_region(regions, p).filter(|r| (p - r.centre).norm() <= r.radius)?;

@@ -26,7 +26,7 @@ pub enum StrainOrigin {
     /// The synthetic ground truth at the example poses, evaluated on this
     /// mesh ([`crate::groundtruth`]); manifest `"ground-truth transfer"`.
     GroundTruthTransfer,
-    /// Fitted to the scans (SPEC §4); manifest `"fitted"`.
+    /// Fitted to the scans by `handsim fit` ([`crate::fit`]); manifest `"fitted"`.
     Fitted,
 }
 

@@ -17,14 +17,15 @@
 //! no tissue between the skin and the bone, as over the phalanges of the
 //! level-0 fingers) $\alpha = 1$. At rest $p(X) = p$ either way.
 //!
-//! Measured (issue 5, session 16) at the 10 example poses, which chose this
-//! rule over a cut-off $\alpha = \min(1, |d|/3\,\text{mm})$ and
-//! $\alpha = d^2/(d^2+t^2)$, and then at the 9 held-out poses: the skin's
-//! largest distance from the scans fell from 11.2 to 7.2 mm (examples) and
-//! from 7.08 to 6.28 mm (held out), the mean from 0.242 to 0.229 and from
-//! 0.278 to 0.267 mm. Carrying every vertex with the bones alone is far
-//! worse (0.79 mm mean at the held-out poses): the simulation carries the
-//! tissue the mesh has.
+//! The rule is chosen at the 10 example poses over a cut-off
+//! $\alpha = \min(1, |d|/3\,\text{mm})$ and $\alpha = d^2/(d^2+t^2)$
+//! (`cargo run --release -p handsim-lab --example pose_space_accuracy --
+//! --examples --frames 4 --scans assets/hand/scans`): with it the skin's
+//! largest distance from the scans is 7.2 mm and its mean 0.229 mm, against
+//! 11.2 and 0.242 mm with the coarse boundary point carrying alone; at the 9
+//! held-out poses 6.28 and 0.267 mm. Carrying every vertex with the bones
+//! alone is far worse (0.79 mm mean at the held-out poses): the simulation
+//! carries the tissue the mesh has.
 //!
 //! # References
 //! - Magnenat-Thalmann, N., Laperrière, R., Thalmann, D. (1988). Joint-dependent local deformations for hand animation and object grasping. Graphics Interface.

@@ -52,7 +52,8 @@ pub enum Blend {
     /// blend geometrically (no swelling between examples). The default.
     #[default]
     LogEuclidean,
-    /// $\sum_g W_g F_{p,g}$: kept for comparison (SPEC §3).
+    /// $\sum_g W_g F_{p,g}$: kept for comparison; it swells between
+    /// examples and can leave the SPD cone under extrapolating weights.
     Linear,
 }
 

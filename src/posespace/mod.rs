@@ -1,4 +1,4 @@
-//! Pose-space interpolation of plastic strains (SPEC §3): each organ's strain
+//! Pose-space interpolation of plastic strains: each organ's strain
 //! field at any pose, from its fields at the example poses.
 //!
 //! For an organ with example poses $q_k$ and example strain fields

@@ -18,7 +18,7 @@
 //!   bone in $B$), which adds the joints next to the spanned ones (e.g. the
 //!   PIP for a lumbrical, whose pull reaches it through the extensor hood).
 //!
-//! The default is $n = 0$: the synthetic ground truth (issue 5) makes each
+//! The default is $n = 0$: the synthetic ground truth ([`crate::groundtruth`]) makes each
 //! muscle's contraction a function of the joints it spans, and a smaller
 //! subspace gives the weights fewer, better-separated example positions.
 //!

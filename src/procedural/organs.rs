@@ -26,7 +26,7 @@
 //!   soft layer, ν = 0.48: fat is mostly water and nearly incompressible
 //!   (finite-element models of soft tissue take 0.49–0.499); 0.48 stops short
 //!   of locking the linear tets. With 0.45 the palmar fat of the level-0 fist
-//!   compressed until 3 tets at the PIP creases inverted (the last 3 of 30
+//!   compresses until 3 tets at the PIP creases invert (the last 3 of 30
 //!   frames); with 0.48 it bulges aside and none does;
 //! - muscle E = 50 kPa: relaxed skeletal muscle, transverse stiffness of tens
 //!   of kPa (Gennisson et al. 2005, shear-wave elastography);

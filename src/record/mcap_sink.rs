@@ -48,7 +48,7 @@ use crate::runtime::{Frame, SceneDescription};
 pub const CHUNK_SIZE: u64 = 4 << 20;
 
 /// The chunks' zstd level: 1, the fastest. On the hand animation's first 60
-/// frames it took 5.5–5.7 ms a frame on the writer thread against 8.5–8.9 ms
+/// frames it takes 5.5–5.7 ms a frame on the writer thread against 8.5–8.9 ms
 /// at zstd's default (3), for a file 1.2 % larger.
 pub const ZSTD_LEVEL: u32 = 1;
 

@@ -1,5 +1,5 @@
 //! Scenes: a motion, the organs wanted and an error budget, simulated with
-//! no more than the motion needs (SPEC §1, the third principle).
+//! no more than the motion needs.
 //!
 //! A scene file is TOML:
 //!
@@ -15,7 +15,7 @@
 //!
 //! What the runtime does with it ([`Runtime::from_scene`]):
 //! 1. **Level of detail**: the cheapest level whose charted skin error
-//!    ([`CHARTED_LEVELS`], from `examples/speed_vs_accuracy.rs`) fits the
+//!    ([`CHARTED_LEVELS`], from `lab/examples/speed_vs_accuracy.rs`) fits the
 //!    budget; level 0 is the shipped model, a finer one is generated with
 //!    ground-truth-transfer strains.
 //! 2. **Moving joints**: the degrees of freedom whose angle changes between
@@ -31,7 +31,7 @@
 //!    recorded.
 //!
 //! An index-finger motion therefore pays neither for the thumb nor for the
-//! other fingers (`examples/scene_speedup.rs` measures the speed-up and the
+//! other fingers (`lab/examples/scene_speedup.rs` measures the speed-up and the
 //! difference to the full hand on the index finger).
 
 use std::path::{Path, PathBuf};
@@ -53,9 +53,9 @@ pub struct ChartedLevel {
     pub skin_mean_mm: f64,
 }
 
-/// The levels of detail charted by `examples/speed_vs_accuracy.rs`
-/// (2026-12-14, `docs/speed_vs_accuracy.csv`: the default row and the
-/// level-1 row), cheapest first.
+/// The levels of detail charted by `cargo run --release -p handsim-lab
+/// --example speed_vs_accuracy` (`docs/speed_vs_accuracy.csv`: the default
+/// row and the level-1 row), cheapest first.
 pub const CHARTED_LEVELS: [ChartedLevel; 2] = [
     ChartedLevel {
         level: 0,

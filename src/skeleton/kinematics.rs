@@ -16,11 +16,11 @@
 //! direction) is chosen with $s = -1$ so that positive CMC abduction carries
 //! it radially and palmarly, away from the index metacarpal (palmar
 //! abduction), and adduction toward it. Opposition combines both (the thumb
-//! in front of the palm). With the other sign, abduction turned the
+//! in front of the palm). With the other sign, abduction would turn the
 //! metacarpal dorsally into the first web space: at the abduction limit the
-//! two metacarpals' surfaces overlapped by 2 mm and the level-0 opposition
-//! ended with 17 inverted tets; the named poses (spread, pinch, key pinch)
-//! had been written for the anatomical sense.
+//! two metacarpals' surfaces would overlap by 2 mm and the level-0
+//! opposition would end with 17 inverted tets; the named poses (spread,
+//! pinch, key pinch) are written for the anatomical sense.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 

@@ -18,8 +18,8 @@
 //! $|\Delta H| \le c\,n\,u\,|L||L^T|$, $u = 2^{-24}$, a perturbation
 //! relative to each entry, so the soft tissue is perturbed relative to its
 //! own stiffness, not the tendons'. On the shipped hand's Hessian the `f32`
-//! solution is within about $10^{-5}$ of the `f64` one, relative (README,
-//! Speed), far inside what a Newton step at the runtime's tolerance of
+//! solution is within about $10^{-5}$ of the `f64` one, relative
+//! (`tests/tree_cholesky.rs`), far inside what a Newton step at the runtime's tolerance of
 //! $10^{-2}$ can tell apart, and the stopping test stays the `f64`
 //! gradient.
 //!
@@ -167,8 +167,8 @@ impl SparseCholesky {
     /// Switches the numeric factorization to the tree-parallel one
     /// ([`super::tree_cholesky`]) for the pattern this analysis was made
     /// from, where its elimination tree splits; elsewhere it stays faer's
-    /// sequential one (faer's own parallel factorization was slower than
-    /// its sequential one on every mesh measured here: README, Speed).
+    /// sequential one (faer's own parallel factorization is slower than
+    /// its sequential one on every mesh measured here: `docs/performance.md`).
     pub fn tree_parallel(mut self, col_ptr: &[u32], row_idx: &[u32]) -> Self {
         match &mut self.factor {
             Factor::Double(f) => f.tree = TreeCholesky::new(&self.symbolic, col_ptr, row_idx),

@@ -1,7 +1,7 @@
 //! Frozen vertices: a quasistatic problem solved only where it can change.
 //!
 //! A scene that moves one finger does not change the tissue far from it
-//! (SPEC §1, the third principle: a scene models no more than it needs). Its
+//! (a scene models no more than it needs). Its
 //! vertices there can be **frozen**: held where they are (Dirichlet
 //! conditions), so that the solve has only the free vertices' degrees of
 //! freedom. With the free set $\mathcal F$ and the frozen positions

@@ -30,10 +30,11 @@ pub struct NewtonSettings {
     /// supernodal factorization; any other value the tree-parallel one of
     /// [`super::tree_cholesky`], which always uses two workers, or
     /// faer's sequential one where the elimination tree does not split (a
-    /// band from reverse Cuthill–McKee). Default 2: on
-    /// the shipped hand's Hessian the tree-parallel factorization takes
-    /// 20–30 ms against 36–41 ms for faer's sequential one on the 2-core
-    /// benchmark machine (faer's own parallel one: 112 ms).
+    /// band from reverse Cuthill–McKee). Default 2: on the shipped hand's
+    /// Hessian, in `f64` on the 2-core benchmark machine, the tree-parallel
+    /// factorization takes 21–27 ms against 43–55 ms for faer's sequential
+    /// one (`cargo run --release -p handsim-lab --example hand_orderings --
+    /// --auto-only`); faer's own parallel one is slower than its sequential one.
     pub factorization_threads: usize,
     /// The scalar of the Cholesky factor ([`FactorPrecision`]). Default
     /// [`FactorPrecision::Double`]: the offline solves (scans, fits) give
@@ -50,9 +51,8 @@ pub struct NewtonSettings {
     /// (the runtime's default, [`crate::runtime::RuntimeSettings`]). Default 1e-2.
     pub exact_hessian_below: f64,
     /// Whether a solve whose previous solve ended on exact steps tries the
-    /// exact Hessian at its first step too. Default true (the runtime's
-    /// too; [`crate::runtime::RuntimeSettings`] gives what turning it off
-    /// saved and cost on the hand animation).
+    /// exact Hessian at its first step too. Default true; the runtime turns
+    /// it off ([`crate::runtime::RuntimeSettings::newton`] says why).
     pub exact_first: bool,
     /// After the exact Hessian was found indefinite at residual $r$, it is
     /// tried again below $r$ times this (0: never again in this solve; 1: at
@@ -68,7 +68,7 @@ pub struct NewtonSettings {
     /// step that backtracked, and shrinks threefold after a full step
     /// (Levenberg–Marquardt; Nocedal & Wright 2006, §3.4). Per-element
     /// projection throws away the negative curvature of compressed tets; near
-    /// folding tissue (the level-0 fist) that left projected Newton creeping
+    /// folding tissue (the level-0 fist) that leaves projected Newton creeping
     /// at a rate of 0.9 per step, or drifting with a growing residual.
     /// Default 1e-3.
     pub stall_damping: f64,
@@ -77,9 +77,9 @@ pub struct NewtonSettings {
     /// runtime leaves it off too ([`crate::runtime::RuntimeSettings`]): since
     /// the exact Hessian is tried from the second step, most steps
     /// factorize anyway, and on the hand animation the PCG solves that give
-    /// up before a factorization cost more than reuse saves (README, Speed).
-    /// With the projected Hessian alone (session 6) it had cut the
-    /// factorizations of 40 frames from 745 to 305 and the solve time by 18 %.
+    /// up before a factorization cost more than reuse saves (`docs/performance.md`).
+    /// Reuse pays where the steps are projected ones: with the exact Hessian
+    /// off it saves more than half of the factorizations.
     pub reuse: FactorReuse,
     /// Chord steps near convergence: while the relative residual is at most
     /// this many times the tolerance and a factor is kept (from this solve
@@ -92,7 +92,7 @@ pub struct NewtonSettings {
     /// ends on a chord step only at a tenth of the tolerance. 0 disables.
     /// Default 0, and the runtime's too: a solve that ends on a chord step
     /// may stop just under the tolerance far from its equilibrium along a
-    /// soft mode ([`crate::runtime::RuntimeSettings`] says how far).
+    /// soft mode ([`crate::runtime::RuntimeSettings::newton`]).
     pub chord_window: f64,
 }
 

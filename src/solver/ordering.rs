@@ -39,8 +39,8 @@ pub enum FillOrdering {
     NestedDissection,
     /// Reverse Cuthill–McKee on the vertex graph, blocks kept together: a
     /// bandwidth-reducing ordering, the least fill on slender (finger- and
-    /// muscle-like) meshes, whose fronts are their cross-sections (see the
-    /// README table).
+    /// muscle-like) meshes, whose fronts are their cross-sections (`cargo
+    /// bench --bench solver`; `docs/performance.md`).
     ReverseCuthillMcKee,
     /// Whichever of [`FillOrdering::Amd`] and
     /// [`FillOrdering::ReverseCuthillMcKee`] gives less fill (decided by the

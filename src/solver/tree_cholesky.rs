@@ -11,8 +11,8 @@
 //! workers by work (longest first), each factoring its subtrees in the same
 //! left-looking way, and the top supernodes, the largest dense blocks, are then
 //! factored after them. Every dense kernel is faer's, sequential: with faer's
-//! parallel kernels in the top the factorization was slower, and so was the
-//! rayon-parallel work after it (the strain interpolation took 0.60 s
+//! parallel kernels in the top the factorization is slower, and so is the
+//! rayon-parallel work after it (the strain interpolation takes 0.60 s
 //! against 0.40 s on 40 frames of the demo). The second worker is a scoped
 //! thread of its own (about 50 µs to start, against 20 ms of work), so the
 //! factorization does not depend on what rayon's pool is doing.

@@ -1,5 +1,5 @@
 //! The initial guess of a muscle in an example pose (the seed's
-//! supplementary §1, Eq. 1 and Eq. 2; SPEC §4.3): the contraction that,
+//! supplementary §1, Eq. 1 and Eq. 2): the contraction that,
 //! at its static equilibrium, lets the muscle reach the bones.
 //!
 //! With the contraction strain $F_{p,t} = R_t\,\mathrm{diag}(a_t,1,1)\,R_t^T$ of
@@ -105,15 +105,15 @@ pub struct ContractionSettings {
     pub contraction_bounds: (f64, f64),
     /// Largest change of a contraction parameter in one step, relative to its
     /// value: a longer Newton step is scaled down as a whole. Default 0.5
-    /// (without it, indefinite early steps on the hand sent a handle to the
-    /// lower bound and the fit took 60 iterations to recover).
+    /// (without it, indefinite early steps on the hand send a handle to the
+    /// lower bound and the fit takes 60 iterations to recover).
     pub max_relative_step: f64,
     /// Starting contraction of every parameter (dimensionless). Default 1 (rest).
     pub initial_contraction: f64,
     /// Below this residual, try the exact $x$–$x$ block (0 disables); after
     /// an exact system is found indefinite, only below a tenth of that
-    /// residual. Default 0.1 (measured on the hand's muscles: 1e-2 left long
-    /// linearly converging tails, 1 wasted factorizations far from the
+    /// residual. Default 0.1 (measured on the hand's muscles: 1e-2 leaves long
+    /// linearly converging tails, 1 wastes factorizations far from the
     /// solution).
     pub exact_hessian_below: f64,
     /// Fill-reducing ordering of the $x$–$x$ block. Default [`FillOrdering::Amd`].

@@ -1,4 +1,4 @@
-//! The jobs of `handsim fit` (SPEC §4.5): one per (muscle, example pose) of a
+//! The jobs of `handsim fit`: one per (muscle, example pose) of a
 //! hand model, which of them a selection keeps, and the slice of them one
 //! shard runs.
 //!

@@ -2,7 +2,7 @@
 //! one node of its pose space (the example poses it cannot tell apart),
 //! fitted to its scanned surfaces there.
 //!
-//! The stages, in order (SPEC §4):
+//! The stages, in order:
 //! 1. once per muscle ([`OrganSetup`]): the fiber field, the handle tets and
 //!    the bounded biharmonic basis $U$ of its contraction ([`crate::fibers`],
 //!    [`crate::fibers::handles`], [`crate::fit::contraction::bbw`]);
@@ -52,7 +52,7 @@ pub enum FitStart {
     /// its ends reach their bones; where the body leaves an end free (held
     /// only by the envelope, which the fit's scene does not have), that
     /// contraction moves the free end away, and on the shipped hand the
-    /// identity was the closer start in about half the jobs.
+    /// identity is the closer start in about half the jobs.
     Best,
     /// The seed's Eq. 2 contraction guess (identity only where it fails).
     Eq2,
@@ -85,12 +85,12 @@ pub struct FitSettings {
     /// 200 iterations at most.
     pub start_newton: NewtonSettings,
     /// The strain fit. Default [`StrainFitSettings::default`] with the
-    /// stretch range (1/2, 2) instead of (1/3, 3): the shipped hand fitted
-    /// with (1/3, 3) had 366 tets at a bound (up to 21 per muscle) and the
-    /// runtime no longer converged at the thumb opposition within the three
-    /// frames of `tests/runtime_examples.rs` (100 Newton iterations, residual
-    /// 9e-4); with (1/2, 2) it converges there in 80 (the ground-truth strains:
-    /// 67), at a mean fitted surface error of 0.093 mm instead of 0.088 mm.
+    /// stretch range (1/2, 2) instead of (1/3, 3): fitted with (1/3, 3), the
+    /// shipped hand has hundreds of tets at a bound (up to about 20 per
+    /// muscle), and the runtime does not converge at the thumb opposition
+    /// within the three frames of `tests/runtime_examples.rs` (100 Newton
+    /// iterations); with (1/2, 2) it converges there, for a slightly larger
+    /// fitted surface error.
     pub strain: StrainFitSettings,
 }
 

@@ -1,5 +1,5 @@
-//! The full plastic-strain fit of one organ in one example pose (SPEC §4.4,
-//! after Wang, Matcuk, Barbič 2021): per-tet 6-DOF plastic strains whose
+//! The full plastic-strain fit of one organ in one example pose (after
+//! Wang, Matcuk, Barbič 2021): per-tet 6-DOF plastic strains whose
 //! static equilibrium matches a target (scanned) surface.
 //!
 //! $$\min_\theta\; J(\theta) = \frac12 \sum_i w_i\,(x^*_i - c_i)^T M_i (x^*_i - c_i) +
@@ -53,7 +53,7 @@
 //!   [`StrainFitSettings::relative_decrease`]; at the final
 //!   [`StrainFitSettings::smoothness`] that stops the fit (as does a mean
 //!   surface error of [`StrainFitSettings::tolerance`]). Started soft, the
-//!   fit followed the first, partly wrong correspondences into rough strains
+//!   fit follows the first, partly wrong correspondences into rough strains
 //!   (on the level-0 thenar at the fist: stretches down to the 1/3 bound and
 //!   a 1.7 mm largest error left; started stiff: 0.87–1.07 and 0.19 mm).
 //!

@@ -28,8 +28,8 @@ pub struct StrainFitSettings {
     pub anchor: f64,
     /// $\tau$, the point-to-point share of the distance metric (0: point to
     /// plane, 1: point to point). Default 0.01 (on the spindle test, 0.01
-    /// reached a 0.019 mm mean error in 10 correspondence updates, 0.1 and 1
-    /// needed more than 20 for 0.022 mm; 0 lets the surface drift).
+    /// reaches a 0.019 mm mean error in 10 correspondence updates, 0.1 and 1
+    /// need more than 20 for 0.022 mm; 0 lets the surface drift).
     pub tangential_weight: f64,
     /// $\rho$, the share of the reverse (target to organ) correspondences in
     /// the data term ([`crate::fit::strain::objective`]); 0 fits one way only. Default 0.5.

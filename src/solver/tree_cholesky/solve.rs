@@ -15,7 +15,7 @@
 //! timing); then the top runs alone. Backward, the top runs first and the
 //! subtrees after it, each reading only its own and the top's rows.
 //! The solve reads the whole factor twice and is bound by memory
-//! bandwidth, which two cores share better than one uses (README, Speed).
+//! bandwidth, which two cores share better than one uses (`docs/performance.md`).
 
 use super::{FactorScalar, Tree, TreeCholesky};
 
