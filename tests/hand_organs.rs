@@ -1,4 +1,6 @@
-//! The procedural hand's organs: the anatomy the issue asks for, and valid,
+//! The procedural hand's organs: the required anatomy (the named organs, the
+//! ten tendon groups on their sides, origins and insertions on different
+//! bones, fat softer than muscle and tendon stiffer), and valid,
 //! connected, good-quality meshes at the coarsest level of detail.
 
 use handsim::mesher::Sdf;

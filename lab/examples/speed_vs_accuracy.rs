@@ -290,7 +290,7 @@ where
     ))?
     .label("Pareto front")
     .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED.stroke_width(2)));
-    // the budget: skin mean error 0.5 mm
+    // the accuracy target: skin mean error 0.5 mm
     let (x0, x1) = (decades(t0, t1).start, decades(t0, t1).end);
     c.draw_series(LineSeries::new([(x0, 0.5), (x1, 0.5)], BLACK.mix(0.5)))?
         .label("0.5 mm skin budget")

@@ -1,6 +1,6 @@
 //! Attachments: zero-rest-length springs from a material point of a mesh to a
-//! target point that the caller moves every step (later: a point fixed in a
-//! bone's frame).
+//! target point that the caller moves every step (in the hand body, a point
+//! fixed in a bone's frame, [`crate::body`]).
 //!
 //! The material point is $p(x) = \sum_a w_a x_a$, either a single vertex
 //! ($w = 1$) or a point embedded in a tet by its barycentric coordinates. A

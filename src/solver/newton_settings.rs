@@ -121,7 +121,7 @@ pub struct FactorReuse {
     /// residual $r$ itself (a forcing term $O(\|g\|)$ keeps Newton's quadratic
     /// convergence; Dembo et al. 1982). Default 1e-3: these steps are taken
     /// for their fast convergence, which a loose solve loses (with 0.1 an
-    /// exact step on the hand shrank the residual only tenfold).
+    /// exact step on the hand shrinks the residual only tenfold).
     pub exact_tolerance: f64,
     /// PCG iterations before giving up and factorizing. Default 8: on the
     /// level-0 hand a factorization costs about 7 PCG iterations.
