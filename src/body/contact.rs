@@ -24,14 +24,14 @@
 //! the tissue is, not where it was a frame ago, and once more where the
 //! tissue ended ([`super::BodySettings::contact_rounds`]).
 //!
-//! Measured on the level-0 fist in 15 frames (`cargo run --release --example
-//! pose_hand -- 15 0 fist`, with `HANDSIM_CONTACT=0` for no contact): without
-//! contact the deepest skin vertex ends 4.4 mm inside a bone (92 vertices
-//! deeper than 0.5 mm); with contact 50, 1.2 mm (67 vertices), at about
-//! 1.5–2× the Newton iterations. The joints' articular balls keep the
-//! contact smooth: without them the tissue in the groove between two
-//! rounded bone ends is pinched as the joint flexes, and Newton needs
-//! several times the iterations.
+//! On the level-0 fist (`cargo run --release --example pose_hand -- 15 0
+//! fist` prints the deepest vertices; `HANDSIM_CONTACT=0` switches contact
+//! off) contact keeps the skin from ending millimetres inside the bones, for
+//! more Newton iterations; the depth it leaves at the default plane depth is
+//! given under [`super::BodySettings::contact_depth`]. The joints' articular
+//! balls keep the contact smooth: without them the tissue in the groove
+//! between two rounded bone ends is pinched as the joint flexes, and Newton
+//! needs several times the iterations.
 
 use nalgebra::{Isometry3, Vector3};
 use rayon::prelude::*;

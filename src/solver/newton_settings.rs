@@ -79,7 +79,7 @@ pub struct NewtonSettings {
     /// factorize anyway, and on the hand animation the PCG solves that give
     /// up before a factorization cost more than reuse saves (`docs/performance.md`).
     /// Reuse pays where the steps are projected ones: with the exact Hessian
-    /// off it saves more than half of the factorizations.
+    /// off it saves factorizations and time.
     pub reuse: FactorReuse,
     /// Chord steps near convergence: while the relative residual is at most
     /// this many times the tolerance and a factor is kept (from this solve
