@@ -217,6 +217,8 @@ fn every_import_points_down_the_layers() {
         .iter()
         .map(|((a, b), files)| format!("  {a} -> {b} ({} files)", files.len()))
         .collect();
+    // shown with `cargo test --test layers -- --nocapture`
+    println!("the import graph:\n{}", dump.join("\n"));
     assert!(
         problems.is_empty(),
         "{}\n\nthe import graph:\n{}",
