@@ -91,6 +91,17 @@ fn short_animation_runs_end_to_end_with_stats_and_recording() {
         "index distal phalanx moved {} m palmar",
         z - rest_z[tip]
     );
+    // the rapier world mirrors the bones the tissue followed, and the frame
+    // (glam) holds the same transforms
+    let rapier = runtime.skeleton_world().body_transforms();
+    let frame = runtime.frame().unwrap();
+    for ((r, t), a) in rapier.iter().zip(runtime.bone_transforms()).zip(&frame.bones) {
+        assert!((r.translation.vector - t.translation.vector).norm() < 1e-9);
+        assert!(r.rotation.angle_to(&t.rotation) < 1e-6);
+        let p = nalgebra::Point3::new(0.01, 0.02, -0.005);
+        let q = a.transform_point3(handsim::math::dvec3(&p.coords));
+        assert!((handsim::math::vector3(q) - (t * p).coords).norm() < 1e-12);
+    }
     let summary = recorder.finish().unwrap();
     assert_eq!(summary.frames, 5);
     for path in [&files.rrd, &files.mcap].into_iter().flatten() {
