@@ -2,7 +2,7 @@
 //! a skin box around a muscle spindle with fibers along it, one tendon line,
 //! one solve) whose frames
 //! stretch the tissue and turn the distal bone, and the Python tools that read
-//! recordings back (`HANDSIM_PYTHON`, set up by `.ci/run`).
+//! recordings back (`HANDSIM_PYTHON`, set up by `scripts/test.sh`).
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
@@ -156,36 +156,55 @@ impl Synthetic {
     }
 }
 
-/// The Python with rerun-sdk, mcap and mcap-protobuf-support: `HANDSIM_PYTHON`,
-/// else `python3`. Without them: panics when `CI` is set, otherwise prints how
-/// to install them and returns `None` (the test then checks nothing more).
+/// The Python packages that the checks with the real tools import.
+pub const PY_PACKAGES: &str = "rerun-sdk==0.36.3, mcap, mcap-protobuf-support and protobuf";
+
+/// The opt-out: with `HANDSIM_SKIP_REAL_TOOLS=1` the checks with the real
+/// tools are skipped, installed or not (one line on stderr each).
+pub const SKIP_VAR: &str = "HANDSIM_SKIP_REAL_TOOLS";
+
+/// The Python with [`PY_PACKAGES`] that reads recordings back:
+/// `HANDSIM_PYTHON`, else `python3`. The one place that decides whether a
+/// check with the real tools runs: `None` (skip, with a one-line notice) only
+/// when the user opted out with `HANDSIM_SKIP_REAL_TOOLS=1`; without the
+/// opt-out, a Python without the packages (or a rerun-sdk other than 0.36.3)
+/// fails the test with a message that says how to get them
+/// (`bash scripts/test.sh` sets them up).
 pub fn python_tools() -> Option<PathBuf> {
-    let python = PathBuf::from(std::env::var_os("HANDSIM_PYTHON").unwrap_or_else(|| "python3".into()));
-    let ok = Command::new(&python)
-        .args(["-c", "import rerun, mcap, mcap_protobuf, google.protobuf"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if ok {
-        return Some(python);
-    }
-    let msg = format!(
-        "the recording tests need Python with rerun-sdk==0.36.3, mcap, mcap-protobuf-support and protobuf \
-         ({} has not). Run .ci/run once, or: python3 -m venv ~/.cache/handsim-venv && \
-         ~/.cache/handsim-venv/bin/pip install rerun-sdk==0.36.3 mcap mcap-protobuf-support protobuf && \
-         export HANDSIM_PYTHON=~/.cache/handsim-venv/bin/python",
-        python.display()
-    );
-    if std::env::var_os("CI").is_some() {
-        panic!("{msg}");
-    }
     // straight to stderr, past the test harness's output capture, so that it shows
     use std::io::Write;
-    let bang = "!".repeat(76);
-    let _ = writeln!(
-        std::io::stderr(),
-        "\n{bang}\n!!! SKIPPING the checks with the real tools: {msg}\n{bang}\n"
+    if std::env::var_os(SKIP_VAR).is_some_and(|v| v == "1") {
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipping the checks with the real tools ({SKIP_VAR}=1; `bash scripts/test.sh` runs them)"
+        );
+        return None;
+    }
+    let from_env = std::env::var_os("HANDSIM_PYTHON");
+    let python = PathBuf::from(from_env.clone().unwrap_or_else(|| "python3".into()));
+    let check = "import rerun, mcap, mcap_protobuf, google.protobuf, importlib.metadata as m; \
+                 v = m.version('rerun-sdk'); assert v == '0.36.3', f'rerun-sdk {v}, not 0.36.3'";
+    let why = match Command::new(&python).args(["-c", check]).output() {
+        Ok(o) if o.status.success() => return Some(python),
+        Ok(o) => String::from_utf8_lossy(&o.stderr)
+            .lines()
+            .rev()
+            .find(|l| !l.trim().is_empty())
+            .unwrap_or("it failed")
+            .trim()
+            .to_owned(),
+        Err(e) => format!("cannot run it: {e}"),
+    };
+    let which = match from_env {
+        Some(_) => format!("HANDSIM_PYTHON={}", python.display()),
+        None => "python3 (HANDSIM_PYTHON is not set)".to_owned(),
+    };
+    panic!(
+        "this check reads the recording back with the real rerun and MCAP tools: a Python with {PY_PACKAGES}. \
+         {which} lacks them ({why}).\n\
+         Run the tests with `bash scripts/test.sh` (it installs them into a venv, ~/.cache/handsim-venv, once), \
+         or set HANDSIM_PYTHON to a python that has them; to skip these checks, set {SKIP_VAR}=1."
     );
-    None
 }
 
 /// Runs `python args...`; returns stdout, panics with stderr on failure.
