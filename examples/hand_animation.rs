@@ -8,6 +8,11 @@
 //! - `--frames N` or `--seconds S`: how much of the motion to play (default all of it);
 //! - `--fps F`: frames per second (default 30);
 //! - `--no-record`: solve without recording; `--out DIR` (default `recordings`);
+//! - `--spawn` or `--connect [URL]` (cargo feature `rerun`; without it they
+//!   are refused with an error): also stream the run live to a new rerun
+//!   viewer (the `rerun` executable on PATH, `pip install rerun-sdk==0.36.3`)
+//!   or to a running one (default `rerun+http://127.0.0.1:9876/proxy`); the
+//!   files are still written (not with `--no-record`);
 //! - `--model DIR` (default `assets/hand`; if it is missing, the level-0
 //!   model is generated) or `--lod L` (generate level L);
 //! - `--tolerance T`: Newton tolerance (default [`RuntimeSettings::TOLERANCE`]);
@@ -62,6 +67,15 @@ struct Args {
     /// Folder for the recordings.
     #[arg(long, default_value = "recordings")]
     out: PathBuf,
+    /// Also stream the run live to a new rerun viewer (`rerun` on PATH:
+    /// `pip install rerun-sdk==0.36.3`; a viewer already listening on port
+    /// 9876 is used instead). The files are still written.
+    #[arg(long, conflicts_with = "connect")]
+    spawn: bool,
+    /// Also stream the run live to a running rerun viewer at URL (default
+    /// rerun+http://127.0.0.1:9876/proxy). The files are still written.
+    #[arg(long, value_name = "URL")]
+    connect: Option<Option<String>>,
     /// Hand asset folder.
     #[arg(long, conflicts_with = "lod")]
     model: Option<PathBuf>,
@@ -130,8 +144,42 @@ enum Toggle {
     Off,
 }
 
+/// The live viewer target of `--spawn`/`--connect`.
+#[cfg(feature = "rerun")]
+type LiveTarget = handsim::record::rerun_sink::RerunTarget;
+/// Without the `rerun` feature there is no live target.
+#[cfg(not(feature = "rerun"))]
+type LiveTarget = std::convert::Infallible;
+
+/// The viewer of `--spawn`/`--connect`, ready (spawned, or checked to be
+/// listening) before the model loads; `None` without either flag.
+fn live_target(args: &Args) -> Result<Option<LiveTarget>, String> {
+    let flag = match (args.spawn, &args.connect) {
+        (false, None) => return Ok(None),
+        (true, _) => "--spawn",
+        (false, Some(_)) => "--connect",
+    };
+    #[cfg(feature = "rerun")]
+    {
+        use handsim::record::rerun_sink::RerunTarget;
+        let target = match &args.connect {
+            Some(url) => RerunTarget::Connect(url.clone()),
+            None => RerunTarget::Spawn,
+        };
+        target.ready().map(Some).map_err(|e| format!("{flag}: {e}"))
+    }
+    #[cfg(not(feature = "rerun"))]
+    Err(format!(
+        "{flag} streams to a rerun viewer, but this build has no `rerun` cargo feature (build with the default features)"
+    ))
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
+    let live = live_target(&args).unwrap_or_else(|e| {
+        eprintln!("error: {e}");
+        std::process::exit(1)
+    });
     let t = Instant::now();
     let default_dir = PathBuf::from("assets/hand");
     let model = match (&args.model, args.lod) {
@@ -193,11 +241,48 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(r) = args.contact_rounds {
         settings.body.contact_rounds = r;
     }
-    if !args.no_record {
+    let files = if args.no_record {
+        None
+    } else {
         std::fs::create_dir_all(&args.out)?;
-        settings.record = Some(RecordingSettings::files(&args.out, "hand_animation"));
-    }
+        Some(RecordingSettings::files(&args.out, "hand_animation"))
+    };
+    #[cfg_attr(not(feature = "rerun"), allow(unused_mut))]
+    let mut recording: Vec<String> = files
+        .iter()
+        .flat_map(|r| [&r.rrd, &r.mcap])
+        .flatten()
+        .map(|p| p.display().to_string())
+        .collect();
+    // with a live viewer the recorder (files and viewer) is attached below
+    #[cfg_attr(not(feature = "rerun"), allow(unused_variables))]
+    let (record, live_files) = if live.is_some() { (None, files) } else { (files, None) };
+    settings.record = record;
     let mut runtime = Runtime::new(model, settings)?;
+    match live {
+        #[cfg(feature = "rerun")]
+        Some(target) => {
+            use handsim::record::rerun_sink::{RerunSink, RerunTarget};
+            if let RerunTarget::Connect(url) = &target {
+                recording.push(format!(
+                    "the rerun viewer at {}",
+                    url.as_deref().unwrap_or(rerun::DEFAULT_CONNECT_URL)
+                ));
+            }
+            let files = live_files.unwrap_or_else(|| RecordingSettings {
+                name: "handsim_hand_animation".into(),
+                ..Default::default()
+            });
+            let mut sinks = handsim::record::file_sinks(files.rrd.as_deref(), files.mcap.as_deref())?;
+            sinks.push(Box::new(RerunSink::new(target)));
+            let mut scene = runtime.scene().clone();
+            scene.name.clone_from(&files.name);
+            runtime.attach_recorder(handsim::record::Recorder::new(scene, sinks, files.recorder))?;
+        }
+        #[cfg(not(feature = "rerun"))]
+        Some(never) => match never {},
+        None => {}
+    }
     let motion = Motion::demo();
     let frames = match (args.frames, args.seconds) {
         (Some(n), _) => n,
@@ -221,14 +306,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             _ => "off".into(),
         },
         if runtime.settings().extrapolate { "on" } else { "off" },
-        match &runtime.settings().record {
-            Some(r) => [&r.rrd, &r.mcap]
-                .into_iter()
-                .flatten()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(" and "),
+        match recording.split_last() {
             None => "off".into(),
+            Some((last, [])) => last.clone(),
+            Some((last, rest)) => format!("{} and {last}", rest.join(", ")),
         }
     );
     runtime.play(motion);
@@ -288,10 +369,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(summary) = runtime.finish_recording()? {
         for s in &summary.sinks {
             println!(
-                "recorded {} frames with {}: {} bytes, {:.1} ms per frame on the writer thread",
+                "recorded {} frames with {}: {}, {:.1} ms per frame on the writer thread",
                 summary.frames,
                 s.name,
-                s.bytes.map_or("?".into(), |b| b.to_string()),
+                s.bytes.map_or("streamed live".into(), |b| format!("{b} bytes")),
                 s.seconds * 1e3 / summary.frames.max(1) as f64
             );
         }

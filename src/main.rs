@@ -67,7 +67,8 @@ enum Command {
     /// Play a motion file (CSV or JSON joint-angle keyframes, degrees; see
     /// the README or `handsim::runtime::motion`), or a scene file (TOML:
     /// motion, organs wanted, error budget; `handsim::runtime::scene`), on a
-    /// hand model and record it to OUT/<file stem>.rrd and .mcap.
+    /// hand model and record it to OUT/<file stem>.rrd and .mcap; with
+    /// `--spawn` or `--connect` also stream it live to a rerun viewer.
     Play {
         /// The motion: `.csv` (header `time,<dof>,...`) or `.json` (`{"keyframes": [...]}`).
         #[arg(long, required_unless_present = "scene", conflicts_with = "scene")]
@@ -90,7 +91,92 @@ enum Command {
         /// Override the file's interpolation between keyframes.
         #[arg(long, value_parser = ["linear", "smoothstep"])]
         interpolation: Option<String>,
+        #[command(flatten)]
+        live: LiveArgs,
     },
+}
+
+/// Watching a run live in a rerun viewer, besides the files (cargo feature
+/// `rerun`; without it the flags are refused with an error).
+#[derive(clap::Args, Clone, Debug, Default)]
+struct LiveArgs {
+    /// Also stream the run live to a new rerun viewer (the `rerun` executable
+    /// on PATH: `pip install rerun-sdk==0.36.3`; a viewer already listening
+    /// on port 9876 is used instead). The files are still written.
+    #[arg(long, conflicts_with = "connect")]
+    spawn: bool,
+    /// Also stream the run live to a running rerun viewer at URL (default
+    /// rerun+http://127.0.0.1:9876/proxy, where `rerun` listens). The files
+    /// are still written.
+    #[arg(long, value_name = "URL")]
+    connect: Option<Option<String>>,
+}
+
+/// The live viewer target of `--spawn`/`--connect` (`None`: neither).
+#[cfg(feature = "rerun")]
+type LiveTarget = handsim::record::rerun_sink::RerunTarget;
+/// Without the `rerun` feature there is no live target.
+#[cfg(not(feature = "rerun"))]
+type LiveTarget = std::convert::Infallible;
+
+impl LiveArgs {
+    /// The viewer to stream to, ready (spawned, or checked to be listening),
+    /// before the model loads, so that a missing viewer is reported at once.
+    fn ready(&self) -> Result<Option<LiveTarget>, String> {
+        let flag = match (self.spawn, &self.connect) {
+            (false, None) => return Ok(None),
+            (true, _) => "--spawn",
+            (false, Some(_)) => "--connect",
+        };
+        #[cfg(feature = "rerun")]
+        {
+            use handsim::record::rerun_sink::RerunTarget;
+            let target = match &self.connect {
+                Some(url) => RerunTarget::Connect(url.clone()),
+                None => RerunTarget::Spawn,
+            };
+            eprintln!(
+                "{flag}: {}",
+                match &target {
+                    RerunTarget::Connect(url) => format!(
+                        "connecting to the rerun viewer at {}",
+                        url.as_deref().unwrap_or(rerun::DEFAULT_CONNECT_URL)
+                    ),
+                    _ => "spawning a rerun viewer".into(),
+                }
+            );
+            target.ready().map(Some).map_err(|e| format!("{flag}: {e}"))
+        }
+        #[cfg(not(feature = "rerun"))]
+        Err(format!(
+            "{flag} streams to a rerun viewer, but this handsim was built without the `rerun` cargo feature \
+             (build it with the default features)"
+        ))
+    }
+}
+
+/// Records the run of `runtime`: to the files of `files` and, live, to `live`.
+fn attach_recording(
+    runtime: &mut handsim::runtime::Runtime,
+    files: &handsim::runtime::RecordingSettings,
+    live: Option<LiveTarget>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    #[cfg_attr(not(feature = "rerun"), allow(unused_mut))]
+    let mut sinks = handsim::record::file_sinks(files.rrd.as_deref(), files.mcap.as_deref())?;
+    match live {
+        #[cfg(feature = "rerun")]
+        Some(target) => sinks.push(Box::new(handsim::record::rerun_sink::RerunSink::new(target))),
+        #[cfg(not(feature = "rerun"))]
+        Some(never) => match never {},
+        None => {}
+    }
+    if sinks.is_empty() {
+        return Ok(());
+    }
+    let mut scene = runtime.scene().clone();
+    scene.name.clone_from(&files.name);
+    runtime.attach_recorder(handsim::record::Recorder::new(scene, sinks, files.recorder))?;
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -132,6 +218,7 @@ fn main() -> ExitCode {
             no_record,
             fps,
             interpolation,
+            live,
         } => match play(
             motion.as_deref(),
             scene.as_deref(),
@@ -140,6 +227,7 @@ fn main() -> ExitCode {
             no_record,
             fps,
             interpolation.as_deref(),
+            &live,
         ) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
@@ -150,6 +238,7 @@ fn main() -> ExitCode {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn play(
     motion_file: Option<&std::path::Path>,
     scene_file: Option<&std::path::Path>,
@@ -158,19 +247,28 @@ fn play(
     no_record: bool,
     fps: f64,
     interpolation: Option<&str>,
+    live: &LiveArgs,
 ) -> Result<(), Box<dyn std::error::Error>> {
     use handsim::model::HandModel;
     use handsim::runtime::{Interpolation, Motion, RecordingSettings, Runtime, RuntimeSettings, Scene, StatsSummary};
     let file = motion_file.or(scene_file).ok_or("give --motion or --scene")?;
-    let mut settings = RuntimeSettings {
+    let live = live.ready()?;
+    let settings = RuntimeSettings {
         fps,
         ..Default::default()
     };
-    if !no_record {
+    // the recorder is attached once the runtime is built (a scene's runtime
+    // records only the organs the scene keeps)
+    let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("motion");
+    let files = if no_record {
+        RecordingSettings {
+            name: format!("handsim_{stem}"),
+            ..Default::default()
+        }
+    } else {
         std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-        let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("motion");
-        settings.record = Some(RecordingSettings::files(out, stem));
-    }
+        RecordingSettings::files(out, stem)
+    };
     let default_dir = std::path::Path::new("assets/hand");
     let (mut runtime, mut motion) = match scene_file {
         Some(path) => {
@@ -210,6 +308,7 @@ fn play(
             (Runtime::new(model, settings)?, Motion::load(file)?)
         }
     };
+    attach_recording(&mut runtime, &files, live)?;
     match interpolation {
         Some("linear") => motion.interpolation = Interpolation::Linear,
         Some("smoothstep") => motion.interpolation = Interpolation::Smoothstep,
@@ -245,10 +344,10 @@ fn play(
     if let Some(summary) = runtime.finish_recording()? {
         for s in &summary.sinks {
             println!(
-                "recorded {} frames with {}: {} bytes",
+                "recorded {} frames with {}: {}",
                 summary.frames,
                 s.name,
-                s.bytes.map_or("?".into(), |b| b.to_string())
+                s.bytes.map_or("streamed live".into(), |b| format!("{b} bytes"))
             );
         }
     }

@@ -45,6 +45,128 @@ pub enum RerunTarget {
     Connect(Option<String>),
 }
 
+/// Why a live viewer is not ready to stream to ([`RerunTarget::ready`]).
+#[derive(Debug, thiserror::Error)]
+pub enum ViewerError {
+    /// There is no `rerun` executable on PATH to spawn.
+    #[error(
+        "there is no `rerun` executable on PATH to spawn the viewer with; it comes with the Python package \
+         rerun-sdk==0.36.3: `pip install rerun-sdk==0.36.3`, or use the venv of `bash scripts/test.sh`: \
+         export PATH=\"$HOME/.cache/handsim-venv/bin:$PATH\""
+    )]
+    NotOnPath,
+    /// The viewer could not be started.
+    #[error("could not spawn the rerun viewer: {0}")]
+    Spawn(String),
+    /// The spawned viewer is not listening.
+    #[error(
+        "the spawned rerun viewer is not listening on 127.0.0.1:{port} after {seconds} s: did it fail to start \
+         (no display? its output is above)? Start a viewer yourself (`rerun`) and connect to it instead"
+    )]
+    NotListening {
+        /// The port it was told to listen on.
+        port: u16,
+        /// How long it was waited for.
+        seconds: u64,
+    },
+    /// The URL is not a rerun gRPC proxy URL.
+    #[error("{url}: not a rerun viewer URL (rerun+http://HOST:PORT/proxy): {message}")]
+    BadUrl {
+        /// The URL.
+        url: String,
+        /// Why.
+        message: String,
+    },
+    /// Nothing listens at the URL's address.
+    #[error(
+        "no rerun viewer is listening at {url} ({message}); start one there first (`rerun`, or `rerun --port PORT`)"
+    )]
+    Unreachable {
+        /// The URL.
+        url: String,
+        /// The connection error.
+        message: String,
+    },
+}
+
+/// How long [`RerunTarget::ready`] waits for a spawned viewer to listen
+/// after rerun's `spawn` has waited (about 6 s).
+const VIEWER_WAIT: std::time::Duration = std::time::Duration::from_secs(5);
+
+impl RerunTarget {
+    /// The target, checked before a long run so that a viewer that cannot be
+    /// started or reached is reported at once (the rerun SDK itself retries
+    /// in the background and reports it only when the stream is flushed):
+    /// [`RerunTarget::Spawn`] starts the viewer now, as rerun's `spawn` does
+    /// (or finds one already listening on rerun's default port, 9876), waits
+    /// for it to listen, and becomes [`RerunTarget::Connect`] to it;
+    /// [`RerunTarget::Connect`] checks that something accepts connections at
+    /// the URL's host and port. [`RerunTarget::File`] is returned as it is.
+    pub fn ready(self) -> Result<Self, ViewerError> {
+        match self {
+            RerunTarget::File(_) => Ok(self),
+            RerunTarget::Spawn => {
+                let start = std::time::Instant::now();
+                let opts = rerun::SpawnOptions {
+                    wait_for_bind: true,
+                    ..Default::default()
+                };
+                let port = match rerun::spawn(&opts) {
+                    Ok(info) => info.port,
+                    Err(rerun::SpawnError::ExecutableNotFoundInPath { .. }) => return Err(ViewerError::NotOnPath),
+                    Err(e) => return Err(ViewerError::Spawn(e.to_string())),
+                };
+                let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+                wait_for(&url, VIEWER_WAIT).map_err(|_| ViewerError::NotListening {
+                    port,
+                    seconds: start.elapsed().as_secs(),
+                })?;
+                Ok(RerunTarget::Connect(Some(url)))
+            }
+            RerunTarget::Connect(url) => {
+                let shown = url.clone().unwrap_or_else(|| rerun::DEFAULT_CONNECT_URL.to_owned());
+                wait_for(&shown, std::time::Duration::from_secs(2))?;
+                Ok(RerunTarget::Connect(url))
+            }
+        }
+    }
+}
+
+/// Waits up to `wait` for something to accept a TCP connection at the host and port of the gRPC `url`.
+fn wait_for(url: &str, wait: std::time::Duration) -> Result<(), ViewerError> {
+    use rerun::external::re_uri::RedapUri;
+    use std::net::{TcpStream, ToSocketAddrs};
+    let bad = |message: String| ViewerError::BadUrl {
+        url: url.to_owned(),
+        message,
+    };
+    let origin = match url.parse::<RedapUri>() {
+        Ok(RedapUri::Proxy(uri)) => uri.origin,
+        Ok(_) => return Err(bad("the path must be /proxy".into())),
+        Err(e) => return Err(bad(e.to_string())),
+    };
+    let start = std::time::Instant::now();
+    loop {
+        let addrs = format!("{}:{}", origin.format_host(), origin.port)
+            .to_socket_addrs()
+            .map_err(|e| bad(e.to_string()))?;
+        let mut last = "no address".to_owned();
+        for addr in addrs {
+            match TcpStream::connect_timeout(&addr, std::time::Duration::from_millis(500)) {
+                Ok(_) => return Ok(()),
+                Err(e) => last = e.to_string(),
+            }
+        }
+        if start.elapsed() >= wait {
+            return Err(ViewerError::Unreachable {
+                url: url.to_owned(),
+                message: last,
+            });
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+}
+
 /// Statistics shown as plots in the blueprint (all of [`super::StepStats::named`] are logged).
 pub const PLOTTED_STATS: [&str; 5] = ["newton_iterations", "residual", "step_ms", "energy", "inverted_tets"];
 

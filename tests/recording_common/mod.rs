@@ -241,3 +241,18 @@ pub fn rerun_cli(python: &Path, args: &[&str]) -> String {
     all.extend_from_slice(args);
     run(python, &all)
 }
+
+/// The `rerun` executable of the Python package itself (not its Python
+/// launcher script: killing that would leave the real `rerun` running).
+pub fn rerun_binary(python: &Path) -> PathBuf {
+    let out = run(
+        python,
+        &[
+            "-c",
+            "import os, rerun_cli; print(os.path.join(os.path.dirname(rerun_cli.__file__), 'rerun'))",
+        ],
+    );
+    let path = PathBuf::from(out.trim());
+    assert!(path.is_file(), "no rerun executable at {}", path.display());
+    path
+}
