@@ -106,7 +106,7 @@ impl HandFrameBuilder {
                 _ => SurfaceMap::new(
                     &slice.name,
                     slice.kind,
-                    &problem,
+                    problem,
                     slice.tets.clone(),
                     organ.surface.iter().map(|t| t.map(|v| v + v0)),
                 ),
@@ -199,7 +199,7 @@ impl HandFrameBuilder {
         let organs = self
             .surfaces
             .par_iter()
-            .map(|s| s.frame(&problem, x, bones, Vector3::zeros()))
+            .map(|s| s.frame(problem, x, bones, Vector3::zeros()))
             .collect();
         let tendons = self
             .tendons
