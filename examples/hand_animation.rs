@@ -45,7 +45,7 @@ use std::time::Instant;
 
 use clap::Parser;
 use handsim::model::HandModel;
-use handsim::record::{Recorder, RecorderSettings, RecordingSettings};
+use handsim::record::{LiveViewer, Recorder, RecorderSettings, RecordingSettings};
 use handsim::runtime::{Motion, Runtime, RuntimeSettings, StatsSummary};
 use handsim::solver::FactorPrecision;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -145,39 +145,17 @@ enum Toggle {
     Off,
 }
 
-/// The live viewer target of `--spawn`/`--connect`.
-#[cfg(feature = "rerun")]
-type LiveTarget = handsim::record::rerun_sink::RerunTarget;
-/// Without the `rerun` feature there is no live target.
-#[cfg(not(feature = "rerun"))]
-type LiveTarget = std::convert::Infallible;
-
-/// The viewer of `--spawn`/`--connect`, ready (spawned, or checked to be
-/// listening) before the model loads; `None` without either flag.
-fn live_target(args: &Args) -> Result<Option<LiveTarget>, String> {
-    let flag = match (args.spawn, &args.connect) {
-        (false, None) => return Ok(None),
-        (true, _) => "--spawn",
-        (false, Some(_)) => "--connect",
-    };
-    #[cfg(feature = "rerun")]
-    {
-        use handsim::record::rerun_sink::RerunTarget;
-        let target = match &args.connect {
-            Some(url) => RerunTarget::Connect(url.clone()),
-            None => RerunTarget::Spawn,
-        };
-        target.ready().map(Some).map_err(|e| format!("{flag}: {e}"))
-    }
-    #[cfg(not(feature = "rerun"))]
-    Err(format!(
-        "{flag} streams to a rerun viewer, but this build has no `rerun` cargo feature (build with the default features)"
-    ))
-}
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
-    let live = live_target(&args).unwrap_or_else(|e| {
+    // the live viewer first, so that one that cannot be had is reported before the model loads
+    let viewer = LiveViewer {
+        spawn: args.spawn,
+        connect: args.connect.clone(),
+    };
+    if let Some(flag) = viewer.flag() {
+        eprintln!("{flag}: {}", viewer.describe());
+    }
+    let live = viewer.sink().unwrap_or_else(|e| {
         eprintln!("error: {e}");
         std::process::exit(1)
     });
@@ -248,7 +226,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         std::fs::create_dir_all(&args.out)?;
         Some(RecordingSettings::files(&args.out, "hand_animation"))
     };
-    #[cfg_attr(not(feature = "rerun"), allow(unused_mut))]
     let mut recording: Vec<String> = files
         .iter()
         .flat_map(|r| [&r.rrd, &r.mcap])
@@ -257,27 +234,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect();
     let mut runtime = Runtime::new(model, settings)?;
     // the files and, with --spawn or --connect, a live viewer
-    #[cfg_attr(not(feature = "rerun"), allow(unused_mut))]
     let mut sinks = match &files {
         Some(f) => handsim::record::file_sinks(f.rrd.as_deref(), f.mcap.as_deref())?,
         None => Vec::new(),
     };
-    match live {
-        #[cfg(feature = "rerun")]
-        Some(target) => {
-            use handsim::record::rerun_sink::{RerunSink, RerunTarget};
-            if let RerunTarget::Connect(url) = &target {
-                recording.push(format!(
-                    "the rerun viewer at {}",
-                    url.as_deref().unwrap_or(rerun::DEFAULT_CONNECT_URL)
-                ));
-            }
-            sinks.push(Box::new(RerunSink::new(target)));
-        }
-        #[cfg(not(feature = "rerun"))]
-        Some(never) => match never {},
-        None => {}
+    if live.is_some() && viewer.connect.is_some() {
+        recording.push(viewer.describe().replace("connecting to ", ""));
     }
+    sinks.extend(live);
     let mut recorder = (!sinks.is_empty()).then(|| {
         let mut scene = runtime.scene().clone();
         scene.name = "handsim_hand_animation".into();

@@ -112,46 +112,17 @@ struct LiveArgs {
     connect: Option<Option<String>>,
 }
 
-/// The live viewer target of `--spawn`/`--connect` (`None`: neither).
-#[cfg(feature = "rerun")]
-type LiveTarget = handsim::record::rerun_sink::RerunTarget;
-/// Without the `rerun` feature there is no live target.
-#[cfg(not(feature = "rerun"))]
-type LiveTarget = std::convert::Infallible;
-
 impl LiveArgs {
-    /// The viewer to stream to, ready (spawned, or checked to be listening),
-    /// before the model loads, so that a missing viewer is reported at once.
-    fn ready(&self) -> Result<Option<LiveTarget>, String> {
-        let flag = match (self.spawn, &self.connect) {
-            (false, None) => return Ok(None),
-            (true, _) => "--spawn",
-            (false, Some(_)) => "--connect",
+    /// The live viewer's sink, ready before the model loads (`None`: no flag).
+    fn sink(&self) -> Result<Option<Box<dyn handsim::record::Sink>>, handsim::record::RecordError> {
+        let viewer = handsim::record::LiveViewer {
+            spawn: self.spawn,
+            connect: self.connect.clone(),
         };
-        #[cfg(feature = "rerun")]
-        {
-            use handsim::record::rerun_sink::RerunTarget;
-            let target = match &self.connect {
-                Some(url) => RerunTarget::Connect(url.clone()),
-                None => RerunTarget::Spawn,
-            };
-            eprintln!(
-                "{flag}: {}",
-                match &target {
-                    RerunTarget::Connect(url) => format!(
-                        "connecting to the rerun viewer at {}",
-                        url.as_deref().unwrap_or(rerun::DEFAULT_CONNECT_URL)
-                    ),
-                    _ => "spawning a rerun viewer".into(),
-                }
-            );
-            target.ready().map(Some).map_err(|e| format!("{flag}: {e}"))
+        if let Some(flag) = viewer.flag() {
+            eprintln!("{flag}: {}", viewer.describe());
         }
-        #[cfg(not(feature = "rerun"))]
-        Err(format!(
-            "{flag} streams to a rerun viewer, but this handsim was built without the `rerun` cargo feature \
-             (build it with the default features)"
-        ))
+        viewer.sink()
     }
 }
 
@@ -160,17 +131,10 @@ impl LiveArgs {
 fn recorder(
     runtime: &handsim::runtime::Runtime,
     files: &handsim::record::RecordingSettings,
-    live: Option<LiveTarget>,
+    live: Option<Box<dyn handsim::record::Sink>>,
 ) -> Result<Option<handsim::record::Recorder>, Box<dyn std::error::Error>> {
-    #[cfg_attr(not(feature = "rerun"), allow(unused_mut))]
     let mut sinks = handsim::record::file_sinks(files.rrd.as_deref(), files.mcap.as_deref())?;
-    match live {
-        #[cfg(feature = "rerun")]
-        Some(target) => sinks.push(Box::new(handsim::record::rerun_sink::RerunSink::new(target))),
-        #[cfg(not(feature = "rerun"))]
-        Some(never) => match never {},
-        None => {}
-    }
+    sinks.extend(live);
     if sinks.is_empty() {
         return Ok(None);
     }
@@ -253,7 +217,7 @@ fn play(
     use handsim::record::RecordingSettings;
     use handsim::runtime::{Interpolation, Motion, Runtime, RuntimeSettings, Scene, StatsSummary};
     let file = motion_file.or(scene_file).ok_or("give --motion or --scene")?;
-    let live = live.ready()?;
+    let live = live.sink()?;
     let settings = RuntimeSettings {
         fps,
         ..Default::default()

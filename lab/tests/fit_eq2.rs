@@ -7,6 +7,7 @@
 //! a box constraint that holds the contraction; a fixed point at rest; and a
 //! shipped muscle in the fist (quadratic convergence at the end).
 
+#[path = "../../tests/common/mod.rs"]
 mod common;
 
 use common::*;

@@ -94,6 +94,67 @@ impl RecordingSettings {
     }
 }
 
+/// A live rerun viewer to stream a run to, as a command line asks for it:
+/// `--spawn` (start one) or `--connect [URL]` (a running one; `Some(None)`:
+/// rerun's default URL, `rerun+http://127.0.0.1:9876/proxy`).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LiveViewer {
+    /// Start a viewer (the `rerun` executable on PATH).
+    pub spawn: bool,
+    /// Connect to a running viewer, at this URL or the default.
+    pub connect: Option<Option<String>>,
+}
+
+impl LiveViewer {
+    /// The flag asked for, `--spawn` or `--connect` (`None`: neither).
+    pub fn flag(&self) -> Option<&'static str> {
+        match (self.spawn, &self.connect) {
+            (false, None) => None,
+            (true, _) => Some("--spawn"),
+            (false, Some(_)) => Some("--connect"),
+        }
+    }
+
+    /// What [`Self::sink`] is about to do, for a progress line.
+    pub fn describe(&self) -> String {
+        match (&self.connect, self.spawn) {
+            (Some(url), false) => format!(
+                "connecting to the rerun viewer at {}",
+                url.as_deref().unwrap_or("rerun+http://127.0.0.1:9876/proxy")
+            ),
+            _ => "spawning a rerun viewer".into(),
+        }
+    }
+
+    /// The sink that streams to the viewer, ready before a long run: spawned,
+    /// or checked to be listening (`rerun_sink::RerunTarget::ready`), so that a
+    /// viewer that cannot be had is reported at once. `None` when neither flag
+    /// is set; [`RecordError::Viewer`], naming the flag, when the viewer
+    /// cannot be started or reached or the cargo feature `rerun` is off.
+    pub fn sink(&self) -> Result<Option<Box<dyn Sink>>, RecordError> {
+        let Some(flag) = self.flag() else {
+            return Ok(None);
+        };
+        #[cfg(feature = "rerun")]
+        {
+            use rerun_sink::{RerunSink, RerunTarget};
+            let target = match &self.connect {
+                Some(url) if !self.spawn => RerunTarget::Connect(url.clone()),
+                _ => RerunTarget::Spawn,
+            };
+            match target.ready() {
+                Ok(target) => Ok(Some(Box::new(RerunSink::new(target)))),
+                Err(e) => Err(RecordError::Viewer(format!("{flag}: {e}"))),
+            }
+        }
+        #[cfg(not(feature = "rerun"))]
+        Err(RecordError::Viewer(format!(
+            "{flag} streams to a rerun viewer, but this handsim was built without the `rerun` cargo feature \
+             (build it with the default features)"
+        )))
+    }
+}
+
 /// Entity path of organ `i` of `scene` relative to the root: `skin` for the
 /// only envelope (`skin/<name>` if there are several), `muscles/<name>`,
 /// `tendons/<name>`.
@@ -202,6 +263,9 @@ pub enum RecordError {
         /// The feature that provides it.
         feature: &'static str,
     },
+    /// A live viewer cannot be had ([`LiveViewer::sink`]; the message names the flag).
+    #[error("{0}")]
+    Viewer(String),
     /// The writer thread stopped (after an earlier error, or it panicked).
     #[error("the recording thread stopped: {0}")]
     WriterStopped(String),

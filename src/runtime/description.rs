@@ -82,22 +82,4 @@ impl SceneDescription {
             camera: None,
         }
     }
-
-    /// Entity path of organ `i` relative to the root: `skin` for the only
-    /// envelope (`skin/<name>` if there are several), `muscles/<name>`,
-    /// `tendons/<name>`.
-    pub fn organ_path(&self, i: usize) -> String {
-        let o = &self.organs[i];
-        match o.kind {
-            OrganKind::Envelope => {
-                if self.organs.iter().filter(|p| p.kind == OrganKind::Envelope).count() == 1 {
-                    "skin".into()
-                } else {
-                    format!("skin/{}", o.name)
-                }
-            }
-            OrganKind::Muscle => format!("muscles/{}", o.name),
-            OrganKind::Tendon => format!("tendons/{}", o.name),
-        }
-    }
 }
