@@ -45,7 +45,7 @@ use std::time::Instant;
 
 use clap::Parser;
 use handsim::model::HandModel;
-use handsim::record::{LiveViewer, Recorder, RecorderSettings, RecordingSettings};
+use handsim::record::{LiveViewer, Recorder, RecordingSettings};
 use handsim::runtime::{Motion, Runtime, RuntimeSettings, StatsSummary};
 use handsim::solver::FactorPrecision;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -220,33 +220,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(r) = args.contact_rounds {
         settings.body.contact_rounds = r;
     }
+    // the files (none with --no-record) and, with --spawn or --connect, a live viewer
     let files = if args.no_record {
-        None
+        RecordingSettings {
+            name: "handsim_hand_animation".into(),
+            ..RecordingSettings::default()
+        }
     } else {
         std::fs::create_dir_all(&args.out)?;
-        Some(RecordingSettings::files(&args.out, "hand_animation"))
+        RecordingSettings::files(&args.out, "hand_animation")
     };
-    let mut recording: Vec<String> = files
-        .iter()
-        .flat_map(|r| [&r.rrd, &r.mcap])
+    let mut recording: Vec<String> = [&files.rrd, &files.mcap]
+        .into_iter()
         .flatten()
         .map(|p| p.display().to_string())
         .collect();
-    let mut runtime = Runtime::new(model, settings)?;
-    // the files and, with --spawn or --connect, a live viewer
-    let mut sinks = match &files {
-        Some(f) => handsim::record::file_sinks(f.rrd.as_deref(), f.mcap.as_deref())?,
-        None => Vec::new(),
-    };
-    if live.is_some() && viewer.connect.is_some() {
-        recording.push(viewer.describe().replace("connecting to ", ""));
+    if let Some(url) = viewer.url() {
+        recording.push(format!("the rerun viewer at {url}"));
     }
-    sinks.extend(live);
-    let mut recorder = (!sinks.is_empty()).then(|| {
-        let mut scene = runtime.scene().clone();
-        scene.name = "handsim_hand_animation".into();
-        Recorder::new(scene, sinks, RecorderSettings::default())
-    });
+    let mut runtime = Runtime::new(model, settings)?;
+    let mut recorder = Recorder::files_and(runtime.scene(), &files, live)?;
     let motion = Motion::demo();
     let frames = match (args.frames, args.seconds) {
         (Some(n), _) => n,

@@ -126,23 +126,6 @@ impl LiveArgs {
     }
 }
 
-/// The recorder of `runtime`'s run: to the files of `files` and, live, to
-/// `live` (`None`: neither).
-fn recorder(
-    runtime: &handsim::runtime::Runtime,
-    files: &handsim::record::RecordingSettings,
-    live: Option<Box<dyn handsim::record::Sink>>,
-) -> Result<Option<handsim::record::Recorder>, Box<dyn std::error::Error>> {
-    let mut sinks = handsim::record::file_sinks(files.rrd.as_deref(), files.mcap.as_deref())?;
-    sinks.extend(live);
-    if sinks.is_empty() {
-        return Ok(None);
-    }
-    let mut scene = runtime.scene().clone();
-    scene.name.clone_from(&files.name);
-    Ok(Some(handsim::record::Recorder::new(scene, sinks, files.recorder)))
-}
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
@@ -291,7 +274,7 @@ fn play(
     );
     // the recorder starts once the runtime is built (a scene's runtime
     // records only the organs the scene keeps)
-    let mut recorder = recorder(&runtime, &files, live)?;
+    let mut recorder = handsim::record::Recorder::files_and(runtime.scene(), &files, live)?;
     runtime.play(motion);
     let bar = indicatif::ProgressBar::new(frames as u64);
     bar.set_style(indicatif::ProgressStyle::with_template(

@@ -8,7 +8,7 @@
 //! (f64: a finger's bones are millimetres apart in a scene of metres),
 //! surfaces and paths as `Vec3` (f32, what a renderer uploads).
 
-use glam::{DAffine3, DMat3, DQuat, DVec3, Vec3};
+use glam::{DAffine3, DQuat, DVec3, Vec3};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 
 /// A point or vector in f32 (rounded).
@@ -44,7 +44,7 @@ pub fn daffine3(t: &Isometry3<f64>) -> DAffine3 {
 
 /// The rotation of a rigid affine map (`matrix3` a rotation) as a quaternion.
 pub fn rotation_of(a: &DAffine3) -> DQuat {
-    DQuat::from_mat3(&DMat3::from_cols(a.matrix3.x_axis, a.matrix3.y_axis, a.matrix3.z_axis))
+    DQuat::from_mat3(&a.matrix3)
 }
 
 /// A rigid glam pose (rotation, translation) in nalgebra.

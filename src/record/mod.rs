@@ -115,14 +115,19 @@ impl LiveViewer {
         }
     }
 
+    /// The URL `--connect` streams to (`None` for `--spawn` or neither).
+    pub fn url(&self) -> Option<&str> {
+        match &self.connect {
+            Some(url) if !self.spawn => Some(url.as_deref().unwrap_or("rerun+http://127.0.0.1:9876/proxy")),
+            _ => None,
+        }
+    }
+
     /// What [`Self::sink`] is about to do, for a progress line.
     pub fn describe(&self) -> String {
-        match (&self.connect, self.spawn) {
-            (Some(url), false) => format!(
-                "connecting to the rerun viewer at {}",
-                url.as_deref().unwrap_or("rerun+http://127.0.0.1:9876/proxy")
-            ),
-            _ => "spawning a rerun viewer".into(),
+        match self.url() {
+            Some(url) => format!("connecting to the rerun viewer at {url}"),
+            None => "spawning a rerun viewer".into(),
         }
     }
 

@@ -93,9 +93,26 @@ impl Recorder {
     /// created here, the `.rrd` when the writer starts), named `files.name`.
     pub fn files(scene: &SceneDescription, files: &RecordingSettings) -> Result<Self, RecordError> {
         let sinks = file_sinks(files.rrd.as_deref(), files.mcap.as_deref())?;
+        Ok(Self::named(scene, files, sinks))
+    }
+
+    /// [`Self::files`] and the `extra` sink too (a live viewer's,
+    /// [`super::LiveViewer::sink`]); `None` when there is nothing to write to.
+    pub fn files_and(
+        scene: &SceneDescription,
+        files: &RecordingSettings,
+        extra: Option<Box<dyn Sink>>,
+    ) -> Result<Option<Self>, RecordError> {
+        let mut sinks = file_sinks(files.rrd.as_deref(), files.mcap.as_deref())?;
+        sinks.extend(extra);
+        Ok((!sinks.is_empty()).then(|| Self::named(scene, files, sinks)))
+    }
+
+    /// A recorder of `scene`, named `files.name`, to `sinks`.
+    fn named(scene: &SceneDescription, files: &RecordingSettings, sinks: Vec<Box<dyn Sink>>) -> Self {
         let mut scene = scene.clone();
         scene.name.clone_from(&files.name);
-        Ok(Self::new(scene, sinks, files.recorder))
+        Self::new(scene, sinks, files.recorder)
     }
 
     /// The scene being recorded.

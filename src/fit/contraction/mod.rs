@@ -11,20 +11,20 @@
 //! neo-Hookean energy under the neutral rest shape, $E_{att}$ the
 //! zero-rest-length springs from the muscle's origin and insertion vertices to
 //! where the bones carry them in the pose, and $U$ the bounded biharmonic
-//! basis of a few handle tets ([`crate::fit::contraction::bbw`]). Here $c_1 = 1$ (energies in
-//! J), $c_2$ is in the springs' stiffnesses (N/m, [`crate::fit::contraction::muscle_pose`](mod@crate::fit::contraction::muscle_pose)), and
+//! basis of a few handle tets ([`bbw`]). Here $c_1 = 1$ (energies in
+//! J), $c_2$ is in the springs' stiffnesses (N/m, [`muscle_pose`](mod@muscle_pose)), and
 //! the smoothness term is $w\|La\|^2$ with $L$ the face-adjacency graph
 //! Laplacian of the tets and $w = $ [`ContractionSettings::smoothness`]
 //! $\cdot\,\mu \bar V$ (J; $\bar V$ the mean tet volume) — see
-//! [`crate::fit::contraction::objective`](mod@crate::fit::contraction::objective) for the objective and its derivatives.
+//! [`objective`](mod@objective) for the objective and its derivatives.
 //!
 //! **Newton's method on the joint unknowns** $(p, x)$, $p = \hat a$ (Eq. 2) or
 //! $p = a$ (Eq. 1), from $p = 1$ (no contraction) and the given positions. Each
 //! iteration assembles the gradient and the coupled Hessian — the $x$–$x$ block
 //! per tet projected to PSD as the runtime solver does, the $x$–$p$ and $p$–$p$
 //! blocks from the derivatives of the elastic energy in the contraction
-//! ([`crate::fit::contraction::tet`]) — and solves for the step with a matrix kept
-//! positive definite ([`crate::fit::contraction::step`]: a Schur complement onto the
+//! ([`tet`]) — and solves for the step with a matrix kept
+//! positive definite ([`step`]: a Schur complement onto the
 //! few handles for Eq. 2, one sparse factorization of the whole system for
 //! Eq. 1). Below a residual of [`ContractionSettings::exact_hessian_below`] it
 //! tries the exact $x$–$x$ block, for quadratic convergence, and falls back to
@@ -79,11 +79,11 @@ use nalgebra::Vector3;
 
 use crate::fem::{AttachmentSet, Material, Tet4Mesh};
 use crate::fibers::field::FiberField;
-use crate::fit::contraction::bbw::ContractionBasis;
-use crate::fit::contraction::newton::newton;
-use crate::fit::contraction::objective::{ContractionObjective, ContractionSpace, ObjectiveParts};
 use crate::fit::error::ContractionError;
 use crate::solver::FillOrdering;
+use bbw::ContractionBasis;
+use newton::newton;
+use objective::{ContractionObjective, ContractionSpace, ObjectiveParts};
 
 /// Settings of the contraction fit.
 #[derive(Clone, Copy, Debug, PartialEq)]

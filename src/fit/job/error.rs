@@ -1,5 +1,5 @@
-//! Errors of `handsim fit`'s jobs ([`crate::fit::job::plan`], [`crate::fit::job::run`]) and of
-//! merging shard outputs ([`crate::fit::job::output`]): each names the job, the file
+//! Errors of `handsim fit`'s jobs ([`super::plan`], [`super::run`]) and of
+//! merging shard outputs ([`super::output`]): each names the job, the file
 //! and the problem.
 
 use std::path::PathBuf;

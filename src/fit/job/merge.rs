@@ -1,4 +1,4 @@
-//! Merging shard outputs of `handsim fit` ([`crate::fit::job::output`]) and
+//! Merging shard outputs of `handsim fit` ([`super::output`]) and
 //! writing fitted strains into a model's pose space.
 //!
 //! **Merge** ([`read_shards`]) reads the shard records of one or more folders
@@ -19,13 +19,13 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::fem::PlasticStrain;
-use crate::fit::job::error::MergeError;
-use crate::fit::job::output::{
+use super::error::MergeError;
+use super::output::{
     FIT_FORMAT_VERSION, FitOutcome, JOB_FORMAT, JobName, JobRecord, SHARD_FORMAT, ShardRecord, job_paths,
     model_fingerprint,
 };
-use crate::fit::job::plan::{FitJob, Shard};
+use super::plan::{FitJob, Shard};
+use crate::fem::PlasticStrain;
 use crate::model::{AssetError, HandModel, PoseSpaceAssets, StrainOrigin, StrainStorage, read_json, read_npy_matrix};
 use crate::skeleton::NamedPose;
 
@@ -40,7 +40,7 @@ pub struct MergedShards {
 
 /// Reads and checks the shard outputs in `dirs` for `model` (module docs).
 pub fn read_shards(model: &HandModel, dirs: &[PathBuf]) -> Result<MergedShards, MergeError> {
-    let poses = crate::fit::job::plan::model_example_poses(model);
+    let poses = super::plan::model_example_poses(model);
     let fingerprint = model_fingerprint(model, &poses);
     let mut records: Vec<(PathBuf, ShardRecord)> = Vec::new();
     for dir in dirs {

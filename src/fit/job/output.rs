@@ -1,5 +1,5 @@
 //! What `handsim fit` writes for a shard (`--partial-out DIR`; several
-//! shards may share DIR), merged by [`crate::fit::job::merge`]:
+//! shards may share DIR), merged by [`super::merge`]:
 //! ```text
 //! <organ>/<pose>.npy          (n_tets, 6) float32 fitted strains, the manifest's strain layout
 //!                             (<pose>: the first example pose of the job's node)
@@ -15,10 +15,10 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::error::FitJobError;
+use super::plan::{FitJob, Shard};
+use super::run::JobReport;
 use crate::fem::PlasticStrain;
-use crate::fit::job::error::FitJobError;
-use crate::fit::job::plan::{FitJob, Shard};
-use crate::fit::job::run::JobReport;
 use crate::model::{AssetError, HandModel, write_json, write_npy};
 use crate::skeleton::{Dof, NamedPose};
 
@@ -112,10 +112,7 @@ pub struct FitOutcome {
 
 impl FitOutcome {
     /// Outcomes of jobs run in this process.
-    pub fn from_results(
-        jobs: &[FitJob],
-        results: Vec<Result<crate::fit::job::run::JobResult, FitJobError>>,
-    ) -> Vec<FitOutcome> {
+    pub fn from_results(jobs: &[FitJob], results: Vec<Result<super::run::JobResult, FitJobError>>) -> Vec<FitOutcome> {
         jobs.iter()
             .zip(results)
             .map(|(job, r)| FitOutcome {

@@ -36,7 +36,7 @@
 use std::ops::Range;
 use std::str::FromStr;
 
-use crate::fit::job::error::FitJobError;
+use super::error::FitJobError;
 use crate::model::HandModel;
 use crate::model::anatomy::OrganKind;
 use crate::posespace::{OrganDofRule, PoseWeightParams, PoseWeights, organ_dofs_with};

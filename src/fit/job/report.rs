@@ -6,8 +6,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::fit::job::output::{FIT_FORMAT_VERSION, FitOutcome, REPORT_FORMAT};
-use crate::fit::job::run::{JobReport, MemberReport, SurfaceErrorMm};
+use super::output::{FIT_FORMAT_VERSION, FitOutcome, REPORT_FORMAT};
+use super::run::{JobReport, MemberReport, SurfaceErrorMm};
 
 /// A job that failed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -1,4 +1,4 @@
-//! One job of `handsim fit` ([`crate::fit::job::plan`]): the strains of one muscle at
+//! One job of `handsim fit` ([`super::plan`]): the strains of one muscle at
 //! one node of its pose space (the example poses it cannot tell apart),
 //! fitted to its scanned surfaces there.
 //!
@@ -27,6 +27,8 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use super::error::{JobFailure, SetupFailure};
+use super::plan::FitJob;
 use crate::fem::PlasticStrain;
 use crate::fibers::field::{EmptyRegion, FiberField, organ_fiber_field};
 use crate::fibers::handles::{DEFAULT_HANDLES, automatic_handles};
@@ -34,8 +36,6 @@ use crate::fit::contraction::bbw::{BbwSettings, ContractionBasis, bounded_biharm
 use crate::fit::contraction::muscle_pose::{MusclePoseSettings, posed_muscle};
 use crate::fit::contraction::{ContractionProblem, ContractionSettings, fit_contraction};
 use crate::fit::error::StrainFitError;
-use crate::fit::job::error::{JobFailure, SetupFailure};
-use crate::fit::job::plan::FitJob;
 use crate::fit::strain::attached_organ::{AttachedOrgan, AttachedOrganSettings};
 use crate::fit::strain::log_strain::{log_parameters, strains_from_log};
 use crate::fit::strain::{OuterIteration, StrainFitSettings, fit_strains_to_all};

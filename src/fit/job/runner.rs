@@ -22,9 +22,9 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use crate::fit::job::error::{FitJobError, JobFailure, SetupFailure};
-use crate::fit::job::plan::FitJob;
-use crate::fit::job::run::{FitSettings, JobReport, JobResult, OrganSetup, run_job};
+use super::error::{FitJobError, JobFailure, SetupFailure};
+use super::plan::FitJob;
+use super::run::{FitSettings, JobReport, JobResult, OrganSetup, run_job};
 use crate::fit::strain::OuterIteration;
 use crate::geometry::TargetSurface;
 use crate::groundtruth::{

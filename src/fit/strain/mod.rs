@@ -5,10 +5,10 @@
 //! $$\min_\theta\; J(\theta) = \frac12 \sum_i w_i\,(x^*_i - c_i)^T M_i (x^*_i - c_i) +
 //! \frac{\lambda_s}{2} \|L\theta\|^2_{V} + \frac{\gamma}{2}\|\theta - \theta^0\|^2_{V},
 //! \qquad g(x^*, F_p(\theta)) = 0,$$
-//! with $F_{p,e} = \exp\theta_e$ ([`crate::fit::strain::log_strain`]), $c_i$ the closest
+//! with $F_{p,e} = \exp\theta_e$ ([`log_strain`]), $c_i$ the closest
 //! points of the target to the surface vertices and $M_i$ the
-//! point-to-plane metric ([`crate::fit::strain::objective`]), $L$ the tet umbrella
-//! Laplacian ([`crate::fit::strain::smoothness`]) and $\theta^0$ the starting field
+//! point-to-plane metric ([`objective`]), $L$ the tet umbrella
+//! Laplacian ([`smoothness`]) and $\theta^0$ the starting field
 //! (identity, or the seed's Eq. 2 contraction guess: any SPD field).
 //!
 //! **Choices** (and why):
@@ -17,7 +17,7 @@
 //!   the same quantity; extreme strains are prevented by clamping the
 //!   eigenvalues of $\log F_p$ into $\ln$ [`StrainFitSettings::stretch_range`]
 //!   after each step, and counted.
-//! - *Equilibrium exactly, by the adjoint method* ([`crate::fit::strain::adjoint`]), not
+//! - *Equilibrium exactly, by the adjoint method* ([`adjoint`]), not
 //!   as a penalty: a penalty $\|g\|^2$ lets the shape leave equilibrium where
 //!   that matches the scan (the "bumps" of the seed's §2.1), and needs a
 //!   weight tuned against the data term; the adjoint costs one factorization
@@ -78,13 +78,13 @@ use nalgebra::Vector3;
 use crate::fem::PlasticStrain;
 use crate::fit::contraction::objective::dot;
 use crate::fit::error::StrainFitError;
-use crate::fit::strain::adjoint::EquilibriumSensitivity;
-use crate::fit::strain::log_strain::{log_parameters, log_strain, strains_from_log};
-use crate::fit::strain::objective::SurfaceObjective;
-pub use crate::fit::strain::report::{OuterIteration, StrainFit, StrainFitReport, StrainFitSeconds, StrainFitSettings};
-use crate::fit::strain::smoothness::Smoothness;
 use crate::geometry::TargetSurface;
 use crate::solver::{NewtonSolver, QuasistaticProblem};
+use adjoint::EquilibriumSensitivity;
+use log_strain::{log_parameters, log_strain, strains_from_log};
+use objective::SurfaceObjective;
+pub use report::{OuterIteration, StrainFit, StrainFitReport, StrainFitSeconds, StrainFitSettings};
+use smoothness::Smoothness;
 
 /// Fits the strains of `problem` (its mesh, material and attachments, the
 /// targets already at the pose) so that the equilibrium's boundary `faces`
