@@ -29,7 +29,9 @@ pub struct Penetration {
 
 impl HandBody {
     /// How far each organ's vertices `x` are inside the bones of `skeleton` posed
-    /// at `transforms`; `tolerance` (m) sets [`Penetration::beyond`].
+    /// at `transforms`, beyond where they were at rest (the envelope's
+    /// vertices embedded in the bones are left out: they belong there);
+    /// `tolerance` (m) sets [`Penetration::beyond`].
     pub fn bone_penetration(
         &self,
         skeleton: &HandSkeleton,
@@ -38,6 +40,9 @@ impl HandBody {
         tolerance: f64,
     ) -> Vec<Penetration> {
         let bones = bone_sdfs(skeleton, transforms);
+        let embedded: std::collections::HashSet<usize> = self.prescribed.iter().map(|p| p.vertex).collect();
+        let rest_depth: std::collections::HashMap<usize, f64> =
+            self.contacts.iter().map(|c| (c.vertex, c.rest_depth)).collect();
         self.organs
             .iter()
             .map(|o| {
@@ -48,13 +53,20 @@ impl HandBody {
                     bones: Vec::new(),
                 };
                 let mut per_bone = vec![0usize; bones.len()];
-                for p in &x[o.vertices.clone()] {
+                for (v, p) in x[o.vertices.clone()]
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| (o.vertices.start + i, p))
+                {
+                    if embedded.contains(&v) {
+                        continue;
+                    }
                     let (bone, d) = bones
                         .iter()
                         .enumerate()
                         .map(|(i, s)| (i, s.distance(p)))
                         .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
-                    let depth = (-d).max(0.0);
+                    let depth = (-d - rest_depth.get(&v).copied().unwrap_or(0.0)).max(0.0);
                     out.max_depth = out.max_depth.max(depth);
                     if depth > tolerance {
                         out.beyond += 1;

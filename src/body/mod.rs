@@ -4,9 +4,9 @@
 //! material per organ), so that one Newton solve finds the equilibrium of all
 //! of them together. Springs tie tissue to bones; their targets are points
 //! fixed in the bones' frames, moved with the bones every step:
-//! - the envelope's vertices that lie on a bone surface (the envelope is the
-//!   hand minus the bones, so these are its inner boundary), except near the
-//!   joints, where the tissue must move around the joint as it flexes;
+//! - the envelope's vertices that lie in or on a bone (the bones are embedded
+//!   in the envelope, which fills the whole hand), except near the joints,
+//!   where the tissue must move around the joint as it flexes;
 //! - muscle vertices inside their origin and insertion regions;
 //! - tendon vertices inside their insertion regions;
 //! - every other tendon vertex whose centreline point runs in a bone's sheath:
@@ -79,6 +79,15 @@ struct BoneTie {
     slide: Option<Vector3<f64>>,
 }
 
+/// A vertex that moves with a bone exactly (a Dirichlet condition).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Prescribed {
+    vertex: usize,
+    bone: BoneId,
+    /// Its rest position in the bone's frame, m.
+    local: Vector3<f64>,
+}
+
 /// A tendon vertex held in the sheaths along its group's centreline.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct SheathTie {
@@ -117,6 +126,8 @@ pub struct HandBody {
     /// The organs' loose pieces and how they were tied ([`pieces`]).
     pub pieces: pieces::PieceReport,
     ties: Vec<BoneTie>,
+    /// Envelope vertices embedded in a bone, moved with it exactly.
+    prescribed: Vec<Prescribed>,
     sheaths: Vec<SheathTie>,
     /// Per tendon group: its sheath path.
     sheath_paths: Vec<SheathPath>,
@@ -178,6 +189,8 @@ impl HandBody {
         let mut organs = Vec::new();
         // (vertex, bone, stiffness, slide direction in world at rest)
         let mut springs: Vec<(usize, BoneId, f64, Option<Vector3<f64>>)> = Vec::new();
+        // (vertex, bone): moved with the bone exactly
+        let mut embedded: Vec<(usize, BoneId)> = Vec::new();
         // (vertex, path, stiffness)
         let mut sheath_springs: Vec<(usize, usize, f64)> = Vec::new();
         // every tendon group's sheath path, in organ order
@@ -217,7 +230,13 @@ impl HandBody {
                         // tissue over a joint is not tied: it must be free to move around the
                         // joint as it flexes (the capsule, not the cartilage, holds it)
                         let near_joint = joints.iter().any(|(c, r)| (p - c).norm() < settings.joint_free * r);
-                        if d < settings.on_bone && !near_joint {
+                        // inside a bone's shaft (outside the joints' articular balls) is bone
+                        let in_joint = joints.iter().any(|(c, r)| {
+                            (p - c).norm() < crate::model::bone_shape::JOINT_BALL * r + settings.on_bone.max(1e-3)
+                        });
+                        if d < 0.0 && !in_joint && settings.prescribe_embedded {
+                            embedded.push((v, BoneId(bone as u16)));
+                        } else if d < settings.on_bone && !near_joint {
                             springs.push((v, BoneId(bone as u16), k(settings.bone_tie), None));
                         } else if let Some(line) = tendons.iter().position(|t| in_tendon(p, t)) {
                             // the fat a tendon runs through moves with its sheath
@@ -310,9 +329,20 @@ impl HandBody {
             });
             problem.attachments.attachments.push(att);
         }
+        let prescribed: Vec<Prescribed> = embedded
+            .into_iter()
+            .map(|(vertex, bone)| Prescribed {
+                vertex,
+                bone,
+                local: rest[bone.0 as usize]
+                    .inverse_transform_point(&Point3::from(problem.mesh.vertices[vertex]))
+                    .coords,
+            })
+            .collect();
         let tied: std::collections::BTreeSet<usize> = ties
             .iter()
             .map(|t| problem.attachments.attachments[t.attachment].vertices[0] as usize)
+            .chain(prescribed.iter().map(|p| p.vertex))
             .collect();
         let mut contacts = Vec::new();
         // tendons too: under tension in a flexed finger a tendon takes the
@@ -354,6 +384,7 @@ impl HandBody {
             coupling,
             pieces,
             ties,
+            prescribed,
             sheaths,
             sheath_paths,
             rest,
@@ -362,6 +393,9 @@ impl HandBody {
             skeleton: sk.clone(),
             settings: *settings,
         };
+        if !body.prescribed.is_empty() {
+            problem.set_frozen(body.frozen_with(None))?;
+        }
         let mut state = BodyState {
             problem,
             posed: Vec::new(),
@@ -392,6 +426,7 @@ impl HandBody {
             .map(|p| p.posed(&self.rest, transforms))
             .collect();
         state.transforms = transforms.to_vec();
+        self.place_prescribed(transforms, x);
         for tie in &self.ties {
             let t = &transforms[tie.bone.0 as usize];
             let att = &mut state.problem.attachments.attachments[tie.attachment];
@@ -401,6 +436,46 @@ impl HandBody {
             }
         }
         self.refresh_seats(state, x)
+    }
+
+    /// `mask` (one flag per vertex of the body's problem, true where frozen;
+    /// `None`: nothing) with the vertices the bones move exactly frozen as
+    /// well: what [`QuasistaticProblem::set_frozen`] gets for this body, so
+    /// that a scene's frozen tissue does not free them. `None` when nothing
+    /// is frozen.
+    pub fn frozen_with(&self, mask: Option<Vec<bool>>) -> Option<Vec<bool>> {
+        if self.prescribed.is_empty() {
+            return mask;
+        }
+        let n = self.carry_len();
+        let mut m = mask.unwrap_or_else(|| vec![false; n]);
+        for p in &self.prescribed {
+            if let Some(f) = m.get_mut(p.vertex) {
+                *f = true;
+            }
+        }
+        Some(m)
+    }
+
+    /// Number of vertices of the combined mesh.
+    fn carry_len(&self) -> usize {
+        self.organs.last().map_or(0, |o| o.vertices.end)
+    }
+
+    /// How many envelope vertices the bones move exactly
+    /// ([`BodySettings::prescribe_embedded`]).
+    pub fn n_prescribed(&self) -> usize {
+        self.prescribed.len()
+    }
+
+    /// Puts every vertex the bones move exactly where its bone at
+    /// `transforms` takes it.
+    fn place_prescribed(&self, transforms: &[Isometry3<f64>], x: &mut [Vector3<f64>]) {
+        for p in &self.prescribed {
+            if let (Some(t), Some(v)) = (transforms.get(p.bone.0 as usize), x.get_mut(p.vertex)) {
+                *v = (t * Point3::from(p.local)).coords;
+            }
+        }
     }
 
     /// Re-seats every tendon vertex in its sheath and places the contact
@@ -434,6 +509,8 @@ impl HandBody {
         solver: &mut NewtonSolver,
         x: &mut [Vector3<f64>],
     ) -> Result<NewtonReport, SolverError> {
+        // (a warm start may have moved them)
+        self.place_prescribed(&state.transforms, x);
         let Self {
             sheaths,
             contacts,

@@ -16,6 +16,11 @@ pub struct BodySettings {
     /// Envelope vertices closer to a joint centre than this many bone radii are
     /// not tied to the bones. Default 2.0.
     pub joint_free: f64,
+    /// Envelope vertices inside a bone (the bones are embedded in the
+    /// envelope) away from the joints move with it exactly, as Dirichlet
+    /// conditions that leave the solve ([`crate::solver::frozen`]), instead
+    /// of by a spring. Default true.
+    pub prescribe_embedded: bool,
     /// Muscle-to-envelope ties, as a multiple of the muscle's $\mu \bar h$. Default 5.
     pub coupling: f64,
     /// Ties of an organ's loose pieces (joined to the rest of it only at
@@ -70,6 +75,7 @@ impl Default for BodySettings {
             on_bone: 1e-4,
             tendon_end: 5e-3,
             joint_free: 2.0,
+            prescribe_embedded: true,
             coupling: 5.0,
             pieces: 5.0,
             contact: 50.0,

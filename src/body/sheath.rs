@@ -34,7 +34,7 @@ pub const PATH_SPACING: f64 = 1e-3;
 
 /// The bone that holds a tendon past the wrist: the carpals (the root). The
 /// retinacula over the wrist and the forearm beyond it keep a tendon on its
-/// line there while it slides in and out; left free, the 30 mm past the
+/// line there while it slides in and out; left free, 30 mm of tendon past the
 /// wrist swung like a cantilever, a soft mode along which a solve could stop
 /// 0.4 mm from its equilibrium.
 pub const WRIST_SHEATH: BoneId = BoneId(0);

@@ -280,6 +280,64 @@ pub fn count_components(n_vertices: usize, tets: &[Tet4]) -> usize {
         .map_or(0, |m| m as usize + 1)
 }
 
+/// The outer boundary of a solid that may hold cavities: the edge-connected
+/// component of [`boundary_faces`] that encloses the largest volume (a
+/// cavity's walls are a component of their own and enclose a negative
+/// volume). The faces keep their orientation and order; empty for no tets.
+pub fn outer_boundary_faces(vertices: &[Vector3<f64>], tets: &[Tet4]) -> Vec<[u32; 3]> {
+    let faces = boundary_faces(tets);
+    let label = surface_components(&faces);
+    let n = label.iter().max().map_or(0, |m| m + 1);
+    let mut volume = vec![0.0; n];
+    for (f, &l) in faces.iter().zip(&label) {
+        let [a, b, c] = f.map(|v| vertices.get(v as usize).copied().unwrap_or_default());
+        volume[l] += a.dot(&b.cross(&c)) / 6.0;
+    }
+    let Some(outer) = (0..n).max_by(|&a, &b| volume[a].total_cmp(&volume[b]).then(b.cmp(&a))) else {
+        return faces;
+    };
+    faces
+        .into_iter()
+        .zip(label)
+        .filter(|(_, l)| *l == outer)
+        .map(|(f, _)| f)
+        .collect()
+}
+
+/// The edge-connected components of a triangle surface (triangles sharing
+/// an edge are connected): a label per triangle, numbered in the order of
+/// each component's first triangle.
+pub fn surface_components(faces: &[[u32; 3]]) -> Vec<usize> {
+    let mut edges: Vec<((u32, u32), u32)> = Vec::with_capacity(3 * faces.len());
+    for (i, f) in faces.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (f[k], f[(k + 1) % 3]);
+            edges.push(((a.min(b), a.max(b)), i as u32));
+        }
+    }
+    edges.sort_unstable();
+    let mut parent: Vec<u32> = (0..faces.len() as u32).collect();
+    for pair in edges.windows(2) {
+        if pair[0].0 == pair[1].0 {
+            let a = find(&mut parent, pair[0].1);
+            let b = find(&mut parent, pair[1].1);
+            parent[a.max(b) as usize] = a.min(b);
+        }
+    }
+    let mut label = vec![usize::MAX; faces.len()];
+    let mut next = 0;
+    (0..faces.len() as u32)
+        .map(|t| {
+            let r = find(&mut parent, t) as usize;
+            if label[r] == usize::MAX {
+                label[r] = next;
+                next += 1;
+            }
+            label[r]
+        })
+        .collect()
+}
+
 /// The face-connected components of `tets` (tets sharing a face are
 /// connected): a label per tet, the largest component labelled 0, then by
 /// size (ties broken by the lowest tet index). A solid meshed in one piece

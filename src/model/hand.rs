@@ -48,6 +48,18 @@ pub struct Organ {
     pub render_surface: Option<super::EmbeddedSurface>,
 }
 
+/// The boundary an organ of `kind` meshed as `mesh` shows: every boundary
+/// face, but for the envelope only its outer boundary (the skin), without
+/// the walls of the cavities its mesh leaves inside the bones
+/// ([`crate::fem::topology::outer_boundary_faces`]).
+pub fn organ_surface(kind: OrganKind, mesh: &Tet4Mesh) -> Vec<[u32; 3]> {
+    if kind == OrganKind::Envelope {
+        crate::fem::topology::outer_boundary_faces(&mesh.vertices, &mesh.tets)
+    } else {
+        crate::fem::topology::boundary_faces(&mesh.tets)
+    }
+}
+
 impl Organ {
     /// The surface shown and measured at the organ's vertex positions `x`
     /// (its own numbering; the rest mesh's vertices for the rest shape): the

@@ -11,7 +11,6 @@ use super::error::AssetError;
 use super::hand::Organ;
 use super::manifest::{BoneEntry, OrganEntry, RegionEntry};
 use super::{read_index_rows, read_points};
-use crate::fem::topology::boundary_faces;
 use crate::fem::{Material, Tet4Mesh};
 use crate::model::anatomy::{BoneRegion, OrganKind, Side, TendonGroup};
 use crate::skeleton::{Bone, BoneId, Digit, Dof, HandSkeleton, Segment};
@@ -228,7 +227,7 @@ pub(super) fn organ_from_entry(
         .map(|r| super::render_surface::load(dir, r, &mesh).map(|s| s.with_bones(sk)))
         .transpose()?;
     Ok(Organ {
-        surface: boundary_faces(&mesh.tets),
+        surface: super::organ_surface(kind, &mesh),
         name: e.name.clone(),
         kind,
         material,

@@ -40,7 +40,7 @@ pub use crate::geometry::TriSurface;
 pub use anatomy::{BoneRegion, OrganKind, Side, TendonGroup};
 pub use error::AssetError;
 pub use fibers::MuscleFibers;
-pub use hand::{HandModel, Organ};
+pub use hand::{HandModel, Organ, organ_surface};
 pub use json::{read_json, write_json};
 pub use npy::{NpyArray, NpyElement, read_index_rows, read_npy, read_npy_matrix, read_points, write_npy};
 pub use obj::{read_obj, write_obj, write_ply_ascii};

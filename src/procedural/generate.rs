@@ -9,7 +9,8 @@ use super::organs::hand_organs;
 use crate::fem::locate::TetLocator;
 use crate::fem::topology::boundary_faces;
 use crate::fibers::{FiberSettings, MuscleFibersError, muscle_fibers};
-use crate::geometry::TriSurface;
+use crate::geometry::{TriSurface, split_non_manifold};
+use crate::model::organ_surface;
 use crate::model::{EmbeddedSurface, HandModel, Organ, OrganKind};
 use crate::skeleton::HandSkeleton;
 
@@ -39,7 +40,7 @@ pub fn generate_hand(level: u8) -> Result<HandModel, GenerateError> {
         .into_iter()
         .zip(meshes)
         .map(|(spec, m)| Organ {
-            surface: boundary_faces(&m.mesh.tets),
+            surface: organ_surface(spec.kind, &m.mesh),
             name: spec.name,
             kind: spec.kind,
             material: spec.material,
@@ -64,6 +65,9 @@ pub fn generate_hand(level: u8) -> Result<HandModel, GenerateError> {
     })
 }
 
+/// How far the two sheets of the skin are moved apart where they touch, m.
+pub const SHEET_INSET: f64 = 0.05e-3;
+
 /// Gives the envelope of `model` the render surface of its boundary meshed
 /// one level finer ([`crate::model::render_surface`]; nothing at
 /// [`MAX_LEVEL`]).
@@ -75,11 +79,19 @@ pub fn embed_render_surface(model: &mut HandModel) -> Result<(), GenerateError> 
     let specs: Vec<_> = hand_organs(&skeleton)
         .into_iter()
         .filter(|s| s.kind == OrganKind::Envelope)
+        .map(|mut s| {
+            // the whole volume: its boundary is the skin alone
+            s.embedded.clear();
+            s
+        })
         .collect();
     let meshes = mesh_organs(&specs, &finer).map_err(|(name, e)| GenerateError::Mesh(name, e))?;
     for m in meshes {
         if let Some(organ) = model.organs.iter_mut().find(|o| o.name == m.name) {
-            let surface = TriSurface::compact(&m.mesh.vertices, &boundary_faces(&m.mesh.tets));
+            // where the lattice pinches between two fingers the boundary
+            // touches itself at an edge or a vertex: cut apart there
+            let boundary = TriSurface::compact(&m.mesh.vertices, &boundary_faces(&m.mesh.tets));
+            let (surface, _) = split_non_manifold(&boundary, SHEET_INSET);
             // carried only through the finer volume (within a tenth of a tet)
             let fine = TetLocator::new(&m.mesh.vertices, &m.mesh.tets);
             let inside = |p: &Vector3<f64>| fine.locate(&m.mesh.vertices, &m.mesh.tets, p, 0.1).is_some();

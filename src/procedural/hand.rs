@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use super::organs::OrganSpec;
 use super::tube;
 use crate::fem::Tet4Mesh;
-use crate::mesher::{MeshQuality, MesherError, StuffingSettings, stuff};
+use crate::mesher::{BoxSdf, MeshQuality, MesherError, StuffingSettings, stuff};
 use crate::model::anatomy::OrganKind;
 
 /// Mesh resolution per tissue.
@@ -34,17 +34,20 @@ pub const MAX_LEVEL: u8 = 3;
 
 impl LevelOfDetail {
     /// Level 0 (coarsest: the shipped hand, for animation and tests) to
-    /// [`MAX_LEVEL`] (finest). Level 0 meshes every tissue at about its
-    /// thinnest feature (6.5 mm fat, 4.5 mm muscle, tendons one cell across
-    /// with 3 mm layers, short enough to wrap a flexed joint); from level 1 on each level divides the spacings by
-    /// about 1.4 (about 2.5× the tets; measured with `cargo bench --bench organs`).
+    /// [`MAX_LEVEL`] (finest). Level 0 meshes the fat at 7.5 mm (the bones
+    /// are embedded in it, so its skin stays closed over tissue thinner than
+    /// a cell, and the skin is drawn from the next level's surface), the
+    /// muscles at 4.5 mm, tendons one cell across with 3 mm layers, short
+    /// enough to wrap a flexed joint; from level 1 on each level divides the
+    /// spacings by about 1.4 (about 2.5× the tets; measured with `cargo
+    /// bench --bench organs`).
     pub fn level(n: u8) -> Option<Self> {
         if n > MAX_LEVEL {
             return None;
         }
         if n == 0 {
             return Some(Self {
-                envelope: 6.5e-3,
+                envelope: 7.5e-3,
                 muscle: 4.5e-3,
                 tendon: 3e-3,
                 tendon_across: 1,
@@ -104,6 +107,11 @@ pub fn mesh_organs(organs: &[OrganSpec], lod: &LevelOfDetail) -> Result<Vec<Orga
                         let main = largest_piece(&out.mesh).map_err(|e| (o.name.clone(), MesherError::from(e)))?;
                         let quality = MeshQuality::of(&main);
                         (main, quality)
+                    } else if !o.embedded.is_empty() {
+                        let kept = without_embedded(&out.mesh, &o.embedded)
+                            .map_err(|e| (o.name.clone(), MesherError::from(e)))?;
+                        let quality = MeshQuality::of(&kept);
+                        (kept, quality)
                     } else {
                         (out.mesh, out.quality)
                     }
@@ -118,6 +126,57 @@ pub fn mesh_organs(organs: &[OrganSpec], lod: &LevelOfDetail) -> Result<Vec<Orga
             })
         })
         .collect()
+}
+
+/// `mesh` without the tets whose four vertices all lie inside one of
+/// `solids` (vertices renumbered in their original order).
+pub fn without_embedded(mesh: &Tet4Mesh, solids: &[BoxSdf]) -> Result<Tet4Mesh, crate::fem::MeshError> {
+    // per vertex, the solids it is inside, as a bit set (at most 64 solids are told apart)
+    let inside: Vec<u64> = mesh
+        .vertices
+        .iter()
+        .map(|p| {
+            solids
+                .iter()
+                .take(64)
+                .enumerate()
+                .filter(|(_, s)| s.distance(p) < 0.0)
+                .fold(0u64, |acc, (i, _)| acc | (1 << i))
+        })
+        .collect();
+    let keep: Vec<bool> = mesh
+        .tets
+        .iter()
+        .map(|t| t.iter().fold(u64::MAX, |acc, &v| acc & inside[v as usize]) == 0)
+        .collect();
+    sub_mesh(mesh, &keep)
+}
+
+/// The tets of `mesh` marked in `keep` and the vertices they use, renumbered
+/// in their original order.
+fn sub_mesh(mesh: &Tet4Mesh, keep: &[bool]) -> Result<Tet4Mesh, crate::fem::MeshError> {
+    let mut used = vec![false; mesh.n_vertices()];
+    for (t, _) in mesh.tets.iter().zip(keep).filter(|(_, k)| **k) {
+        for &v in t {
+            used[v as usize] = true;
+        }
+    }
+    let mut index = vec![u32::MAX; mesh.n_vertices()];
+    let mut vertices = Vec::new();
+    for (v, p) in mesh.vertices.iter().enumerate() {
+        if used[v] {
+            index[v] = vertices.len() as u32;
+            vertices.push(*p);
+        }
+    }
+    let tets = mesh
+        .tets
+        .iter()
+        .zip(keep)
+        .filter(|(_, k)| **k)
+        .map(|(t, _)| t.map(|v| index[v as usize]))
+        .collect();
+    Tet4Mesh::new(vertices, tets)
 }
 
 /// The connected piece of `mesh` with the most tets (the mesh itself when it
@@ -136,28 +195,6 @@ pub fn largest_piece(mesh: &Tet4Mesh) -> Result<Tet4Mesh, crate::fem::MeshError>
         .iter()
         .max_by_key(|(l, n)| (**n, std::cmp::Reverse(**l)))
         .map_or(0, |(l, _)| *l);
-    let mut used = vec![false; mesh.n_vertices()];
-    for (t, &l) in mesh.tets.iter().zip(&label) {
-        if l == main {
-            for &v in t {
-                used[v as usize] = true;
-            }
-        }
-    }
-    let mut index = vec![u32::MAX; mesh.n_vertices()];
-    let mut vertices = Vec::new();
-    for (v, p) in mesh.vertices.iter().enumerate() {
-        if used[v] {
-            index[v] = vertices.len() as u32;
-            vertices.push(*p);
-        }
-    }
-    let tets = mesh
-        .tets
-        .iter()
-        .zip(&label)
-        .filter(|(_, l)| **l == main)
-        .map(|(t, _)| t.map(|v| index[v as usize]))
-        .collect();
-    Tet4Mesh::new(vertices, tets)
+    let keep: Vec<bool> = label.iter().map(|&l| l == main).collect();
+    sub_mesh(mesh, &keep)
 }

@@ -5,8 +5,10 @@
 //!   bone (finger soft tissue about 4–5 mm thick over the phalanges, with a
 //!   finger pulp of 4.5 mm beyond each distal phalanx — the literature table
 //!   gives 3.7–5.7 mm), a palm slab that is thicker palmarly (about 12 mm) than
-//!   dorsally (about 6 mm), thenar and hypothenar eminences and the wrist;
-//!   minus the bones, so that tissue starts at the bone surface.
+//!   dorsally (about 6 mm), thenar and hypothenar eminences, the wrist and a
+//!   forearm stump, holding every bone grown by [`BONE_COVER`] and every
+//!   tendon grown by [`TENDON_COVER`]. The bones are embedded in it,
+//!   not cut out of it, so that its boundary is the skin alone.
 //! - **Intrinsic muscles** (merged where the groups act together): thenar group
 //!   (abductor and flexor pollicis brevis, opponens pollicis), adductor
 //!   pollicis, hypothenar group (abductor, flexor and opponens digiti minimi),
@@ -14,8 +16,9 @@
 //!   with its origin and insertion bones and the points of those regions.
 //! - The **10 tendon groups** of the seed's Table 1: per digit one palmar
 //!   (flexor) and one dorsal (extensor) group, each a slender tube along the
-//!   bones from its insertion to beyond the wrist (y < 0), where it leaves the
-//!   hand and may slide out as the digit flexes.
+//!   bones from its insertion to beyond the wrist ([`TENDON_END_MM`]), where
+//!   it ends in a forearm stump ([`WRIST_END_MM`]) that holds it as it slides
+//!   out of the hand when the digit flexes.
 //!
 //! Shapes are hand-built approximations of anatomy-atlas geometry, not
 //! segmentations; every dimension is a documented constant here.
@@ -37,6 +40,7 @@
 //! # References
 //! - Samani, A., Bishop, J., Luginbuhl, C., Plewes, D. (2003). Measuring the elastic modulus of ex vivo small tissue samples. Phys. Med. Biol. 48.
 //! - Gennisson, J.-L. et al. (2005). Viscoelastic and anisotropic mechanical properties of in vivo muscle tissue assessed by supersonic shear imaging. Ultrasound Med. Biol. 36(5).
+//! - McAdams, A., Zhu, Y., Selle, A., Empey, M., Tamstorf, R., Teran, J., Sifakis, E. (2011). Efficient elasticity for character skinning with contact and collisions. ACM TOG 30(4).
 //! - Maganaris, C., Paul, J. (1999). In vivo human tendon mechanical properties. J. Physiol. 521(1).
 //! - Zheng, M. et al. (2022). Simulation of hand anatomy using medical imaging, supplementary Table 1 (tendon groups).
 
@@ -45,7 +49,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use crate::fem::Material;
 use crate::mesher::{BoxSdf, Ellipsoid, RoundCone, SdfExt, union_all};
 use crate::model::anatomy::{BoneRegion, OrganKind, Side, TendonGroup};
-use crate::model::bone_shape::bones_sdf;
+use crate::model::bone_shape::{bone_sdfs, bones_sdf};
 use crate::skeleton::{BoneId, Digit, HandSkeleton, Pose, Segment};
 
 /// One organ: name, tissue, shape, material, attachments.
@@ -66,6 +70,10 @@ pub struct OrganSpec {
     pub tendon: Option<TendonGroup>,
     /// Smallest radius of the shape, m: the mesher's spacing must not exceed it.
     pub feature_size: f64,
+    /// Rigid volumes embedded in the organ (the bones, in the envelope): its
+    /// tets that lie wholly inside one of them are not meshed, since every
+    /// vertex of such a tet is tied to that bone and the tet cannot deform.
+    pub embedded: Vec<BoxSdf>,
 }
 
 impl<'a> From<&'a OrganSpec> for crate::posespace::OrganAnatomy<'a> {
@@ -131,9 +139,14 @@ fn digit_chain(sk: &HandSkeleton, d: Digit) -> Vec<BoneId> {
     segs.iter().map(|&s| bone(sk, d, s)).collect()
 }
 
-/// The fat/skin envelope: hand volume minus bones, neutral pose.
+/// The fat/skin envelope: the whole hand volume, bones included, neutral
+/// pose. The bones are embedded in it rather than cut out of it: its vertices
+/// inside a bone are tied to that bone (the body's rule for tissue on a
+/// bone), so that its only boundary is the skin, closed, wherever the tissue
+/// over a bone is thinner than the lattice (McAdams et al. 2011 embed a
+/// character's bones in its tissue lattice the same way).
 pub fn envelope(sk: &HandSkeleton) -> OrganSpec {
-    let sdf = hand_volume(sk).difference(bones_sdf(sk, &Pose::default())).boxed();
+    let sdf = hand_volume(sk);
     OrganSpec {
         name: "skin".into(),
         kind: OrganKind::Envelope,
@@ -143,6 +156,7 @@ pub fn envelope(sk: &HandSkeleton) -> OrganSpec {
         insertion: Vec::new(),
         tendon: None,
         feature_size: 4.0 * MM,
+        embedded: bone_sdfs(sk, &sk.forward_kinematics(&Pose::default())),
     }
 }
 
@@ -192,15 +206,45 @@ pub fn hand_volume(sk: &HandSkeleton) -> BoxSdf {
     parts.push(Ellipsoid::new(Vector3::new(-22.0, 30.0, 8.0) * MM, Vector3::new(10.0, 24.0, 10.0) * MM).boxed());
     parts.push(
         RoundCone::new(
-            Vector3::new(0.0, -25.0, 2.0) * MM,
+            Vector3::new(0.0, WRIST_END_MM, 2.0) * MM,
             Vector3::new(0.0, 12.0, 2.0) * MM,
             18.0 * MM,
             20.0 * MM,
         )
         .boxed(),
     );
+    // every bone and tendon at least BONE_COVER / TENDON_COVER under the skin
+    let tendons = union_all(
+        tendons(sk)
+            .into_iter()
+            .map(|t| t.sdf.offset(TENDON_COVER).boxed())
+            .collect(),
+    );
+    // (blended in, so that the skin over a tendon is a broad ridge the
+    // render surface's lattice resolves, not a groove-edged tube)
     smooth_union_all(parts, 6.0 * MM)
+        .union(bones_sdf(sk, &Pose::default()).offset(BONE_COVER))
+        .smooth_union(tendons, 3.0 * MM)
+        .boxed()
 }
+
+/// Where the forearm stump's axis ends, mm (the hand frame's y; the stump's
+/// round end lies 18 mm beyond): far enough that the tendon groups, which
+/// end [`TENDON_END_MM`], stay inside as they slide out of the hand in a
+/// fist.
+pub const WRIST_END_MM: f64 = -55.0;
+
+/// Where the tendon groups end proximally at rest, mm (the hand frame's y):
+/// in the forearm stump, past the carpal sheath.
+pub const TENDON_END_MM: f64 = -8.0;
+
+/// The least soft tissue over a tendon at rest, m.
+pub const TENDON_COVER: f64 = 1.0 * MM;
+
+/// The least soft tissue over a bone at rest, m: the hand volume holds every
+/// bone grown by this much (the thinnest dorsal tissue over the phalanges is
+/// about 2 mm, see the module docs).
+pub const BONE_COVER: f64 = 1.5 * MM;
 
 /// Depth below the skin that muscles are kept from, m.
 pub const MUSCLE_SKIN_CLEARANCE: f64 = 1.0 * MM;
@@ -223,6 +267,7 @@ fn muscle(
         insertion: vec![insertion],
         tendon: None,
         feature_size: r0.min(r1),
+        embedded: Vec::new(),
     }
 }
 
@@ -423,7 +468,7 @@ pub fn tendons(sk: &HandSkeleton) -> Vec<OrganSpec> {
             let wrist_z = if side == Side::Palmar { 9.5 * MM } else { -9.5 * MM };
             let lateral = 0.35 * last.x;
             line.push((Vector3::new(lateral, 2.0 * MM, wrist_z), Some(BoneId(0))));
-            line.push((Vector3::new(lateral, -30.0 * MM, wrist_z), None));
+            line.push((Vector3::new(lateral, TENDON_END_MM * MM, wrist_z), None));
             let line = chaikin(&line, 2);
             let segs: Vec<BoxSdf> = line
                 .windows(2)
@@ -456,6 +501,7 @@ pub fn tendons(sk: &HandSkeleton) -> Vec<OrganSpec> {
                     radius,
                 }),
                 feature_size: radius,
+                embedded: Vec::new(),
             });
         }
     }

@@ -115,12 +115,15 @@ struct SimState {
 
 /// Freezes `mask` in `body`'s problem and rebuilds the solver for it.
 fn freeze(
+    compiled: &HandBody,
     body: &mut BodyState,
     solver: &mut NewtonSolver,
     mask: Option<Vec<bool>>,
     settings: NewtonSettings,
 ) -> Result<(), RuntimeError> {
-    body.problem.set_frozen(mask).map_err(RuntimeError::Body)?;
+    body.problem
+        .set_frozen(compiled.frozen_with(mask))
+        .map_err(RuntimeError::Body)?;
     *solver = NewtonSolver::new(&body.problem, settings).map_err(RuntimeError::Solver)?;
     Ok(())
 }
@@ -218,11 +221,13 @@ impl Runtime {
     /// [`Runtime::body`]'s mesh) where they are, or frees all (`None`), from
     /// the next step on ([`crate::solver::frozen`]): the solve then works on
     /// the free vertices only. Frozen tissue does not follow the bones; freeze
-    /// only what the motion leaves at rest (see [`scene`]).
+    /// only what the motion leaves at rest (see [`scene`]). The envelope's
+    /// vertices in the bones stay frozen to them either way
+    /// ([`crate::body::BodySettings::prescribe_embedded`]).
     pub fn freeze(&mut self, mask: Option<Vec<bool>>) -> Result<(), RuntimeError> {
         let SimState { body, solver, warm, .. } = &mut self.state;
         warm.reset();
-        freeze(body, solver, mask, self.settings.newton)
+        freeze(&self.body, body, solver, mask, self.settings.newton)
     }
 
     /// Freezes `mask` (as [`Runtime::freeze`]) once the next step is solved,
@@ -319,7 +324,7 @@ impl Runtime {
         if let Some(mask) = self.pending_freeze.take() {
             // a scene: from now on only the tissue the motion moves (and the
             // extrapolation must not move the frozen tissue)
-            freeze(body, solver, Some(mask), self.settings.newton)?;
+            freeze(&self.body, body, solver, Some(mask), self.settings.newton)?;
             warm.reset();
         }
         since = Instant::now();

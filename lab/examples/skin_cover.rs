@@ -1,0 +1,300 @@
+//! Does the drawn skin hold the anatomy? For every frame of the demo motion
+//! and of a move from the neutral pose to each acceptance, example and
+//! held-out pose, this checks the skin as it is drawn (the envelope's render
+//! surface, posed as in a recording) and what lies outside it:
+//!
+//! - the skin's topology at rest (holes and the area to cap them, boundary,
+//!   non-manifold and misoriented edges, non-manifold vertices;
+//!   [`SurfaceTopology`]);
+//! - per frame, the skin's folded triangles ([`folded_triangles`]) and its
+//!   self-intersecting triangle pairs ([`self_intersections`]);
+//! - per frame and per organ class (bones, muscles, tendons), the surface
+//!   vertices farther than `--tolerance` (default 0.2 mm) outside the skin
+//!   and the deepest, by the exact signed distance to the skin
+//!   ([`SignedDistance`]), confirmed by the winding number where the skin
+//!   intersects itself.
+//!
+//! It prints one row per motion (the worst frame of each figure) and the
+//! totals; `--csv FILE` writes every frame.
+//!
+//! Run: `cargo run --release -p handsim-lab --example skin_cover [-- --model DIR | --lod L]
+//! [--poses demo,acceptance,examples,validation] [--frames N] [--csv FILE]`.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Parser;
+use handsim::geometry::{SignedDistance, SurfaceTopology, TriSurface, folded_triangles, self_intersections};
+use handsim::groundtruth::{example_poses, validation_poses};
+use handsim::model::HandModel;
+use handsim::model::anatomy::OrganKind;
+use handsim::runtime::{Keyframe, Motion, Runtime, RuntimeSettings};
+use handsim::skeleton::{NamedPose, Pose, bone_surface};
+use nalgebra::{Point3, Vector3};
+
+#[derive(Parser)]
+#[command(about = "Whether the drawn skin is whole and holds the bones, muscles and tendons, frame by frame")]
+struct Args {
+    /// Hand asset folder.
+    #[arg(long, default_value = "assets/hand", conflicts_with = "lod")]
+    model: PathBuf,
+    /// Generate the model at this level of detail instead (render surface and ground-truth pose space).
+    #[arg(long)]
+    lod: Option<u8>,
+    /// Which motions: demo, acceptance (fist, extension, thumb opposition), examples, validation.
+    #[arg(long, value_delimiter = ',', default_value = "demo,acceptance,examples,validation")]
+    poses: Vec<String>,
+    /// Frames from the neutral pose to each pose (30 fps).
+    #[arg(long, default_value_t = 15)]
+    frames: usize,
+    /// A vertex this far outside the skin counts, mm.
+    #[arg(long, default_value_t = 0.2)]
+    tolerance: f64,
+    /// Write every frame's figures to this CSV file.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+}
+
+/// One frame's figures.
+#[derive(Clone, Debug, Default)]
+struct Cover {
+    folded: usize,
+    intersecting: usize,
+    /// Per class (bones, muscles, tendons): vertices outside, deepest (m).
+    outside: [(usize, f64); 3],
+    /// The deepest point outside, and its depth (m).
+    deepest: Option<(Vector3<f64>, f64)>,
+}
+
+const CLASSES: [&str; 3] = ["bones", "muscles", "tendons"];
+
+impl Cover {
+    fn worst(&mut self, o: &Cover) {
+        self.folded = self.folded.max(o.folded);
+        self.intersecting = self.intersecting.max(o.intersecting);
+        if let Some((p, d)) = o.deepest {
+            if self.deepest.is_none_or(|(_, e)| d > e) {
+                self.deepest = Some((p, d));
+            }
+        }
+        for (a, b) in self.outside.iter_mut().zip(&o.outside) {
+            a.0 = a.0.max(b.0);
+            a.1 = a.1.max(b.1);
+        }
+    }
+}
+
+/// The skin as drawn, the bones, muscles and tendons at the runtime's state.
+fn check(runtime: &Runtime, bones: &[TriSurface], tolerance: f64) -> Cover {
+    let model = runtime.model();
+    let body = runtime.body();
+    let x = runtime.positions();
+    let t = runtime.bone_transforms();
+    let mut skin = None;
+    let mut parts: Vec<(usize, Vec<Vector3<f64>>)> = Vec::new();
+    for slice in &body.organs {
+        let Some(organ) = model.organ(&slice.name) else {
+            continue;
+        };
+        let surface = organ.posed_display_surface(&x[slice.vertices.clone()], t);
+        match slice.kind {
+            OrganKind::Envelope => skin = Some(surface),
+            OrganKind::Muscle => parts.push((1, surface.vertices)),
+            OrganKind::Tendon => parts.push((2, surface.vertices)),
+        }
+    }
+    for (b, s) in bones.iter().enumerate() {
+        let place = |p: &Vector3<f64>| (t[b] * Point3::from(*p)).coords;
+        parts.push((0, s.vertices.iter().map(place).collect()));
+    }
+    let Some(skin) = skin else {
+        return Cover::default();
+    };
+    let mut out = Cover {
+        folded: folded_triangles(&skin).len(),
+        intersecting: self_intersections(&skin).len(),
+        ..Cover::default()
+    };
+    let sd = SignedDistance::new(skin);
+    for (class, points) in parts {
+        for p in &points {
+            let d = sd.distance(p);
+            // outside the nearest part of the skin, and of every other part
+            // (a fingertip pressed into the palm is inside both)
+            if d > 0.0 && sd.winding_number(p) < 0.5 {
+                if d > tolerance {
+                    out.outside[class].0 += 1;
+                }
+                out.outside[class].1 = out.outside[class].1.max(d);
+                if out.deepest.is_none_or(|(_, e)| d > e) {
+                    out.deepest = Some((*p, d));
+                }
+            }
+        }
+    }
+    out
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args = Args::parse();
+    let tolerance = args.tolerance * 1e-3;
+    let model = match args.lod {
+        Some(l) => handsim::groundtruth::shipped_model(l)?,
+        None => HandModel::load(&args.model)?,
+    };
+    let bones: Vec<TriSurface> = model
+        .skeleton
+        .bones
+        .iter()
+        .map(|b| {
+            let s = bone_surface(b);
+            TriSurface {
+                vertices: s.vertices,
+                triangles: s.triangles,
+            }
+        })
+        .collect();
+    let runtime = Runtime::new(model.clone(), RuntimeSettings::default())?;
+    let skin = model
+        .organs
+        .iter()
+        .find(|o| o.kind == OrganKind::Envelope)
+        .map(|o| o.display_surface(&o.mesh.vertices));
+    if let Some(s) = &skin {
+        let topo = SurfaceTopology::of(s);
+        println!("drawn skin at rest: {topo}");
+        println!(
+            "  closed 2-manifold: {}; folded triangles {}; self-intersecting pairs {}",
+            topo.is_closed_manifold(),
+            folded_triangles(s).len(),
+            self_intersections(s).len()
+        );
+    }
+    let rest = check(&runtime, &bones, tolerance);
+    // the motions
+    let mut motions: Vec<(String, Motion, usize)> = Vec::new();
+    let to = |pose: &Pose| -> Result<Motion, Box<dyn std::error::Error>> {
+        let n = args.frames.max(1) as f64;
+        Ok(Motion::new(
+            vec![
+                Keyframe {
+                    time: 0.0,
+                    pose: Pose::default(),
+                },
+                Keyframe {
+                    time: n / 30.0,
+                    pose: pose.clone(),
+                },
+            ],
+            Default::default(),
+        )?)
+    };
+    let named =
+        |list: Vec<NamedPose>, motions: &mut Vec<(String, Motion, usize)>| -> Result<(), Box<dyn std::error::Error>> {
+            for p in list {
+                motions.push((p.name.clone(), to(&p.pose)?, args.frames + 1));
+            }
+            Ok(())
+        };
+    for which in &args.poses {
+        match which.as_str() {
+            "demo" => {
+                let m = Motion::demo();
+                let n = m.frames(30.0);
+                motions.push(("demo".into(), m, n));
+            }
+            "acceptance" => named(
+                vec![
+                    NamedPose::new("fist", Pose::fist()),
+                    NamedPose::new("extension", Pose::extension()),
+                    NamedPose::new("thumb_opposition", Pose::thumb_opposition()),
+                ],
+                &mut motions,
+            )?,
+            "examples" => named(example_poses(), &mut motions)?,
+            "validation" => named(validation_poses(), &mut motions)?,
+            other => {
+                return Err(format!("unknown motion set '{other}' (demo, acceptance, examples, validation)").into());
+            }
+        }
+    }
+    let mut csv = match &args.csv {
+        Some(p) => {
+            let mut f = std::io::BufWriter::new(std::fs::File::create(p)?);
+            writeln!(
+                f,
+                "motion,frame,folded,intersecting,bones_outside,bones_deepest_mm,muscles_outside,muscles_deepest_mm,tendons_outside,tendons_deepest_mm"
+            )?;
+            Some(f)
+        }
+        None => None,
+    };
+    println!(
+        "\nper motion, the worst frame of each figure (vertices > {:.2} mm outside the skin / deepest, mm):",
+        args.tolerance
+    );
+    println!(
+        "| motion | frames | folded skin triangles | intersecting pairs | bones | muscles | tendons | deepest point (mm) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    let row = |name: &str, frames: usize, c: &Cover| {
+        let o = |k: usize| format!("{} / {:.2}", c.outside[k].0, c.outside[k].1 * 1e3);
+        let at = c.deepest.map_or("-".to_string(), |(p, _)| {
+            format!("({:.1}, {:.1}, {:.1})", p.x * 1e3, p.y * 1e3, p.z * 1e3)
+        });
+        println!(
+            "| {name} | {frames} | {} | {} | {} | {} | {} | {at} |",
+            c.folded,
+            c.intersecting,
+            o(0),
+            o(1),
+            o(2)
+        );
+    };
+    row("rest", 1, &rest);
+    let mut total = rest.clone();
+    let mut frames_total = 0;
+    let mut frames_bad = 0;
+    let n_skin = skin.as_ref().map_or(0, |s| s.triangles.len());
+    for (name, motion, frames) in motions {
+        // each motion from the neutral pose at rest
+        let mut runtime = Runtime::new(model.clone(), RuntimeSettings::default())?;
+        runtime.play(motion);
+        let mut worst = Cover::default();
+        for f in 0..frames {
+            let _ = runtime.step()?;
+            let c = check(&runtime, &bones, tolerance);
+            let bad = c.intersecting > 0 || c.outside.iter().any(|o| o.0 > 0) || c.folded as f64 > 1e-3 * n_skin as f64;
+            frames_bad += usize::from(bad);
+            if let Some(w) = csv.as_mut() {
+                writeln!(
+                    w,
+                    "{name},{f},{},{},{},{:.4},{},{:.4},{},{:.4}",
+                    c.folded,
+                    c.intersecting,
+                    c.outside[0].0,
+                    c.outside[0].1 * 1e3,
+                    c.outside[1].0,
+                    c.outside[1].1 * 1e3,
+                    c.outside[2].0,
+                    c.outside[2].1 * 1e3
+                )?;
+            }
+            worst.worst(&c);
+        }
+        frames_total += frames;
+        row(&name, frames, &worst);
+        total.worst(&worst);
+        std::io::stdout().flush()?;
+    }
+    row("all", frames_total, &total);
+    println!(
+        "\n{frames_bad} of {frames_total} frames miss a target (a skin self-intersection, a {} vertex more than {:.2} mm outside, or more than 0.1 % of the {n_skin} skin triangles folded)",
+        CLASSES.join("/"),
+        args.tolerance
+    );
+    if let Some(mut w) = csv {
+        w.flush()?;
+    }
+    Ok(())
+}
