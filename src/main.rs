@@ -451,6 +451,14 @@ fn print_model(model: &handsim::model::HandModel) {
         );
     }
     println!("total: {} tets", model.n_tets());
+    if let Some(skin) = handsim::model::skin_check::SkinReport::of(model) {
+        println!("{skin}");
+        if !skin.is_whole() {
+            println!(
+                "  warning: the drawn skin is not whole (holes, non-manifold or misoriented edges, self-intersections, folds, or anatomy showing through)"
+            );
+        }
+    }
     let fibers: Vec<String> = model
         .organs
         .iter()

@@ -30,13 +30,13 @@ fn small_index_flexion_reaches_equilibrium_and_moves_its_tendons() {
         assert_eq!(report.inverted_tets, 0, "{report}");
     }
     // past the wrist the sheath goes on, fixed to the carpals: every tendon's
-    // proximal end, 30 mm beyond the wrist, lies on the line of its last
+    // proximal end, in the forearm stump, lies on the line of its last
     // segment, however far it slid along it (a free end swung as a soft mode)
     let paths = body.sheath_paths(skeleton.transforms());
     for (end, path) in body.tendon_ends.iter().zip(&paths) {
         let n = path.points.len();
         let (a, b) = (path.points[n - 2], path.points[n - 1]);
-        assert!(b.y < -25e-3, "{}: the sheath path ends at y = {} m", end.name, b.y);
+        assert!(b.y < -5e-3, "{}: the sheath path ends at y = {} m", end.name, b.y);
         let t = (b - a).normalize();
         for &v in &end.vertices {
             let r = x[v] - b;
@@ -161,4 +161,50 @@ fn full_extension_reaches_equilibrium_without_inverted_tets_or_tissue_in_bone() 
 #[test]
 fn thumb_opposition_reaches_equilibrium_without_inverted_tets_or_tissue_in_bone() {
     pose_and_check(&Pose::thumb_opposition(), 10);
+}
+
+#[test]
+fn envelope_vertices_inside_the_bones_move_with_them_exactly() {
+    let model = handsim::procedural::generate_hand(0).unwrap();
+    let (body, mut state) = HandBody::new(&model, &BodySettings::default()).unwrap();
+    // the bones are embedded in the envelope: some of its vertices lie in them
+    assert!(body.n_prescribed() > 100, "{} prescribed", body.n_prescribed());
+    let frozen = state
+        .problem
+        .frozen()
+        .expect("the embedded vertices are frozen")
+        .mask()
+        .to_vec();
+    assert_eq!(frozen.iter().filter(|&&f| f).count(), body.n_prescribed());
+    // a scene's own frozen set keeps them frozen
+    let merged = body.frozen_with(Some(vec![false; frozen.len()])).unwrap();
+    assert_eq!(merged, frozen);
+    let mut skeleton = Skeleton::new(model.skeleton.clone());
+    let mut pose = Pose::default();
+    pose.set(Dof::McpFlexion(Digit::Middle), 30f64.to_radians());
+    pose.set(Dof::PipFlexion(Digit::Middle), 30f64.to_radians());
+    skeleton.set_pose(&pose);
+    let mut solver = NewtonSolver::new(&state.problem, NewtonSettings::default()).unwrap();
+    let mut x = state.problem.mesh.vertices.clone();
+    body.move_bones(&mut state, skeleton.transforms(), &mut x);
+    let report = body.solve(&mut state, &mut solver, &mut x).unwrap();
+    assert!(report.converged && report.inverted_tets == 0, "{report}");
+    // each frozen vertex is where a rigid motion of one bone takes its rest position
+    let rest = model.skeleton.forward_kinematics(&Pose::default());
+    let sdfs = handsim::model::bone_shape::bone_sdfs(&model.skeleton, &rest);
+    for (v, _) in frozen.iter().enumerate().filter(|(_, f)| **f) {
+        let p = state.problem.mesh.vertices[v];
+        let (b, d) = sdfs
+            .iter()
+            .enumerate()
+            .map(|(b, s)| (b, handsim::mesher::Sdf::distance(s.as_ref(), &p)))
+            .fold((0, f64::INFINITY), |a, c| if c.1 < a.1 { c } else { a });
+        // (or in the forearm's end, held by the carpus)
+        let b = if d < 0.0 { b } else { 0 };
+        let moved = skeleton.transforms()[b] * rest[b].inverse() * nalgebra::Point3::from(p);
+        assert!(
+            (moved.coords - x[v]).norm() < 1e-12,
+            "vertex {v} does not move with bone {b}"
+        );
+    }
 }

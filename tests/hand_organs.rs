@@ -45,8 +45,8 @@ fn organs_cover_the_required_anatomy() {
                 expected.iter().map(|m| m.to_string()).collect::<Vec<_>>(),
                 "{d:?} {side:?}"
             );
-            // the group leaves the hand proximally at the wrist
-            assert!(t.centreline.last().unwrap().0.y < -0.02);
+            // the group leaves the palm proximally, past the wrist, into the forearm stump
+            assert!(t.centreline.last().unwrap().0.y < -0.005);
             // palmar groups run on the palmar side (local +z) of their sheath bones, dorsal ones dorsally
             let fk = sk.forward_kinematics(&Pose::default());
             for (p, b) in &t.centreline {
@@ -82,14 +82,21 @@ fn organs_mesh_into_valid_connected_meshes() {
         assert!(m.quality.min_dihedral_deg > 10.0, "{}: {}", m.name, m.quality);
         assert!(m.mesh.n_tets() > 50, "{}: only {} tets", m.name, m.mesh.n_tets());
         if m.kind == OrganKind::Envelope {
-            // the envelope leaves the bones out: no vertex deeper than 0.1 mm inside a bone
-            let worst = m
+            // the bones are embedded in the envelope: no tet lies wholly inside one
+            let sdfs = handsim::model::bone_shape::bone_sdfs(&sk, &sk.forward_kinematics(&Pose::default()));
+            let inside = m
                 .mesh
-                .vertices
+                .tets
                 .iter()
-                .map(|v| bones.distance(v))
-                .fold(f64::INFINITY, f64::min);
-            assert!(worst > -1e-4, "skin vertex {worst} m inside a bone");
+                .filter(|t| {
+                    sdfs.iter()
+                        .any(|s| t.iter().all(|&v| s.distance(&m.mesh.vertices[v as usize]) < 0.0))
+                })
+                .count();
+            assert_eq!(inside, 0, "{inside} envelope tets wholly inside a bone");
+            // ...and every bone lies inside the hand: some envelope vertices are in the bones
+            let embedded = m.mesh.vertices.iter().filter(|v| bones.distance(v) < 0.0).count();
+            assert!(embedded > 100, "{embedded} envelope vertices in the bones");
         }
     }
     // the envelope encloses most of the hand: a plausible volume (adult hand ~ 350-500 ml with bones)

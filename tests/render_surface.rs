@@ -98,7 +98,8 @@ fn the_bones_carry_the_skin_the_coarse_mesh_misses_in_proportion() {
     assert_eq!(carry.len(), r.n_vertices());
     assert_eq!(carry.n_bones(), model.skeleton.bones.len());
     // no share inside the mesh; a share in (0, 1] outside, all of it where
-    // the coarse envelope's point lies on a bone
+    // the coarse envelope's point lies on a bone, which it never does: the
+    // bones are embedded in the envelope, whose boundary is the skin alone
     let rest = model.skeleton.forward_kinematics(&Pose::default());
     let mut on_bone = 0;
     for (v, d) in r.offsets.iter().enumerate() {
@@ -110,7 +111,7 @@ fn the_bones_carry_the_skin_the_coarse_mesh_misses_in_proportion() {
             on_bone += usize::from(a == 1.0);
         }
     }
-    assert!(on_bone > 0, "some of the level-0 skin hangs from a bone");
+    assert_eq!(on_bone, 0, "some of the level-0 skin hangs from a bone");
     // at rest, with the bones at rest, the surface is exact
     let at_rest = organ.posed_display_surface(&organ.mesh.vertices, &rest);
     for (p, q) in at_rest.vertices.iter().zip(&r.surface.vertices) {

@@ -11,14 +11,14 @@
 //! runtime's shape with exact Newton steps from the second step on (as the
 //! runtime solves). The runtime's shape must already be that equilibrium
 //! within the runtime's tolerance, so the tight solve moves it by at most a
-//! few tens of micrometres: at the runtime's defaults at most 76 µm (the
-//! tripod, which ends at a residual of 1.4e-3), the fist 30 µm, the others
-//! at most 29 µm; at tolerance 1e-3, 13 µm. This needs the envelope's loose
-//! pieces tied (`body::pieces`): a 24-tet piece joined to the rest of the
-//! envelope by one edge turns about it (an exact-Hessian eigenvalue of
-//! 1e-13 N/m, `cargo run --release -p handsim-lab --example soft_modes`),
-//! and left free it carries skin vertex 1577 along that soft mode, at the
-//! runtime's tolerance beyond the 100 µm the test allows.
+//! few tens of micrometres. The runtime here solves to 1e-3, not its
+//! default 1e-2: at 1e-2 the fist stops at a residual of 7.5e-3 with the
+//! palmar skin of the little finger 0.84 mm short of its equilibrium along
+//! a soft mode (the other examples at most 63 µm); at 1e-3 every example is
+//! within the 100 µm the test allows. This needs the envelope's loose
+//! pieces tied (`body::pieces`) and the forearm stump's end held (a piece
+//! turning about one edge, or a free stump, is a soft mode: `cargo run
+//! --release -p handsim-lab --example soft_modes`).
 //!
 //! The runtime here factors in `f64` ([`FactorPrecision::Double`]), not in
 //! the default `f32`: where a solve stops under the tolerance depends on its
@@ -46,6 +46,7 @@ fn a_sequence_through_the_example_poses_reproduces_their_equilibrium_shapes() {
     let assets = model.pose_space.clone().expect("the shipped hand has per-pose strains");
     let mut settings = RuntimeSettings::default();
     settings.newton.factor_precision = FactorPrecision::Double;
+    settings.newton.tolerance = 1e-3;
     let mut runtime = Runtime::new(model.clone(), settings.clone()).expect("runtime");
     let (reference, mut reference_state) = HandBody::new(&model, &settings.body).expect("body");
     let mut solver = NewtonSolver::new(

@@ -110,3 +110,31 @@ fn walk(dir: &Path) -> u64 {
         })
         .sum()
 }
+
+/// The shipped hand's drawn skin is whole at rest: one closed, outward
+/// 2-manifold without holes, self-intersections or more than 0.1 % folded
+/// triangles, and no bone, muscle or tendon vertex more than 0.2 mm outside.
+#[test]
+fn shipped_skin_is_whole_and_holds_the_anatomy_at_rest() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hand");
+    let model = HandModel::load(&dir).unwrap_or_else(|e| panic!("loading {}: {e}", dir.display()));
+    let skin = handsim::model::skin_check::SkinReport::of(&model).expect("the hand has an envelope");
+    assert!(skin.topology.is_closed_manifold(), "{skin}");
+    assert_eq!((skin.topology.holes, skin.intersecting), (0, 0), "{skin}");
+    assert!(skin.is_whole(), "{skin}");
+    // it encloses the hand: a positive volume about that of the tissue and bones
+    let s = model.organs[0].display_surface(&model.organs[0].mesh.vertices);
+    let volume: f64 = s
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| s.vertices[v as usize]);
+            a.dot(&b.cross(&c)) / 6.0
+        })
+        .sum();
+    let tissue = model.organs[0].mesh.total_volume();
+    assert!(
+        volume > 0.0 && (volume / tissue - 1.0).abs() < 0.1,
+        "skin encloses {volume} m³, the envelope's tets {tissue} m³"
+    );
+}

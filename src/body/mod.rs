@@ -6,7 +6,10 @@
 //! fixed in the bones' frames, moved with the bones every step:
 //! - the envelope's vertices that lie in or on a bone (the bones are embedded
 //!   in the envelope, which fills the whole hand), except near the joints,
-//!   where the tissue must move around the joint as it flexes;
+//!   where the tissue must move around the joint as it flexes, and those in
+//!   the envelope's origin regions (the forearm stump's end, on the carpus);
+//!   the ones inside a bone or a region move with it exactly
+//!   ([`BodySettings::prescribe_embedded`]);
 //! - muscle vertices inside their origin and insertion regions;
 //! - tendon vertices inside their insertion regions;
 //! - every other tendon vertex whose centreline point runs in a bone's sheath:
@@ -234,7 +237,10 @@ impl HandBody {
                         let in_joint = joints.iter().any(|(c, r)| {
                             (p - c).norm() < crate::model::bone_shape::JOINT_BALL * r + settings.on_bone.max(1e-3)
                         });
-                        if d < 0.0 && !in_joint && settings.prescribe_embedded {
+                        if let (Some(b), true) = (in_region(p, &organ.origin), settings.prescribe_embedded) {
+                            // the envelope's own origin (the forearm's end, on the carpus)
+                            embedded.push((v, b));
+                        } else if d < 0.0 && !in_joint && settings.prescribe_embedded {
                             embedded.push((v, BoneId(bone as u16)));
                         } else if d < settings.on_bone && !near_joint {
                             springs.push((v, BoneId(bone as u16), k(settings.bone_tie), None));

@@ -392,3 +392,37 @@ pub fn surface_vertex_normals(positions: &[Vector3<f64>], faces: &[[u32; 3]]) ->
     }
     normals
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesher::{Cuboid, SdfExt, StuffingSettings, stuff};
+
+    fn enclosed(x: &[Vector3<f64>], faces: &[[u32; 3]]) -> f64 {
+        faces
+            .iter()
+            .map(|f| {
+                let [a, b, c] = f.map(|v| x[v as usize]);
+                a.dot(&b.cross(&c)) / 6.0
+            })
+            .sum()
+    }
+
+    #[test]
+    fn the_outer_boundary_of_a_hollow_box_leaves_out_the_cavity() {
+        let outer = Cuboid::new(Vector3::zeros(), Vector3::repeat(0.02));
+        let cavity = Cuboid::new(Vector3::zeros(), Vector3::repeat(0.008));
+        let mesh = stuff(&outer.difference(cavity), &StuffingSettings::with_spacing(0.004))
+            .unwrap()
+            .mesh;
+        let all = boundary_faces(&mesh.tets);
+        let labels = surface_components(&all);
+        assert_eq!(labels.iter().max(), Some(&1), "the box and its cavity");
+        let skin = outer_boundary_faces(&mesh.vertices, &mesh.tets);
+        assert!(skin.len() < all.len());
+        // the outer skin encloses the whole box, the cavity's walls a negative volume
+        assert!((enclosed(&mesh.vertices, &skin) - 0.04f64.powi(3)).abs() < 1e-9);
+        let walls: Vec<[u32; 3]> = all.iter().filter(|f| !skin.contains(f)).copied().collect();
+        assert!((enclosed(&mesh.vertices, &walls) + 0.016f64.powi(3)).abs() < 1e-9);
+    }
+}

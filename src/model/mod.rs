@@ -34,6 +34,7 @@ pub mod obj;
 pub mod pose_space;
 pub mod render_carry;
 pub mod render_surface;
+pub mod skin_check;
 pub mod skinning;
 
 pub use crate::geometry::TriSurface;

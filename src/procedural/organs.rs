@@ -152,7 +152,14 @@ pub fn envelope(sk: &HandSkeleton) -> OrganSpec {
         kind: OrganKind::Envelope,
         sdf,
         material: Material::stable_neo_hookean(FAT_YOUNG, FAT_POISSON).expect("valid constants"),
-        origin: Vec::new(),
+        // the forearm goes on beyond the stump's end, on the radius and ulna,
+        // which move with the carpus (the root): the end is held there, or
+        // the stump would hang as a soft mode
+        origin: vec![region(
+            BoneId(0),
+            Vector3::new(0.0, WRIST_END_MM - 30.0, 2.0) * MM,
+            27.0 * MM,
+        )],
         insertion: Vec::new(),
         tendon: None,
         feature_size: 4.0 * MM,
@@ -239,7 +246,7 @@ pub const WRIST_END_MM: f64 = -55.0;
 pub const TENDON_END_MM: f64 = -8.0;
 
 /// The least soft tissue over a tendon at rest, m.
-pub const TENDON_COVER: f64 = 1.0 * MM;
+pub const TENDON_COVER: f64 = 1.5 * MM;
 
 /// The least soft tissue over a bone at rest, m: the hand volume holds every
 /// bone grown by this much (the thinnest dorsal tissue over the phalanges is
