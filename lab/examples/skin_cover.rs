@@ -50,6 +50,10 @@ struct Args {
     /// A vertex this far outside the skin counts, mm.
     #[arg(long, default_value_t = 0.2)]
     tolerance: f64,
+    /// Envelope vertices this far beyond a tendon's tube follow its sheath, mm
+    /// (`BodySettings::sheath_fat`; default: the body's).
+    #[arg(long)]
+    sheath_fat: Option<f64>,
     /// Write every frame's figures to this CSV file.
     #[arg(long)]
     csv: Option<PathBuf>,
@@ -72,10 +76,10 @@ impl Cover {
     fn worst(&mut self, o: &Cover) {
         self.folded = self.folded.max(o.folded);
         self.intersecting = self.intersecting.max(o.intersecting);
-        if let Some((p, d)) = o.deepest {
-            if self.deepest.is_none_or(|(_, e)| d > e) {
-                self.deepest = Some((p, d));
-            }
+        if let Some((p, d)) = o.deepest
+            && self.deepest.is_none_or(|(_, e)| d > e)
+        {
+            self.deepest = Some((p, d));
         }
         for (a, b) in self.outside.iter_mut().zip(&o.outside) {
             a.0 = a.0.max(b.0);
@@ -154,7 +158,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         })
         .collect();
-    let runtime = Runtime::new(model.clone(), RuntimeSettings::default())?;
+    let mut settings = RuntimeSettings::default();
+    if let Some(mm) = args.sheath_fat {
+        settings.body.sheath_fat = mm * 1e-3;
+    }
+    let runtime = Runtime::new(model.clone(), settings.clone())?;
     let skin = model
         .organs
         .iter()
@@ -183,7 +191,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 },
                 Keyframe {
                     time: n / 30.0,
-                    pose: pose.clone(),
+                    pose: *pose,
                 },
             ],
             Default::default(),
@@ -258,7 +266,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let n_skin = skin.as_ref().map_or(0, |s| s.triangles.len());
     for (name, motion, frames) in motions {
         // each motion from the neutral pose at rest
-        let mut runtime = Runtime::new(model.clone(), RuntimeSettings::default())?;
+        let mut runtime = Runtime::new(model.clone(), settings.clone())?;
         runtime.play(motion);
         let mut worst = Cover::default();
         for f in 0..frames {

@@ -244,7 +244,7 @@ impl HandBody {
                             embedded.push((v, BoneId(bone as u16)));
                         } else if d < settings.on_bone && !near_joint {
                             springs.push((v, BoneId(bone as u16), k(settings.bone_tie), None));
-                        } else if let Some(line) = tendons.iter().position(|t| in_tendon(p, t)) {
+                        } else if let Some(line) = tendons.iter().position(|t| in_tendon(p, t, settings.sheath_fat)) {
                             // the fat a tendon runs through moves with its sheath
                             sheath_springs.push((v, line, k(settings.sheath)));
                         }
@@ -639,10 +639,11 @@ fn sheathed(t: &crate::model::anatomy::TendonGroup, seg: usize) -> bool {
     a != insertion && b != insertion
 }
 
-/// True when `p` lies inside the tube of tendon group `t` where a sheath holds it.
-fn in_tendon(p: &Vector3<f64>, t: &crate::model::anatomy::TendonGroup) -> bool {
+/// True when `p` lies inside the tube of tendon group `t`, grown by
+/// `margin`, where a sheath holds it.
+fn in_tendon(p: &Vector3<f64>, t: &crate::model::anatomy::TendonGroup, margin: f64) -> bool {
     t.centreline
         .windows(2)
         .enumerate()
-        .any(|(i, w)| sheathed(t, i) && point_segment_distance(p, &w[0].0, &w[1].0) <= t.radius)
+        .any(|(i, w)| sheathed(t, i) && point_segment_distance(p, &w[0].0, &w[1].0) <= t.radius + margin)
 }

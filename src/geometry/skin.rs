@@ -124,10 +124,10 @@ impl SurfaceTopology {
             }
         }
         for (&v, ts) in &around {
-            if fans(v, ts, tris) > 1 {
-                if let Some(o) = odd_vertex.get_mut(v as usize) {
-                    *o = true;
-                }
+            if fans(v, ts, tris) > 1
+                && let Some(o) = odd_vertex.get_mut(v as usize)
+            {
+                *o = true;
             }
         }
         out.non_manifold_vertices = odd_vertex.iter().filter(|&&o| o).count();
