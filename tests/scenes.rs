@@ -78,10 +78,10 @@ fn the_budget_picks_the_cheapest_charted_level_that_fits() {
     };
     assert_eq!(pick(0.5).unwrap().level, 0);
     assert_eq!(pick(CHARTED_LEVELS[0].skin_mean_mm).unwrap().level, 0);
-    assert_eq!(pick(0.27).unwrap().level, 1);
-    let err = pick(0.1).unwrap_err();
+    assert_eq!(pick(0.12).unwrap().level, 1);
+    let err = pick(0.05).unwrap_err();
     assert!(matches!(err, SceneError::Budget { level: 1, .. }), "{err:?}");
-    assert!(err.to_string().contains("0.1 mm"), "{err}");
+    assert!(err.to_string().contains("0.05 mm"), "{err}");
 }
 
 fn index_wave() -> Motion {

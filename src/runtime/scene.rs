@@ -59,11 +59,11 @@ pub struct ChartedLevel {
 pub const CHARTED_LEVELS: [ChartedLevel; 2] = [
     ChartedLevel {
         level: 0,
-        skin_mean_mm: 0.289,
+        skin_mean_mm: 0.150,
     },
     ChartedLevel {
         level: 1,
-        skin_mean_mm: 0.264,
+        skin_mean_mm: 0.107,
     },
 ];
 
