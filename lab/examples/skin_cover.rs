@@ -15,7 +15,12 @@
 //!   intersects itself.
 //!
 //! It prints one row per motion (the worst frame of each figure) and the
-//! totals; `--csv FILE` writes every frame.
+//! totals; `--csv FILE` writes every frame. `--drag` measures instead how far
+//! the index finger's tip pinch drags the tissue of the middle finger, whose
+//! bones do not move: the envelope vertices whose nearest bone at rest is a
+//! middle-finger phalanx, their largest and mean displacement at the end of
+//! the move (the simulation mesh and the drawn skin), by distance from the
+//! web (the proximal phalanx's base).
 //!
 //! Run: `cargo run --release -p handsim-lab --example skin_cover [-- --model DIR | --lod L]
 //! [--poses demo,acceptance,examples,validation] [--frames N] [--csv FILE]`.
@@ -54,6 +59,9 @@ struct Args {
     /// (`BodySettings::sheath_fat`; default: the body's).
     #[arg(long)]
     sheath_fat: Option<f64>,
+    /// Measure how far the tip pinch drags the middle finger's tissue instead.
+    #[arg(long)]
+    drag: bool,
     /// Write every frame's figures to this CSV file.
     #[arg(long)]
     csv: Option<PathBuf>,
@@ -161,6 +169,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut settings = RuntimeSettings::default();
     if let Some(mm) = args.sheath_fat {
         settings.body.sheath_fat = mm * 1e-3;
+    }
+    if args.drag {
+        return drag(&model, &settings, args.frames);
     }
     let runtime = Runtime::new(model.clone(), settings.clone())?;
     let skin = model
@@ -303,6 +314,87 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     if let Some(mut w) = csv {
         w.flush()?;
+    }
+    Ok(())
+}
+
+/// The tip pinch's drag on the middle finger's tissue (module docs).
+fn drag(model: &HandModel, settings: &RuntimeSettings, frames: usize) -> Result<(), Box<dyn std::error::Error>> {
+    use handsim::mesher::Sdf;
+    use handsim::skeleton::{Digit, Segment};
+    let sk = &model.skeleton;
+    let rest = sk.forward_kinematics(&Pose::default());
+    let sdfs = handsim::model::bone_shape::bone_sdfs(sk, &rest);
+    let middle: Vec<usize> = [Segment::Proximal, Segment::Middle, Segment::Distal]
+        .iter()
+        .filter_map(|&g| sk.find(Some(Digit::Middle), g))
+        .map(|b| b.id.0 as usize)
+        .collect();
+    let base = rest[middle[0]].translation.vector;
+    let mut runtime = Runtime::new(model.clone(), settings.clone())?;
+    let motion = Motion::new(
+        vec![
+            Keyframe {
+                time: 0.0,
+                pose: Pose::default(),
+            },
+            Keyframe {
+                time: frames.max(1) as f64 / 30.0,
+                pose: Pose::pinch(),
+            },
+        ],
+        Default::default(),
+    )?;
+    runtime.play(motion);
+    for _ in 0..=frames {
+        let _ = runtime.step()?;
+    }
+    let body = runtime.body();
+    let Some(env) = body.organs.iter().find(|o| o.kind == OrganKind::Envelope) else {
+        return Err("the model has no envelope".into());
+    };
+    let x0 = &runtime.body_state().problem.mesh.vertices;
+    let x = runtime.positions();
+    // (distance from the web, displacement), m
+    let mut moved: Vec<(f64, f64)> = Vec::new();
+    for v in env.vertices.clone() {
+        let p = x0[v];
+        let nearest = (0..sdfs.len())
+            .min_by(|&a, &b| sdfs[a].distance(&p).total_cmp(&sdfs[b].distance(&p)))
+            .unwrap_or(0);
+        if middle.contains(&nearest) {
+            moved.push(((p - base).norm(), (x[v] - p).norm()));
+        }
+    }
+    println!(
+        "tip pinch in {frames} frames: {} envelope vertices around the middle finger's phalanges (whose bones do not move)",
+        moved.len()
+    );
+    println!("| from the web | vertices | mean displacement | largest |");
+    println!("|---|---|---|---|");
+    for (lo, hi) in [(0.0, 15e-3), (15e-3, 30e-3), (30e-3, 45e-3), (45e-3, 1.0)] {
+        let band: Vec<f64> = moved
+            .iter()
+            .filter(|(d, _)| *d >= lo && *d < hi)
+            .map(|(_, m)| *m)
+            .collect();
+        if band.is_empty() {
+            continue;
+        }
+        let mean = band.iter().sum::<f64>() / band.len() as f64;
+        let max = band.iter().copied().fold(0.0, f64::max);
+        println!(
+            "| {:.0}–{} mm | {} | {:.2} mm | {:.2} mm |",
+            lo * 1e3,
+            if hi < 1.0 {
+                format!("{:.0}", hi * 1e3)
+            } else {
+                "…".into()
+            },
+            band.len(),
+            mean * 1e3,
+            max * 1e3
+        );
     }
     Ok(())
 }
