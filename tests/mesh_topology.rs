@@ -5,7 +5,7 @@ use std::collections::{BTreeSet, HashMap};
 
 use handsim::fem::mesh::{Tet4, Tet4Mesh, signed_volume};
 use handsim::fem::topology::{
-    Adjacency, TET_FACES, boundary_faces, boundary_faces_with_tets, components, count_components,
+    Adjacency, TET_FACES, boundary_faces, boundary_faces_with_tets, components, count_components, enclosed_volume,
     surface_vertex_normals,
 };
 use nalgebra::Vector3;
@@ -111,16 +111,6 @@ fn five_tet_cube(x: &[Vector3<f64>], shift: u32) -> Vec<Tet4> {
 fn normal(x: &[Vector3<f64>], f: &[u32; 3]) -> Vector3<f64> {
     let [a, b, c] = f.map(|v| x[v as usize]);
     (b - a).cross(&(c - a))
-}
-
-fn enclosed_volume(x: &[Vector3<f64>], faces: &[[u32; 3]]) -> f64 {
-    faces
-        .iter()
-        .map(|f| {
-            let [a, b, c] = f.map(|v| x[v as usize]);
-            a.dot(&b.cross(&c)) / 6.0
-        })
-        .sum()
 }
 
 fn centroid(x: &[Vector3<f64>], vs: &[u32]) -> Vector3<f64> {

@@ -124,14 +124,7 @@ fn shipped_skin_is_whole_and_holds_the_anatomy_at_rest() {
     assert!(skin.is_whole(), "{skin}");
     // it encloses the hand: a positive volume about that of the tissue and bones
     let s = model.organs[0].display_surface(&model.organs[0].mesh.vertices);
-    let volume: f64 = s
-        .triangles
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|v| s.vertices[v as usize]);
-            a.dot(&b.cross(&c)) / 6.0
-        })
-        .sum();
+    let volume = handsim::fem::topology::enclosed_volume(&s.vertices, &s.triangles);
     let tissue = model.organs[0].mesh.total_volume();
     assert!(
         volume > 0.0 && (volume / tissue - 1.0).abs() < 0.1,

@@ -82,6 +82,11 @@ struct BoneTie {
     slide: Option<Vector3<f64>>,
 }
 
+/// How far beyond a joint's articular ball an envelope vertex inside a bone
+/// is still left free, m: both bones of the joint turn about its centre, so
+/// the tissue in and just around the ball belongs to neither (1 mm).
+const JOINT_BALL_MARGIN: f64 = 1e-3;
+
 /// A vertex that moves with a bone exactly (a Dirichlet condition).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Prescribed {
@@ -235,7 +240,7 @@ impl HandBody {
                         let near_joint = joints.iter().any(|(c, r)| (p - c).norm() < settings.joint_free * r);
                         // inside a bone's shaft (outside the joints' articular balls) is bone
                         let in_joint = joints.iter().any(|(c, r)| {
-                            (p - c).norm() < crate::model::bone_shape::JOINT_BALL * r + settings.on_bone.max(1e-3)
+                            (p - c).norm() < crate::model::bone_shape::JOINT_BALL * r + JOINT_BALL_MARGIN
                         });
                         if let (Some(b), true) = (in_region(p, &organ.origin), settings.prescribe_embedded) {
                             // the envelope's own origin (the forearm's end, on the carpus)

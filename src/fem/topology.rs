@@ -290,8 +290,7 @@ pub fn outer_boundary_faces(vertices: &[Vector3<f64>], tets: &[Tet4]) -> Vec<[u3
     let n = label.iter().max().map_or(0, |m| m + 1);
     let mut volume = vec![0.0; n];
     for (f, &l) in faces.iter().zip(&label) {
-        let [a, b, c] = f.map(|v| vertices.get(v as usize).copied().unwrap_or_default());
-        volume[l] += a.dot(&b.cross(&c)) / 6.0;
+        volume[l] += enclosed_volume(vertices, std::slice::from_ref(f));
     }
     let Some(outer) = (0..n).max_by(|&a, &b| volume[a].total_cmp(&volume[b]).then(b.cmp(&a))) else {
         return faces;
@@ -302,6 +301,20 @@ pub fn outer_boundary_faces(vertices: &[Vector3<f64>], tets: &[Tet4]) -> Vec<[u3
         .filter(|(_, l)| *l == outer)
         .map(|(f, _)| f)
         .collect()
+}
+
+/// The signed volume a closed triangle surface encloses, $\sum a \cdot (b
+/// \times c) / 6$ over its triangles `[a, b, c]` (positive for outward
+/// triangles; a cavity's walls enclose a negative volume). Triangles with a
+/// vertex index outside `x` are skipped.
+pub fn enclosed_volume(x: &[Vector3<f64>], faces: &[[u32; 3]]) -> f64 {
+    faces
+        .iter()
+        .filter_map(|f| {
+            let [a, b, c] = [x.get(f[0] as usize)?, x.get(f[1] as usize)?, x.get(f[2] as usize)?];
+            Some(a.dot(&b.cross(c)) / 6.0)
+        })
+        .sum()
 }
 
 /// The edge-connected components of a triangle surface (triangles sharing
@@ -398,16 +411,6 @@ mod tests {
     use super::*;
     use crate::mesher::{Cuboid, SdfExt, StuffingSettings, stuff};
 
-    fn enclosed(x: &[Vector3<f64>], faces: &[[u32; 3]]) -> f64 {
-        faces
-            .iter()
-            .map(|f| {
-                let [a, b, c] = f.map(|v| x[v as usize]);
-                a.dot(&b.cross(&c)) / 6.0
-            })
-            .sum()
-    }
-
     #[test]
     fn the_outer_boundary_of_a_hollow_box_leaves_out_the_cavity() {
         let outer = Cuboid::new(Vector3::zeros(), Vector3::repeat(0.02));
@@ -421,8 +424,8 @@ mod tests {
         let skin = outer_boundary_faces(&mesh.vertices, &mesh.tets);
         assert!(skin.len() < all.len());
         // the outer skin encloses the whole box, the cavity's walls a negative volume
-        assert!((enclosed(&mesh.vertices, &skin) - 0.04f64.powi(3)).abs() < 1e-9);
+        assert!((enclosed_volume(&mesh.vertices, &skin) - 0.04f64.powi(3)).abs() < 1e-9);
         let walls: Vec<[u32; 3]> = all.iter().filter(|f| !skin.contains(f)).copied().collect();
-        assert!((enclosed(&mesh.vertices, &walls) + 0.016f64.powi(3)).abs() < 1e-9);
+        assert!((enclosed_volume(&mesh.vertices, &walls) + 0.016f64.powi(3)).abs() < 1e-9);
     }
 }
