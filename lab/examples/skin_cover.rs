@@ -11,8 +11,8 @@
 //! - per frame and per organ class (bones, muscles, tendons), the surface
 //!   vertices farther than `--tolerance` (default 0.2 mm) outside the skin
 //!   and the deepest, by the exact signed distance to the skin
-//!   ([`SignedDistance`]), confirmed by the winding number where the skin
-//!   intersects itself.
+//!   ([`SignedDistance::outside`]), confirmed by the winding number where
+//!   the skin intersects itself.
 //!
 //! It prints one row per motion (the worst frame of each figure) and the
 //! totals; `--csv FILE` writes every frame. `--drag` measures instead how far
@@ -130,10 +130,7 @@ fn check(runtime: &Runtime, bones: &[TriSurface], tolerance: f64) -> Cover {
     let sd = SignedDistance::new(skin);
     for (class, points) in parts {
         for p in &points {
-            let d = sd.distance(p);
-            // outside the nearest part of the skin, and of every other part
-            // (a fingertip pressed into the palm is inside both)
-            if d > 0.0 && sd.winding_number(p) < 0.5 {
+            if let Some(d) = sd.outside(p) {
                 if d > tolerance {
                     out.outside[class].0 += 1;
                 }

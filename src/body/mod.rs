@@ -37,6 +37,7 @@
 pub mod checks;
 pub mod contact;
 pub mod coupling;
+mod embedded;
 pub mod extrapolate;
 pub mod pieces;
 pub mod settings;
@@ -48,6 +49,7 @@ use std::ops::Range;
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
+use embedded::{JOINT_BALL_MARGIN, Prescribed};
 use sheath::{SheathPath, point_segment_distance};
 
 use crate::fem::{Attachment, Tet4Mesh};
@@ -80,20 +82,6 @@ struct BoneTie {
     local: Vector3<f64>,
     /// Sliding direction in the bone's frame (sheaths).
     slide: Option<Vector3<f64>>,
-}
-
-/// How far beyond a joint's articular ball an envelope vertex inside a bone
-/// is still left free, m: both bones of the joint turn about its centre, so
-/// the tissue in and just around the ball belongs to neither (1 mm).
-const JOINT_BALL_MARGIN: f64 = 1e-3;
-
-/// A vertex that moves with a bone exactly (a Dirichlet condition).
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Prescribed {
-    vertex: usize,
-    bone: BoneId,
-    /// Its rest position in the bone's frame, m.
-    local: Vector3<f64>,
 }
 
 /// A tendon vertex held in the sheaths along its group's centreline.
@@ -447,46 +435,6 @@ impl HandBody {
             }
         }
         self.refresh_seats(state, x)
-    }
-
-    /// `mask` (one flag per vertex of the body's problem, true where frozen;
-    /// `None`: nothing) with the vertices the bones move exactly frozen as
-    /// well: what [`QuasistaticProblem::set_frozen`] gets for this body, so
-    /// that a scene's frozen tissue does not free them. `None` when nothing
-    /// is frozen.
-    pub fn frozen_with(&self, mask: Option<Vec<bool>>) -> Option<Vec<bool>> {
-        if self.prescribed.is_empty() {
-            return mask;
-        }
-        let n = self.carry_len();
-        let mut m = mask.unwrap_or_else(|| vec![false; n]);
-        for p in &self.prescribed {
-            if let Some(f) = m.get_mut(p.vertex) {
-                *f = true;
-            }
-        }
-        Some(m)
-    }
-
-    /// Number of vertices of the combined mesh.
-    fn carry_len(&self) -> usize {
-        self.organs.last().map_or(0, |o| o.vertices.end)
-    }
-
-    /// How many envelope vertices the bones move exactly
-    /// ([`BodySettings::prescribe_embedded`]).
-    pub fn n_prescribed(&self) -> usize {
-        self.prescribed.len()
-    }
-
-    /// Puts every vertex the bones move exactly where its bone at
-    /// `transforms` takes it.
-    fn place_prescribed(&self, transforms: &[Isometry3<f64>], x: &mut [Vector3<f64>]) {
-        for p in &self.prescribed {
-            if let (Some(t), Some(v)) = (transforms.get(p.bone.0 as usize), x.get_mut(p.vertex)) {
-                *v = (t * Point3::from(p.local)).coords;
-            }
-        }
     }
 
     /// Re-seats every tendon vertex in its sheath and places the contact

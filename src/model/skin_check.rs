@@ -68,8 +68,7 @@ impl SkinReport {
             points.extend(used.iter().map(|&v| (class, o.mesh.vertices[v as usize])));
         }
         for (class, p) in points {
-            let d = sd.distance(&p);
-            if d > 0.0 && sd.winding_number(&p) < 0.5 {
+            if let Some(d) = sd.outside(&p) {
                 out.outside[class].0 += usize::from(d > OUTSIDE_TOLERANCE);
                 out.outside[class].1 = out.outside[class].1.max(d);
             }
