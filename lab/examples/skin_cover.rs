@@ -1,21 +1,21 @@
 //! Does the drawn skin hold the anatomy? For every frame of the demo motion
 //! and of a move from the neutral pose to each acceptance, example and
 //! held-out pose, this checks the skin as it is drawn (the envelope's render
-//! surface, posed as in a recording) and what lies outside it:
+//! surface, posed as in a recording) and what lies outside it, with the
+//! check `handsim check` makes at rest ([`SkinReport::posed`]):
 //!
 //! - the skin's topology at rest (holes and the area to cap them, boundary,
-//!   non-manifold and misoriented edges, non-manifold vertices;
-//!   [`SurfaceTopology`]);
-//! - per frame, the skin's folded triangles ([`folded_triangles`]) and its
-//!   self-intersecting triangle pairs ([`self_intersections`]);
+//!   non-manifold and misoriented edges, non-manifold vertices);
+//! - per frame, the skin's folded triangles and its self-intersecting
+//!   triangle pairs;
 //! - per frame and per organ class (bones, muscles, tendons), the surface
-//!   vertices farther than `--tolerance` (default 0.2 mm) outside the skin
-//!   and the deepest, by the exact signed distance to the skin
-//!   ([`SignedDistance::outside`]), confirmed by the winding number where
-//!   the skin intersects itself.
+//!   vertices farther than 0.2 mm ([`OUTSIDE_TOLERANCE`]) outside the skin
+//!   and the deepest, by the exact signed distance to the skin, confirmed by
+//!   the winding number where the skin intersects itself.
 //!
-//! It prints one row per motion (the worst frame of each figure) and the
-//! totals; `--csv FILE` writes every frame. `--drag` measures instead how far
+//! It prints one row per motion (the worst frame of each figure), the
+//! totals, and per organ the frames it showed through in; `--csv FILE`
+//! writes every frame. `--drag` measures instead how far
 //! the index finger's tip pinch drags the tissue of the middle finger, whose
 //! bones do not move: the envelope vertices whose nearest bone at rest is a
 //! middle-finger phalanx, their largest and mean displacement at the end of
@@ -25,17 +25,18 @@
 //! Run: `cargo run --release -p handsim-lab --example skin_cover [-- --model DIR | --lod L]
 //! [--poses demo,acceptance,examples,validation] [--frames N] [--csv FILE]`.
 
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Parser;
-use handsim::geometry::{SignedDistance, SurfaceTopology, TriSurface, folded_triangles, self_intersections};
 use handsim::groundtruth::{example_poses, validation_poses};
 use handsim::model::HandModel;
 use handsim::model::anatomy::OrganKind;
+use handsim::model::skin_check::{CLASSES, OUTSIDE_TOLERANCE, SkinReport};
 use handsim::runtime::{Keyframe, Motion, Runtime, RuntimeSettings};
-use handsim::skeleton::{NamedPose, Pose, bone_surface};
-use nalgebra::{Point3, Vector3};
+use handsim::skeleton::{NamedPose, Pose};
+use nalgebra::Vector3;
 
 #[derive(Parser)]
 #[command(about = "Whether the drawn skin is whole and holds the bones, muscles and tendons, frame by frame")]
@@ -52,9 +53,6 @@ struct Args {
     /// Frames from the neutral pose to each pose (30 fps).
     #[arg(long, default_value_t = 15)]
     frames: usize,
-    /// A vertex this far outside the skin counts, mm.
-    #[arg(long, default_value_t = 0.2)]
-    tolerance: f64,
     /// Envelope vertices this far beyond a tendon's tube follow its sheath, mm
     /// (`BodySettings::sheath_fat`; default: the body's).
     #[arg(long)]
@@ -67,21 +65,44 @@ struct Args {
     csv: Option<PathBuf>,
 }
 
-/// One frame's figures.
+/// The worst of each figure over frames, and per organ the frames it showed
+/// through in.
 #[derive(Clone, Debug, Default)]
-struct Cover {
+struct Worst {
     folded: usize,
     intersecting: usize,
-    /// Per class (bones, muscles, tendons): vertices outside, deepest (m).
+    /// Per class ([`CLASSES`]): vertices outside, deepest (m).
     outside: [(usize, f64); 3],
     /// The deepest point outside, and its depth (m).
     deepest: Option<(Vector3<f64>, f64)>,
+    /// Per organ (tendon groups and muscles by name, "bones" for the
+    /// skeleton): frames with a vertex outside, most vertices outside in a
+    /// frame, deepest (m).
+    organs: BTreeMap<String, (usize, usize, f64)>,
 }
 
-const CLASSES: [&str; 3] = ["bones", "muscles", "tendons"];
+impl Worst {
+    fn add(&mut self, r: &SkinReport) {
+        self.folded = self.folded.max(r.folded);
+        self.intersecting = self.intersecting.max(r.intersecting);
+        if let Some((p, d)) = r.deepest
+            && self.deepest.is_none_or(|(_, e)| d > e)
+        {
+            self.deepest = Some((p, d));
+        }
+        for (a, b) in self.outside.iter_mut().zip(&r.outside) {
+            a.0 = a.0.max(b.0);
+            a.1 = a.1.max(b.1);
+        }
+        for o in &r.organs {
+            let e = self.organs.entry(o.name.clone()).or_default();
+            e.0 += 1;
+            e.1 = e.1.max(o.count);
+            e.2 = e.2.max(o.deepest);
+        }
+    }
 
-impl Cover {
-    fn worst(&mut self, o: &Cover) {
+    fn merge(&mut self, o: &Worst) {
         self.folded = self.folded.max(o.folded);
         self.intersecting = self.intersecting.max(o.intersecting);
         if let Some((p, d)) = o.deepest
@@ -93,76 +114,29 @@ impl Cover {
             a.0 = a.0.max(b.0);
             a.1 = a.1.max(b.1);
         }
+        for (name, &(frames, count, depth)) in &o.organs {
+            let e = self.organs.entry(name.clone()).or_default();
+            e.0 += frames;
+            e.1 = e.1.max(count);
+            e.2 = e.2.max(depth);
+        }
     }
 }
 
-/// The skin as drawn, the bones, muscles and tendons at the runtime's state.
-fn check(runtime: &Runtime, bones: &[TriSurface], tolerance: f64) -> Cover {
-    let model = runtime.model();
-    let body = runtime.body();
+/// The drawn skin and what lies outside it, at the runtime's state.
+fn check(runtime: &Runtime) -> Result<SkinReport, String> {
     let x = runtime.positions();
-    let t = runtime.bone_transforms();
-    let mut skin = None;
-    let mut parts: Vec<(usize, Vec<Vector3<f64>>)> = Vec::new();
-    for slice in &body.organs {
-        let Some(organ) = model.organ(&slice.name) else {
-            continue;
-        };
-        let surface = organ.posed_display_surface(&x[slice.vertices.clone()], t);
-        match slice.kind {
-            OrganKind::Envelope => skin = Some(surface),
-            OrganKind::Muscle => parts.push((1, surface.vertices)),
-            OrganKind::Tendon => parts.push((2, surface.vertices)),
-        }
-    }
-    for (b, s) in bones.iter().enumerate() {
-        let place = |p: &Vector3<f64>| (t[b] * Point3::from(*p)).coords;
-        parts.push((0, s.vertices.iter().map(place).collect()));
-    }
-    let Some(skin) = skin else {
-        return Cover::default();
-    };
-    let mut out = Cover {
-        folded: folded_triangles(&skin).len(),
-        intersecting: self_intersections(&skin).len(),
-        ..Cover::default()
-    };
-    let sd = SignedDistance::new(skin);
-    for (class, points) in parts {
-        for p in &points {
-            if let Some(d) = sd.outside(p) {
-                if d > tolerance {
-                    out.outside[class].0 += 1;
-                }
-                out.outside[class].1 = out.outside[class].1.max(d);
-                if out.deepest.is_none_or(|(_, e)| d > e) {
-                    out.deepest = Some((*p, d));
-                }
-            }
-        }
-    }
-    out
+    let per_organ: Vec<&[Vector3<f64>]> = runtime.body().organs.iter().map(|s| &x[s.vertices.clone()]).collect();
+    SkinReport::posed(runtime.model(), &per_organ, runtime.bone_transforms())
+        .ok_or_else(|| "the model has no envelope".to_string())
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
-    let tolerance = args.tolerance * 1e-3;
     let model = match args.lod {
         Some(l) => handsim::groundtruth::shipped_model(l)?,
         None => HandModel::load(&args.model)?,
     };
-    let bones: Vec<TriSurface> = model
-        .skeleton
-        .bones
-        .iter()
-        .map(|b| {
-            let s = bone_surface(b);
-            TriSurface {
-                vertices: s.vertices,
-                triangles: s.triangles,
-            }
-        })
-        .collect();
     let mut settings = RuntimeSettings::default();
     if let Some(mm) = args.sheath_fat {
         settings.body.sheath_fat = mm * 1e-3;
@@ -171,22 +145,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return drag(&model, &settings, args.frames);
     }
     let runtime = Runtime::new(model.clone(), settings.clone())?;
-    let skin = model
-        .organs
-        .iter()
-        .find(|o| o.kind == OrganKind::Envelope)
-        .map(|o| o.display_surface(&o.mesh.vertices));
-    if let Some(s) = &skin {
-        let topo = SurfaceTopology::of(s);
-        println!("drawn skin at rest: {topo}");
-        println!(
-            "  closed 2-manifold: {}; folded triangles {}; self-intersecting pairs {}",
-            topo.is_closed_manifold(),
-            folded_triangles(s).len(),
-            self_intersections(s).len()
-        );
-    }
-    let rest = check(&runtime, &bones, tolerance);
+    let rest = check(&runtime)?;
+    println!("drawn skin at rest: {}", rest.topology);
+    println!(
+        "  closed 2-manifold: {}; folded triangles {}; self-intersecting pairs {}",
+        rest.topology.is_closed_manifold(),
+        rest.folded,
+        rest.intersecting
+    );
     // the motions
     let mut motions: Vec<(String, Motion, usize)> = Vec::new();
     let to = |pose: &Pose| -> Result<Motion, Box<dyn std::error::Error>> {
@@ -247,13 +213,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     println!(
         "\nper motion, the worst frame of each figure (vertices > {:.2} mm outside the skin / deepest, mm):",
-        args.tolerance
+        OUTSIDE_TOLERANCE * 1e3
     );
     println!(
         "| motion | frames | folded skin triangles | intersecting pairs | bones | muscles | tendons | deepest point (mm) |"
     );
     println!("|---|---|---|---|---|---|---|---|");
-    let row = |name: &str, frames: usize, c: &Cover| {
+    let row = |name: &str, frames: usize, c: &Worst| {
         let o = |k: usize| format!("{} / {:.2}", c.outside[k].0, c.outside[k].1 * 1e3);
         let at = c.deepest.map_or("-".to_string(), |(p, _)| {
             format!("({:.1}, {:.1}, {:.1})", p.x * 1e3, p.y * 1e3, p.z * 1e3)
@@ -267,21 +233,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             o(2)
         );
     };
-    row("rest", 1, &rest);
-    let mut total = rest.clone();
+    let mut total = Worst::default();
+    total.add(&rest);
+    row("rest", 1, &total);
     let mut frames_total = 0;
     let mut frames_bad = 0;
-    let n_skin = skin.as_ref().map_or(0, |s| s.triangles.len());
     for (name, motion, frames) in motions {
         // each motion from the neutral pose at rest
         let mut runtime = Runtime::new(model.clone(), settings.clone())?;
         runtime.play(motion);
-        let mut worst = Cover::default();
+        let mut worst = Worst::default();
         for f in 0..frames {
             let _ = runtime.step()?;
-            let c = check(&runtime, &bones, tolerance);
-            let bad = c.intersecting > 0 || c.outside.iter().any(|o| o.0 > 0) || c.folded as f64 > 1e-3 * n_skin as f64;
-            frames_bad += usize::from(bad);
+            let c = check(&runtime)?;
+            frames_bad += usize::from(!c.is_whole());
             if let Some(w) = csv.as_mut() {
                 writeln!(
                     w,
@@ -296,18 +261,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     c.outside[2].1 * 1e3
                 )?;
             }
-            worst.worst(&c);
+            worst.add(&c);
         }
         frames_total += frames;
         row(&name, frames, &worst);
-        total.worst(&worst);
+        total.merge(&worst);
         std::io::stdout().flush()?;
     }
     row("all", frames_total, &total);
+    if !total.organs.is_empty() {
+        println!("\nper organ, over every frame (vertices > {:.2} mm outside the skin):", OUTSIDE_TOLERANCE * 1e3);
+        println!("| organ | frames | most vertices in a frame | deepest (mm) |");
+        println!("|---|---|---|---|");
+        for (name, (frames, count, depth)) in &total.organs {
+            println!("| {name} | {frames} | {count} | {:.2} |", depth * 1e3);
+        }
+    }
     println!(
-        "\n{frames_bad} of {frames_total} frames miss a target (a skin self-intersection, a {} vertex more than {:.2} mm outside, or more than 0.1 % of the {n_skin} skin triangles folded)",
+        "\n{frames_bad} of {frames_total} frames miss a target (a skin self-intersection, a {} vertex more than {:.2} mm outside, or more than 0.1 % of the {} skin triangles folded)",
         CLASSES.join("/"),
-        args.tolerance
+        OUTSIDE_TOLERANCE * 1e3,
+        rest.topology.triangles
     );
     if let Some(mut w) = csv {
         w.flush()?;

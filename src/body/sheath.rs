@@ -70,6 +70,12 @@ pub struct PosedPath {
 }
 
 impl PosedPath {
+    /// The path's length, m: a tendon of fixed length held on it slides by
+    /// the change of this length (its excursion).
+    pub fn length(&self) -> f64 {
+        self.arc.last().copied().unwrap_or(0.0)
+    }
+
     /// The segment nearest `p`: its index, the closest point on it and the
     /// distance (the first such segment on ties).
     ///

@@ -48,7 +48,8 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::fem::Material;
 use crate::mesher::{BoxSdf, Ellipsoid, RoundCone, SdfExt, union_all};
-use crate::model::anatomy::{BoneRegion, OrganKind, Side, TendonGroup};
+use crate::model::anatomy::{BoneRegion, OrganKind, TendonGroup};
+pub use super::tendons::{DORSAL_JOINT_GAP_MM, PALMAR_JOINT_GAP_MM, TENDON_CLEARANCE, TENDON_END_MM, tendons};
 use crate::model::bone_shape::{bone_sdfs, bones_sdf};
 use crate::skeleton::{BoneId, Digit, HandSkeleton, Pose, Segment};
 
@@ -107,11 +108,7 @@ pub const TENDON_YOUNG: f64 = 5e6;
 /// Finger pulp beyond the distal phalanx tip, m.
 pub const PULP: f64 = 4.5e-3;
 
-const MM: f64 = 1e-3;
-
-/// Gap between a tendon and the bone surface under it, m (the sheath wall and
-/// synovium; also keeps the smoothed tube clear of the tapered bones).
-pub const TENDON_CLEARANCE: f64 = 1.2e-3;
+pub(super) const MM: f64 = 1e-3;
 
 fn smooth_union_all(mut parts: Vec<BoxSdf>, k: f64) -> BoxSdf {
     let mut acc = parts.remove(0);
@@ -122,15 +119,16 @@ fn smooth_union_all(mut parts: Vec<BoxSdf>, k: f64) -> BoxSdf {
 }
 
 /// A point in a bone's frame (y along the bone, z palmar) at the neutral pose.
-fn at(t: &[Isometry3<f64>], b: BoneId, x: f64, y: f64, z: f64) -> Vector3<f64> {
+pub(super) fn at(t: &[Isometry3<f64>], b: BoneId, x: f64, y: f64, z: f64) -> Vector3<f64> {
     (t[b.0 as usize] * Point3::new(x, y, z)).coords
 }
 
-fn bone(sk: &HandSkeleton, d: Digit, s: Segment) -> BoneId {
+pub(super) fn bone(sk: &HandSkeleton, d: Digit, s: Segment) -> BoneId {
     sk.find(Some(d), s).map_or(BoneId(0), |b| b.id)
 }
 
-fn digit_chain(sk: &HandSkeleton, d: Digit) -> Vec<BoneId> {
+/// A digit's bones, metacarpal first.
+pub(super) fn digit_chain(sk: &HandSkeleton, d: Digit) -> Vec<BoneId> {
     let segs: &[Segment] = if d == Digit::Thumb {
         &[Segment::Metacarpal, Segment::Proximal, Segment::Distal]
     } else {
@@ -241,10 +239,6 @@ pub fn hand_volume(sk: &HandSkeleton) -> BoxSdf {
 /// fist.
 pub const WRIST_END_MM: f64 = -55.0;
 
-/// Where the tendon groups end proximally at rest, mm (the hand frame's y):
-/// in the forearm stump, past the carpal sheath.
-pub const TENDON_END_MM: f64 = -8.0;
-
 /// The least soft tissue over a tendon at rest, m.
 pub const TENDON_COVER: f64 = 1.5 * MM;
 
@@ -278,7 +272,7 @@ fn muscle(
     }
 }
 
-fn region(bone: BoneId, centre: Vector3<f64>, radius: f64) -> BoneRegion {
+pub(super) fn region(bone: BoneId, centre: Vector3<f64>, radius: f64) -> BoneRegion {
     BoneRegion { bone, centre, radius }
 }
 
@@ -404,113 +398,6 @@ pub fn muscles(sk: &HandSkeleton) -> Vec<OrganSpec> {
             region(meta, a, 3.5 * MM),
             region(prox, at(&t, prox, 4.0 * MM, 2.0 * MM, 2.0 * MM), 4.0 * MM),
         ));
-    }
-    out
-}
-
-/// Corner cutting (Chaikin 1974): each pass replaces every interior corner by
-/// two points at 1/4 and 3/4 of its edges; the end points stay. A point keeps
-/// the sheath bone of the nearer original point.
-fn chaikin(line: &[(Vector3<f64>, Option<BoneId>)], passes: usize) -> Vec<(Vector3<f64>, Option<BoneId>)> {
-    let mut cur = line.to_vec();
-    for _ in 0..passes {
-        if cur.len() < 3 {
-            break;
-        }
-        let mut next = vec![cur[0]];
-        for w in cur.windows(2) {
-            let (a, b) = (w[0], w[1]);
-            next.push((a.0 * 0.75 + b.0 * 0.25, a.1));
-            next.push((a.0 * 0.25 + b.0 * 0.75, b.1));
-        }
-        next.remove(1);
-        next.pop();
-        next.push(*cur.last().unwrap_or(&cur[0]));
-        cur = next;
-    }
-    cur
-}
-
-/// The 10 tendon groups (seed Table 1), neutral pose.
-pub fn tendons(sk: &HandSkeleton) -> Vec<OrganSpec> {
-    let t = sk.forward_kinematics(&Pose::default());
-    let mut out = Vec::new();
-    for d in Digit::ALL {
-        for side in [Side::Palmar, Side::Dorsal] {
-            let members: Vec<String> = match (d, side) {
-                (Digit::Thumb, Side::Palmar) => vec!["flexor pollicis longus"],
-                (Digit::Thumb, Side::Dorsal) => vec!["extensor pollicis longus"],
-                (Digit::Index, Side::Dorsal) => vec!["extensor indicis", "extensor digitorum"],
-                (Digit::Little, Side::Dorsal) => vec!["extensor digiti minimi"],
-                (_, Side::Dorsal) => vec!["extensor digitorum"],
-                (_, Side::Palmar) => vec!["flexor digitorum superficialis", "flexor digitorum profundus"],
-            }
-            .into_iter()
-            .map(String::from)
-            .collect();
-            let chain = digit_chain(sk, d);
-            let sign = if side == Side::Palmar { 1.0 } else { -1.0 };
-            let radius = if side == Side::Palmar { 2.2 * MM } else { 1.5 * MM };
-            // centreline from the insertion (distal phalanx base) proximally, along the bones
-            let mut line: Vec<(Vector3<f64>, Option<BoneId>)> = Vec::new();
-            for &b in chain.iter().rev() {
-                let bone = &sk.bones[b.0 as usize];
-                let (r0, r1) = bone.radii;
-                let depth = |r: f64| sign * (r + radius + TENDON_CLEARANCE);
-                let (y_hi, y_lo) = if b == *chain.last().unwrap_or(&b) {
-                    (0.35 * bone.length, 0.0)
-                } else {
-                    (bone.length, 0.0)
-                };
-                let n = 3;
-                for k in 0..n {
-                    let s = k as f64 / n as f64;
-                    let y = y_hi + s * (y_lo - y_hi);
-                    let r = r1 + (r0 - r1) * (1.0 - y / bone.length.max(1e-9));
-                    line.push((at(&t, b, 0.0, y, depth(r)), Some(b)));
-                }
-            }
-            // through the carpal tunnel (palmar) or over the dorsal wrist, out of the hand
-            let last = line.last().map_or(Vector3::zeros(), |p| p.0);
-            let wrist_z = if side == Side::Palmar { 9.5 * MM } else { -9.5 * MM };
-            let lateral = 0.35 * last.x;
-            line.push((Vector3::new(lateral, 2.0 * MM, wrist_z), Some(BoneId(0))));
-            line.push((Vector3::new(lateral, TENDON_END_MM * MM, wrist_z), None));
-            let line = chaikin(&line, 2);
-            let segs: Vec<BoxSdf> = line
-                .windows(2)
-                .map(|w| RoundCone::new(w[0].0, w[1].0, radius, radius).boxed())
-                .collect();
-            // One insertion per group, on the distal phalanx: FDP, FPL and EPL
-            // insert there, and so does the extensor mechanism's terminal tendon.
-            // A merged group is one mesh, so tying it to two bones (FDS or the
-            // central slip on the middle phalanx as well) would stretch or crush
-            // the piece between the two insertions whenever the DIP flexes; the
-            // members that insert on the middle phalanx follow the group.
-            let insertion = vec![region(bone(sk, d, Segment::Distal), line[0].0, 3.0 * MM)];
-            let name = format!(
-                "tendon_{}_{}",
-                d.name(),
-                if side == Side::Palmar { "palmar" } else { "dorsal" }
-            );
-            out.push(OrganSpec {
-                name,
-                kind: OrganKind::Tendon,
-                sdf: union_all(segs),
-                material: Material::stable_neo_hookean(TENDON_YOUNG, 0.4).expect("valid constants"),
-                origin: Vec::new(),
-                insertion,
-                tendon: Some(TendonGroup {
-                    digit: d,
-                    side,
-                    members,
-                    centreline: line,
-                    radius,
-                }),
-                feature_size: radius,
-                embedded: Vec::new(),
-            });
-        }
     }
     out
 }
