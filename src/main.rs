@@ -31,6 +31,11 @@ enum Command {
         /// Level of detail, 0 (coarsest) to 3.
         #[arg(long, default_value_t = 0)]
         lod: u8,
+        /// Grade the fat/skin envelope: refine its lattice at the skin around
+        /// the digits' joints down to this edge length, mm (finer skin where
+        /// it wraps a flexed joint, at a cost in frame time).
+        #[arg(long, value_name = "MM")]
+        graded_edge: Option<f64>,
         /// Output folder.
         #[arg(long, default_value = "assets/hand")]
         out: PathBuf,
@@ -133,9 +138,10 @@ fn main() -> ExitCode {
         Command::Check { path } => check(path),
         Command::Generate {
             lod,
+            graded_edge,
             out,
             no_pose_space,
-        } => generate(lod, &out, !no_pose_space),
+        } => generate(lod, graded_edge, &out, !no_pose_space),
         Command::Scans {
             lod,
             out,
@@ -311,13 +317,33 @@ fn play(
     Ok(())
 }
 
-fn generate(lod: u8, out: &std::path::Path, pose_space: bool) -> ExitCode {
+fn generate(level: u8, graded_edge: Option<f64>, out: &std::path::Path, pose_space: bool) -> ExitCode {
     let t = std::time::Instant::now();
-    eprintln!("generating the procedural hand at level of detail {lod} ...");
+    let Some(mut lod) = handsim::procedural::hand::LevelOfDetail::level(level) else {
+        eprintln!(
+            "error: --lod {level}: levels of detail are 0 to {}",
+            handsim::procedural::hand::MAX_LEVEL
+        );
+        return ExitCode::FAILURE;
+    };
+    if let Some(mm) = graded_edge {
+        let lattice = lod.envelope * 1e3;
+        if !(mm.is_finite() && (0.5..lattice).contains(&mm)) {
+            eprintln!("error: --graded-edge {mm}: must be at least 0.5 mm and below the lattice spacing, {lattice} mm");
+            return ExitCode::FAILURE;
+        }
+        lod.envelope_min_edge = Some(mm * 1e-3);
+    }
+    eprintln!(
+        "generating the procedural hand at level of detail {level}{} ...",
+        graded_edge.map_or(String::new(), |mm| format!(
+            ", envelope graded to {mm} mm at the joints"
+        ))
+    );
     let model: Result<_, Box<dyn std::error::Error>> = if pose_space {
-        handsim::groundtruth::shipped_model(lod).map_err(Into::into)
+        handsim::groundtruth::shipped_model_at(level, &lod).map_err(Into::into)
     } else {
-        handsim::procedural::generate_hand(lod).map_err(Into::into)
+        handsim::procedural::generate_hand_at(level, &lod).map_err(Into::into)
     };
     let model = match model {
         Ok(m) => m,

@@ -251,6 +251,17 @@ fn scan_folders_round_trip() {
         ["fist"]
     );
     assert!(ScanFolder::open_or_create(&dir, 2, 4, &organs(0.0)).is_err());
+    // ...and so are scans of another hand: an organ moved at rest, or remeshed
+    let err = ScanFolder::open_or_create(&dir, 1, 4, &organs(1e-4))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("another hand") && err.contains("'a'"), "{err}");
+    let mut remeshed = organs(0.0);
+    remeshed[1].surface.vertices.push(Vector3::new(0.0, 0.0, 1.0));
+    let err = ScanFolder::open_or_create(&dir, 1, 4, &remeshed)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("another hand") && err.contains("'b'"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -138,3 +138,63 @@ fn bone_bounds_bound_the_bone_distance_from_below() {
         }
     }
 }
+
+/// `handsim generate --graded-edge`: the envelope refined at the skin around
+/// the digits' joints is one conforming piece of good tets, finer there and
+/// as coarse as the lattice elsewhere, and keeps the hand's volume.
+#[test]
+fn graded_envelope_is_finer_at_the_joints_and_conforming() {
+    use handsim::fem::topology::{boundary_faces, enclosed_volume};
+    use handsim::procedural::organs::joint_balls;
+    let sk = HandSkeleton::procedural_right_hand();
+    let envelope: Vec<_> = hand_organs(&sk)
+        .into_iter()
+        .filter(|o| o.kind == OrganKind::Envelope)
+        .collect();
+    let lattice = LevelOfDetail::level(0).unwrap();
+    let graded = LevelOfDetail {
+        envelope_min_edge: Some(4.5e-3),
+        ..lattice
+    };
+    let plain = &mesh_organs(&envelope, &lattice).unwrap()[0];
+    let fine = &mesh_organs(&envelope, &graded).unwrap()[0];
+    eprintln!(
+        "lattice: {} tets, {}\ngraded: {} tets, {}",
+        plain.mesh.n_tets(),
+        plain.quality,
+        fine.mesh.n_tets(),
+        fine.quality
+    );
+    assert_eq!(fine.mesh.report().components, 1);
+    assert!(fine.quality.min_dihedral_deg > 8.0, "{}", fine.quality);
+    let faces = boundary_faces(&fine.mesh.tets);
+    let volume = fine.mesh.total_volume();
+    assert!(
+        (enclosed_volume(&fine.mesh.vertices, &faces) - volume).abs() < 1e-9 * volume,
+        "conforming"
+    );
+    let (v0, v1) = (plain.mesh.total_volume(), volume);
+    assert!((v1 - v0).abs() < 0.01 * v0, "volume {v0} -> {v1}");
+    // mean edge of the tets at the skin near a joint, and far from every joint
+    let balls = joint_balls(&sk);
+    let mean_edge = |m: &handsim::fem::Tet4Mesh, near: bool| {
+        let mut sum = (0.0, 0usize);
+        for (t, &vol) in m.tets.iter().zip(&m.volumes) {
+            let c = t.iter().map(|&v| m.vertices[v as usize]).sum::<Vector3<f64>>() / 4.0;
+            let inside = balls.iter().any(|(b, r)| (c - b).norm() < *r);
+            let at_skin = envelope[0].sdf.distance(&c) > -3e-3;
+            if at_skin && inside == near && balls.iter().all(|(b, r)| near || (c - b).norm() > r + 8e-3) {
+                sum.0 += (6.0 * std::f64::consts::SQRT_2 * vol).cbrt();
+                sum.1 += 1;
+            }
+        }
+        sum.0 / sum.1.max(1) as f64
+    };
+    let (near, far) = (mean_edge(&fine.mesh, true), mean_edge(&fine.mesh, false));
+    let (near0, far0) = (mean_edge(&plain.mesh, true), mean_edge(&plain.mesh, false));
+    eprintln!("mean edge at the skin near the joints {near0:.4} -> {near:.4} m, far {far0:.4} -> {far:.4} m");
+    assert!(near < 0.75 * near0, "near the joints {near0} -> {near}");
+    // graded, not uniform: the longest-edge closure spreads the refinement
+    // some way beyond the balls, but the skin far from the joints stays coarser
+    assert!(far > 1.5 * near, "far from the joints {far0} -> {far}, near {near}");
+}

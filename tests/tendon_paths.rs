@@ -13,9 +13,12 @@ use handsim::model::anatomy::Side;
 use handsim::procedural::organs::tendons;
 use handsim::skeleton::{Digit, Dof, HandSkeleton, Pose};
 
+/// A group's moment arms (m) at its digit's flexion joints, proximal first.
+type GroupArms = (Digit, Side, Vec<(&'static str, f64)>);
+
 /// Moment arm (m) of each group at each of its digit's flexion joints,
 /// proximal first.
-fn moment_arms() -> Vec<(Digit, Side, Vec<(&'static str, f64)>)> {
+fn moment_arms() -> Vec<GroupArms> {
     let sk = HandSkeleton::procedural_right_hand();
     let rest = sk.forward_kinematics(&Pose::default());
     let theta = 5f64.to_radians();
@@ -54,7 +57,12 @@ fn moment_arms() -> Vec<(Digit, Side, Vec<(&'static str, f64)>)> {
 fn index_flexor_moment_arms_lie_in_the_cadaver_range() {
     let all = moment_arms();
     for (d, side, arms) in &all {
-        eprintln!("{d:?} {side:?}: {:?}", arms.iter().map(|(n, r)| format!("{n} {:.2} mm", r * 1e3)).collect::<Vec<_>>());
+        eprintln!(
+            "{d:?} {side:?}: {:?}",
+            arms.iter()
+                .map(|(n, r)| format!("{n} {:.2} mm", r * 1e3))
+                .collect::<Vec<_>>()
+        );
     }
     let (_, _, index) = all
         .iter()
@@ -64,7 +72,10 @@ fn index_flexor_moment_arms_lie_in_the_cadaver_range() {
     for ((name, r), (joint, lo, hi)) in index.iter().zip(range) {
         assert_eq!(*name, joint);
         let mm = r * 1e3;
-        assert!((lo..=hi).contains(&mm), "index palmar {name}: {mm:.2} mm, outside {lo}–{hi} mm");
+        assert!(
+            (lo..=hi).contains(&mm),
+            "index palmar {name}: {mm:.2} mm, outside {lo}–{hi} mm"
+        );
     }
 }
 
@@ -73,7 +84,14 @@ fn moment_arms_fall_toward_the_fingertip() {
     for (d, side, arms) in moment_arms() {
         for w in arms.windows(2) {
             assert!(w[0].1 > 0.0 && w[1].1 > 0.0, "{d:?} {side:?}: {arms:?}");
-            assert!(w[0].1 > w[1].1, "{d:?} {side:?}: {} {:.2} mm not above {} {:.2} mm", w[0].0, w[0].1 * 1e3, w[1].0, w[1].1 * 1e3);
+            assert!(
+                w[0].1 > w[1].1,
+                "{d:?} {side:?}: {} {:.2} mm not above {} {:.2} mm",
+                w[0].0,
+                w[0].1 * 1e3,
+                w[1].0,
+                w[1].1 * 1e3
+            );
         }
     }
 }

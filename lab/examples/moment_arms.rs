@@ -3,8 +3,14 @@
 //! $r = \mathrm{d}L / \mathrm{d}\theta$, measured on the whole body (the
 //! runtime's solve) by flexing that one joint from 0° to `--degrees` (default
 //! 30°) in `--frames` frames from the neutral pose, with every other joint at
-//! rest. A flexor (palmar) group slides out of the hand as its joint flexes
-//! (a positive moment arm here), an extensor (dorsal) group into it.
+//! rest. A flexor (palmar) group slides out of the hand as its joint flexes,
+//! an extensor (dorsal) group into it; both are printed as positive moment
+//! arms, the flexor's on the flexion side and the extensor's on the other.
+//!
+//! Beside each, the moment arm of the group's sheath path alone (the path
+//! the body holds the tendon on, its length change over the same flexion:
+//! `tests/tendon_paths.rs` checks these): the difference is what the
+//! tissue's elasticity adds.
 //!
 //! The reference printed beside the index finger's palmar group is Ketchum et
 //! al. (1978), the index FDP at full extension: MCP 10.1 mm, PIP 9.8 mm, DIP
@@ -16,7 +22,9 @@
 use std::path::PathBuf;
 
 use clap::Parser;
+use handsim::body::sheath::SheathPath;
 use handsim::model::HandModel;
+use handsim::model::anatomy::Side;
 use handsim::runtime::{Keyframe, Motion, Runtime, RuntimeSettings};
 use handsim::skeleton::{Digit, Dof, Pose};
 
@@ -34,12 +42,12 @@ struct Args {
     frames: usize,
 }
 
-/// Ketchum et al. (1978), index FDP at full extension, mm (module docs).
-fn reference(digit: Digit, joint: &str) -> Option<f64> {
+/// Ketchum et al. (1978), index FDP and FDS at full extension, mm (module docs).
+fn reference(digit: Digit, joint: &str) -> Option<&'static str> {
     match (digit, joint) {
-        (Digit::Index, "MCP") => Some(10.1),
-        (Digit::Index, "PIP") => Some(9.8),
-        (Digit::Index, "DIP") => Some(6.5),
+        (Digit::Index, "MCP") => Some("10.1 (FDP) – 12.1 (FDS)"),
+        (Digit::Index, "PIP") => Some("8.3 (FDS) – 9.8 (FDP)"),
+        (Digit::Index, "DIP") => Some("6.5 (FDP)"),
         _ => None,
     }
 }
@@ -52,8 +60,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "moment arm r = dL/dθ (mm) of each digit's tendon groups, joint flexed 0 → {}° in {} frames, whole body",
         args.degrees, args.frames
     );
-    println!("| digit | joint | palmar group | dorsal group | reference, index FDP (Ketchum 1978) |");
-    println!("|---|---|---|---|---|");
+    println!(
+        "| digit | joint | palmar group | palmar path | dorsal group | dorsal path | reference, index flexors (Ketchum 1978) |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    let rest = model.skeleton.forward_kinematics(&Pose::default());
+    // the excursion of a group's sheath path alone over the flexion
+    let path_arm = |digit: Digit, side: Side, pose: &Pose| -> String {
+        let Some(group) = model
+            .organs
+            .iter()
+            .filter_map(|o| o.tendon.as_ref())
+            .find(|t| t.digit == digit && t.side == side)
+        else {
+            return "-".into();
+        };
+        let path = SheathPath::new(&model.skeleton, &rest, &group.centreline, 2.0 * group.radius);
+        let posed = model.skeleton.forward_kinematics(pose);
+        let shortening = path.posed(&rest, &rest).length() - path.posed(&rest, &posed).length();
+        let sign = if side == Side::Palmar { 1.0 } else { -1.0 };
+        format!("{:.1}", sign * shortening / theta * 1e3)
+    };
     for digit in Digit::ALL {
         let joints: Vec<(&str, Dof)> = if digit == Digit::Thumb {
             vec![("MCP", Dof::ThumbMcpFlexion), ("IP", Dof::ThumbIpFlexion)]
@@ -90,13 +117,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 exc.iter().find(|(n, _)| *n == key).map(|(_, e)| e)
             };
             // excursion: how far the proximal end moved into the hand; a flexor slides out
-            let arm = |e: Option<&f64>| e.map_or("-".to_string(), |e| format!("{:.1}", -e / theta * 1e3));
+            // (an extensor's moment arm is on the extension side: its sign flipped)
+            let arm =
+                |e: Option<&f64>, sign: f64| e.map_or("-".to_string(), |e| format!("{:.1}", -sign * e / theta * 1e3));
             println!(
-                "| {} | {name} | {} | {} | {} |",
+                "| {} | {name} | {} | {} | {} | {} | {} |",
                 digit.name(),
-                arm(of("palmar")),
-                arm(of("dorsal")),
-                reference(digit, name).map_or(String::new(), |r| format!("{r:.1}"))
+                arm(of("palmar"), 1.0),
+                path_arm(digit, Side::Palmar, &pose),
+                arm(of("dorsal"), -1.0),
+                path_arm(digit, Side::Dorsal, &pose),
+                reference(digit, name).unwrap_or_default()
             );
         }
     }

@@ -270,7 +270,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     row("all", frames_total, &total);
     if !total.organs.is_empty() {
-        println!("\nper organ, over every frame (vertices > {:.2} mm outside the skin):", OUTSIDE_TOLERANCE * 1e3);
+        println!(
+            "\nper organ, over every frame (vertices > {:.2} mm outside the skin):",
+            OUTSIDE_TOLERANCE * 1e3
+        );
         println!("| organ | frames | most vertices in a frame | deepest (mm) |");
         println!("|---|---|---|---|");
         for (name, (frames, count, depth)) in &total.organs {

@@ -75,6 +75,11 @@ struct Args {
     /// Only redraw the chart from this CSV (one this example wrote); measures nothing.
     #[arg(long)]
     chart_from: Option<PathBuf>,
+    /// A further model folder as a chart point at the default settings,
+    /// `NAME=DIR` (repeatable; e.g. a graded envelope from `handsim generate
+    /// --graded-edge MM`).
+    #[arg(long, value_name = "NAME=DIR")]
+    model_point: Vec<String>,
     /// TrueType font for the PNG's text.
     #[arg(long, default_value = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf")]
     font: PathBuf,
@@ -89,10 +94,12 @@ enum Which {
     Examples(usize),
     /// Level 1 generated, ground-truth-transfer strains.
     Level1,
+    /// A model folder given with `--model-point` (index into them).
+    Folder(usize),
 }
 
 struct Setting {
-    name: &'static str,
+    name: String,
     which: Which,
     blend: Blend,
     runtime: RuntimeSettings,
@@ -107,8 +114,8 @@ fn settings() -> Vec<Setting> {
         f(&mut s);
         s
     };
-    let s = |name, which, blend, runtime| Setting {
-        name,
+    let s = |name: &str, which, blend, runtime| Setting {
+        name: name.to_string(),
         which,
         blend,
         runtime,
@@ -182,6 +189,15 @@ struct Measured {
     iterations: usize,
     not_converged: usize,
     inverted: usize,
+    /// The drawn skin at the poses' ends: holes (at rest, the same at every
+    /// pose), the most vertices of bones, muscles and tendons more than
+    /// 0.2 mm outside it and the deepest (mm), the most self-intersecting
+    /// triangle pairs, and whether it was whole at every pose.
+    skin_holes: usize,
+    outside: usize,
+    outside_mm: f64,
+    intersecting: usize,
+    whole: bool,
 }
 
 /// Mean of the means and max of the maxima over the organs of `kind`, mm.
@@ -299,10 +315,19 @@ where
     c.draw_series(
         points
             .iter()
+            .filter(|p| p.whole)
             .map(|p| Circle::new((p.median_ms, p.skin_mean), 5, BLUE.filled())),
     )?
-    .label("setting")
+    .label("setting: skin whole at every held-out pose")
     .legend(|(x, y)| Circle::new((x + 10, y), 5, BLUE.filled()));
+    c.draw_series(
+        points
+            .iter()
+            .filter(|p| !p.whole)
+            .map(|p| Cross::new((p.median_ms, p.skin_mean), 6, RED.stroke_width(2))),
+    )?
+    .label("setting: skin not whole (a hole, anatomy > 0.2 mm outside, or self-intersection)")
+    .legend(|(x, y)| Cross::new((x + 10, y), 6, RED.stroke_width(2)));
     // names where they do not overprint (the table in docs/performance.md lists every
     // setting): the default first (always), then the front, then the rest, each only
     // if its label's box (about 8 px per character of the 13 px font on a
@@ -351,7 +376,7 @@ where
         )
     }))?;
     c.configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
+        .position(SeriesLabelPosition::UpperRight)
         .border_style(BLACK)
         .background_style(WHITE.mix(0.9))
         .draw()?;
@@ -367,21 +392,27 @@ fn read_csv(path: &std::path::Path) -> Result<Vec<Measured>, Box<dyn Error>> {
         .enumerate()
         .map(|(i, line)| {
             let bad = |what: &str| format!("{} line {}: {what}", path.display(), i + 2);
-            // the name may hold commas: the eight figures are the last fields
-            let fields: Vec<&str> = line.rsplitn(9, ',').collect();
-            if fields.len() != 9 {
-                return Err(bad("expected 9 fields").into());
+            // the name may hold commas: the thirteen figures are the last fields
+            let fields: Vec<&str> = line.rsplitn(14, ',').collect();
+            if fields.len() != 14 {
+                return Err(bad("expected 14 fields").into());
             }
             let f = |k: usize| fields[k].trim().parse::<f64>().map_err(|_| bad("not a number"));
+            let b = |k: usize| fields[k].trim().parse::<bool>().map_err(|_| bad("not true or false"));
             Ok(Measured {
-                name: fields[8].trim_matches('"').replace("\"\"", "\""),
-                median_ms: f(7)?,
-                skin_mean: f(6)?,
-                skin_max: f(5)?,
-                muscle_mean: f(4)?,
-                iterations: f(3)? as usize,
-                not_converged: f(2)? as usize,
-                inverted: f(1)? as usize,
+                name: fields[13].trim_matches('"').replace("\"\"", "\""),
+                median_ms: f(12)?,
+                skin_mean: f(11)?,
+                skin_max: f(10)?,
+                muscle_mean: f(9)?,
+                iterations: f(8)? as usize,
+                not_converged: f(7)? as usize,
+                inverted: f(6)? as usize,
+                skin_holes: f(5)? as usize,
+                outside: f(4)? as usize,
+                outside_mm: f(3)?,
+                intersecting: f(2)? as usize,
+                whole: b(1)?,
             })
         })
         .collect()
@@ -449,9 +480,23 @@ fn main() -> Result<(), Box<dyn Error>> {
         scans.push(scan);
     }
     let mut level1: Option<HandModel> = None;
-    let selected: Vec<Setting> = settings()
+    let mut folders: Vec<HandModel> = Vec::new();
+    let mut all = settings();
+    for point in &args.model_point {
+        let (name, dir) = point
+            .split_once('=')
+            .ok_or_else(|| format!("--model-point {point}: expected NAME=DIR"))?;
+        folders.push(HandModel::load(std::path::Path::new(dir))?);
+        all.push(Setting {
+            name: name.to_string(),
+            which: Which::Folder(folders.len() - 1),
+            blend: Blend::LogEuclidean,
+            runtime: RuntimeSettings::default(),
+        });
+    }
+    let selected: Vec<Setting> = all
         .into_iter()
-        .filter(|s| args.only.is_empty() || args.only.iter().any(|o| o == s.name))
+        .filter(|s| args.only.is_empty() || args.only.contains(&s.name))
         .collect();
     if selected.is_empty() {
         return Err(format!("no setting named {:?}", args.only).into());
@@ -464,8 +509,19 @@ fn main() -> Result<(), Box<dyn Error>> {
         start.elapsed().as_secs_f64()
     );
     println!(
-        "{:28} {:>10} {:>10} {:>9} {:>12} {:>6} {:>5} {:>5}",
-        "setting", "median ms", "skin mean", "skin max", "muscle mean", "its", "!conv", "inv"
+        "{:28} {:>10} {:>10} {:>9} {:>12} {:>6} {:>5} {:>5} {:>6} {:>8} {:>8} {:>6}",
+        "setting",
+        "median ms",
+        "skin mean",
+        "skin max",
+        "muscle mean",
+        "its",
+        "!conv",
+        "inv",
+        "holes",
+        "outside",
+        "deep mm",
+        "x-pairs"
     );
     let mut measured = Vec::new();
     for s in &selected {
@@ -475,6 +531,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             Which::Level1 => level1
                 .get_or_insert_with(|| handsim::groundtruth::shipped_model(1).expect("level 1 generates"))
                 .clone(),
+            Which::Folder(i) => folders[i].clone(),
         };
         let pose_space = HandPoseSpaceSettings {
             interpolation: InterpolationSettings {
@@ -492,6 +549,11 @@ fn main() -> Result<(), Box<dyn Error>> {
             iterations: 0,
             not_converged: 0,
             inverted: 0,
+            skin_holes: 0,
+            outside: 0,
+            outside_mm: 0.0,
+            intersecting: 0,
+            whole: true,
         };
         let mut steps = Vec::new();
         for (pose, scan) in poses.iter().zip(&scans) {
@@ -510,12 +572,32 @@ fn main() -> Result<(), Box<dyn Error>> {
             m.iterations += run.newton_iterations;
             m.not_converged += usize::from(!run.converged);
             m.inverted = m.inverted.max(run.inverted_tets);
+            if let Some(skin) = &run.skin {
+                m.skin_holes = skin.topology.holes;
+                m.outside = m.outside.max(skin.vertices_outside());
+                m.outside_mm = m
+                    .outside_mm
+                    .max(1e3 * skin.outside.iter().map(|o| o.1).fold(0.0, f64::max));
+                m.intersecting = m.intersecting.max(skin.intersecting);
+                m.whole &= skin.is_whole();
+            }
             steps.extend(run.step_seconds);
         }
         m.median_ms = 1e3 * median(&steps);
         println!(
-            "{:28} {:>10.0} {:>10.3} {:>9.3} {:>12.3} {:>6} {:>5} {:>5}",
-            m.name, m.median_ms, m.skin_mean, m.skin_max, m.muscle_mean, m.iterations, m.not_converged, m.inverted
+            "{:28} {:>10.0} {:>10.3} {:>9.3} {:>12.3} {:>6} {:>5} {:>5} {:>6} {:>8} {:>8.2} {:>6}",
+            m.name,
+            m.median_ms,
+            m.skin_mean,
+            m.skin_max,
+            m.muscle_mean,
+            m.iterations,
+            m.not_converged,
+            m.inverted,
+            m.skin_holes,
+            m.outside,
+            m.outside_mm,
+            m.intersecting
         );
         measured.push(m);
     }
@@ -526,13 +608,13 @@ fn main() -> Result<(), Box<dyn Error>> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(&csv)?);
     writeln!(
         f,
-        "setting,median_ms,skin_mean_mm,skin_max_mm,muscle_mean_mm,newton_iterations,poses_not_converged,inverted_tets_max,pareto"
+        "setting,median_ms,skin_mean_mm,skin_max_mm,muscle_mean_mm,newton_iterations,poses_not_converged,inverted_tets_max,skin_holes,outside_vertices_max,outside_deepest_mm,skin_intersecting_pairs_max,skin_whole,pareto"
     )?;
     let front = pareto(&measured);
     for (i, m) in measured.iter().enumerate() {
         writeln!(
             f,
-            "\"{}\",{:.1},{:.4},{:.4},{:.4},{},{},{},{}",
+            "\"{}\",{:.1},{:.4},{:.4},{:.4},{},{},{},{},{},{:.3},{},{},{}",
             m.name.replace('"', "\"\""),
             m.median_ms,
             m.skin_mean,
@@ -541,6 +623,11 @@ fn main() -> Result<(), Box<dyn Error>> {
             m.iterations,
             m.not_converged,
             m.inverted,
+            m.skin_holes,
+            m.outside,
+            m.outside_mm,
+            m.intersecting,
+            m.whole,
             front.contains(&i)
         )?;
     }

@@ -63,4 +63,4 @@ pub use scan_files::{ScanFolder, ScanIndex, ScanOrganEntry, ScanPoseEntry};
 pub use scans::{
     ScanError, ScanReport, ScanSettings, ScannedOrgan, rest_surfaces, save_scan_npy, save_scan_obj, simulate_scan,
 };
-pub use transfer::{ShippedModelError, ground_truth_transfer, shipped_model};
+pub use transfer::{ShippedModelError, ground_truth_transfer, shipped_model, shipped_model_at};

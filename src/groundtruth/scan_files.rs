@@ -89,6 +89,10 @@ pub struct ScanPoseEntry {
     pub seconds: f64,
 }
 
+/// A cached scan's rest surface may differ from the hand's by this much, m
+/// (the OBJ's printed precision), and still be the same hand's.
+const STALE_REST_TOLERANCE: f64 = 1e-7;
+
 /// A scan folder: its index and the organs' rest topology.
 #[derive(Clone, Debug)]
 pub struct ScanFolder {
@@ -221,6 +225,40 @@ impl ScanFolder {
         let wanted: Vec<&str> = rest.iter().map(|o| o.name.as_str()).collect();
         if names != wanted {
             return Err(invalid(&path, "organs", "the organs differ from the hand's".into()));
+        }
+        // the same hand: every organ's rest surface as the cache has it
+        // (a cache made before the hand changed would fit stale targets)
+        for (o, r) in folder.index.organs.iter().zip(rest) {
+            let topology_path = dir.join(&o.topology);
+            let stale = |what: String| {
+                invalid(
+                    &path,
+                    "organs",
+                    format!(
+                        "the cached scans were made on another hand: organ '{}' {what} (remove the folder or pass another)",
+                        o.name
+                    ),
+                )
+            };
+            if o.vertices != r.surface.vertices.len() {
+                return Err(stale(format!(
+                    "has {} rest surface vertices, the hand's has {}",
+                    o.vertices,
+                    r.surface.vertices.len()
+                )));
+            }
+            if topology_path.exists() {
+                let cached = read_obj(&topology_path)?;
+                let moved = cached
+                    .vertices
+                    .iter()
+                    .zip(&r.surface.vertices)
+                    .map(|(a, b)| (a - b).norm())
+                    .fold(0.0, f64::max);
+                if cached.vertices.len() != r.surface.vertices.len() || moved > STALE_REST_TOLERANCE {
+                    return Err(stale(format!("is {:.3} mm from the hand's at rest", moved * 1e3)));
+                }
+            }
         }
         Ok(folder)
     }

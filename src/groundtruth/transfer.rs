@@ -5,7 +5,7 @@
 
 use super::{GroundTruthError, GroundTruthField, GroundTruthSettings, example_poses};
 use crate::model::{HandModel, PoseSpaceAssets, StrainOrigin, StrainStorage};
-use crate::procedural::{GenerateError, embed_render_surface, generate_hand};
+use crate::procedural::{GenerateError, embed_render_surface};
 use crate::skeleton::NamedPose;
 
 /// The pose-space assets of `field`'s model at `examples`: one strain field
@@ -52,11 +52,21 @@ pub enum ShippedModelError {
 }
 
 /// The model `handsim generate` ships: the procedural hand at `level`
-/// ([`generate_hand`]) with the envelope's render surface and the pose-space
+/// ([`crate::procedural::generate_hand`]) with the envelope's render surface and the pose-space
 /// assets by ground-truth transfer at the [`example_poses`], stored as
 /// float32 (deterministic).
 pub fn shipped_model(level: u8) -> Result<HandModel, ShippedModelError> {
-    let mut model = generate_hand(level)?;
+    let lod =
+        crate::procedural::hand::LevelOfDetail::level(level).ok_or(crate::procedural::GenerateError::Level(level))?;
+    shipped_model_at(level, &lod)
+}
+
+/// [`shipped_model`] at the mesh resolutions `lod`, recorded as level `level`.
+pub fn shipped_model_at(
+    level: u8,
+    lod: &crate::procedural::hand::LevelOfDetail,
+) -> Result<HandModel, ShippedModelError> {
+    let mut model = crate::procedural::generate_hand_at(level, lod)?;
     embed_render_surface(&mut model)?;
     let field = GroundTruthField::new(&model, &GroundTruthSettings::default())?;
     model.pose_space = Some(ground_truth_transfer(&field, &example_poses(), StrainStorage::Float32));

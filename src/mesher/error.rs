@@ -8,6 +8,13 @@ use crate::fem::MeshError;
 /// Why [`stuff`](super::stuff) produced no mesh.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum MesherError {
+    /// Refinement's longest-edge propagation did not end within its bound of
+    /// passes (a guard against a defect; it ends on every valid mesh).
+    #[error("refinement did not end after {passes} propagation passes")]
+    RefinementDidNotEnd {
+        /// The bound.
+        passes: usize,
+    },
     /// A setting is out of range (the message names it and its value).
     #[error("invalid mesher settings: {0}")]
     InvalidSettings(String),

@@ -41,12 +41,14 @@ mod csg;
 pub mod error;
 mod lattice;
 pub mod quality;
+pub mod refine;
 pub mod sdf;
 mod stencils;
 pub mod stuffing;
 
 pub use error::MesherError;
 pub use quality::MeshQuality;
+pub use refine::{RefineSettings, RefineStats, refine};
 pub use sdf::{
     BoxSdf, Capsule, Cuboid, Difference, Ellipsoid, Intersection, Offset, RoundCone, Sdf, SdfExt, SdfFn, SmoothUnion,
     Sphere, Transformed, Union, smooth_min, union_all,

@@ -68,7 +68,11 @@ impl SkinReport {
     pub fn posed(model: &HandModel, x: &[&[Vector3<f64>]], bones: &[Isometry3<f64>]) -> Option<Self> {
         if x.len() != model.organs.len()
             || bones.len() != model.skeleton.bones.len()
-            || model.organs.iter().zip(x).any(|(o, x)| o.mesh.vertices.len() != x.len())
+            || model
+                .organs
+                .iter()
+                .zip(x)
+                .any(|(o, x)| o.mesh.vertices.len() != x.len())
         {
             return None;
         }
@@ -98,7 +102,12 @@ impl SkinReport {
             .bones
             .iter()
             .zip(bones)
-            .flat_map(|(b, t)| bone_surface(b).vertices.into_iter().map(move |p| (t * Point3::from(p)).coords))
+            .flat_map(|(b, t)| {
+                bone_surface(b)
+                    .vertices
+                    .into_iter()
+                    .map(move |p| (t * Point3::from(p)).coords)
+            })
             .collect();
         parts.push((0, "bones", skeleton));
         for (class, name, points) in parts {

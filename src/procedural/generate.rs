@@ -32,10 +32,16 @@ pub enum GenerateError {
 /// (deterministic), without pose-space assets (every strain identity) and
 /// without a render surface ([`embed_render_surface`]).
 pub fn generate_hand(level: u8) -> Result<HandModel, GenerateError> {
-    let lod = LevelOfDetail::level(level).ok_or(GenerateError::Level(level))?;
+    generate_hand_at(level, &LevelOfDetail::level(level).ok_or(GenerateError::Level(level))?)
+}
+
+/// [`generate_hand`] at the mesh resolutions `lod` (for instance a level
+/// with its envelope graded: [`LevelOfDetail::envelope_min_edge`]), recorded
+/// as level `level`.
+pub fn generate_hand_at(level: u8, lod: &LevelOfDetail) -> Result<HandModel, GenerateError> {
     let skeleton = HandSkeleton::procedural_right_hand();
     let specs = hand_organs(&skeleton);
-    let meshes = mesh_organs(&specs, &lod).map_err(|(name, e)| GenerateError::Mesh(name, e))?;
+    let meshes = mesh_organs(&specs, lod).map_err(|(name, e)| GenerateError::Mesh(name, e))?;
     let mut organs: Vec<Organ> = specs
         .into_iter()
         .zip(meshes)

@@ -13,7 +13,9 @@ use rayon::prelude::*;
 use super::organs::OrganSpec;
 use super::tube;
 use crate::fem::Tet4Mesh;
-use crate::mesher::{BoxSdf, MeshQuality, MesherError, StuffingSettings, stuff};
+use nalgebra::Vector3;
+
+use crate::mesher::{BoxSdf, MeshQuality, MesherError, RefineSettings, Sdf, StuffingSettings, refine, stuff};
 use crate::model::anatomy::OrganKind;
 
 /// Mesh resolution per tissue.
@@ -27,6 +29,26 @@ pub struct LevelOfDetail {
     pub tendon: f64,
     /// Tendon cells across the cross-section.
     pub tendon_across: usize,
+    /// The envelope's grading: its lattice is refined where the tissue is
+    /// thin ([`envelope_sizing`]) down to this edge length, m; `None` keeps
+    /// the lattice.
+    pub envelope_min_edge: Option<f64>,
+}
+
+/// How deep under the skin the graded envelope is finer, m.
+pub const GRADED_DEPTH: f64 = 4.0e-3;
+
+/// The graded envelope's wanted edge length at `p`, m: `min_edge` within
+/// [`GRADED_DEPTH`] of the skin inside one of the organ's graded balls (the
+/// digits' joints, where the skin wraps a flexed joint), the lattice spacing
+/// `max_edge` elsewhere.
+pub fn envelope_sizing(envelope: &OrganSpec, p: &Vector3<f64>, min_edge: f64, max_edge: f64) -> f64 {
+    let near_joint = envelope.graded.iter().any(|(c, r)| (p - c).norm() < *r);
+    if near_joint && -envelope.sdf.distance(p) < GRADED_DEPTH {
+        min_edge
+    } else {
+        max_edge
+    }
 }
 
 /// Highest level of detail offered by [`LevelOfDetail::level`].
@@ -51,6 +73,7 @@ impl LevelOfDetail {
                 muscle: 4.5e-3,
                 tendon: 3e-3,
                 tendon_across: 1,
+                envelope_min_edge: None,
             });
         }
         let f = std::f64::consts::SQRT_2.powi(1 - n as i32);
@@ -59,6 +82,7 @@ impl LevelOfDetail {
             muscle: 3e-3 * f,
             tendon: 4e-3 * f,
             tendon_across: if n < 3 { 2 } else { 3 },
+            envelope_min_edge: None,
         })
     }
 }
@@ -108,7 +132,16 @@ pub fn mesh_organs(organs: &[OrganSpec], lod: &LevelOfDetail) -> Result<Vec<Orga
                         let quality = MeshQuality::of(&main);
                         (main, quality)
                     } else if !o.embedded.is_empty() {
-                        let kept = without_embedded(&out.mesh, &o.embedded)
+                        let graded = match lod.envelope_min_edge {
+                            Some(min_edge) => {
+                                let size = |p: &Vector3<f64>| envelope_sizing(o, p, min_edge, spacing);
+                                refine(&out.mesh, &o.sdf, &size, &RefineSettings::default())
+                                    .map_err(|e| (o.name.clone(), e))?
+                                    .0
+                            }
+                            None => out.mesh,
+                        };
+                        let kept = without_embedded(&graded, &o.embedded)
                             .map_err(|e| (o.name.clone(), MesherError::from(e)))?;
                         let quality = MeshQuality::of(&kept);
                         (kept, quality)

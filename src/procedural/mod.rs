@@ -11,4 +11,4 @@ pub mod organs;
 pub mod tendons;
 
 pub use bar::{StructuredMesh, box_grid, grid_mapped, spindle, tube};
-pub use generate::{GenerateError, embed_render_surface, generate_hand};
+pub use generate::{GenerateError, embed_render_surface, generate_hand, generate_hand_at};

@@ -46,10 +46,10 @@
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
+pub use super::tendons::{DORSAL_JOINT_GAP_MM, PALMAR_JOINT_GAP_MM, TENDON_CLEARANCE, TENDON_END_MM, tendons};
 use crate::fem::Material;
 use crate::mesher::{BoxSdf, Ellipsoid, RoundCone, SdfExt, union_all};
 use crate::model::anatomy::{BoneRegion, OrganKind, TendonGroup};
-pub use super::tendons::{DORSAL_JOINT_GAP_MM, PALMAR_JOINT_GAP_MM, TENDON_CLEARANCE, TENDON_END_MM, tendons};
 use crate::model::bone_shape::{bone_sdfs, bones_sdf};
 use crate::skeleton::{BoneId, Digit, HandSkeleton, Pose, Segment};
 
@@ -75,6 +75,9 @@ pub struct OrganSpec {
     /// tets that lie wholly inside one of them are not meshed, since every
     /// vertex of such a tet is tied to that bone and the tet cannot deform.
     pub embedded: Vec<BoxSdf>,
+    /// Balls (centre, radius, m) where the mesh is graded finer at the skin
+    /// (the envelope: around the digits' joints, whose skin bends most).
+    pub graded: Vec<(Vector3<f64>, f64)>,
 }
 
 impl<'a> From<&'a OrganSpec> for crate::posespace::OrganAnatomy<'a> {
@@ -162,7 +165,28 @@ pub fn envelope(sk: &HandSkeleton) -> OrganSpec {
         tendon: None,
         feature_size: 4.0 * MM,
         embedded: bone_sdfs(sk, &sk.forward_kinematics(&Pose::default())),
+        graded: joint_balls(sk),
     }
+}
+
+/// Beyond the bone's radius at a joint, how far the graded ball around the
+/// joint reaches, m.
+pub const JOINT_GRADING_REACH: f64 = 3.0 * MM;
+
+/// A ball around each joint of the digits (MCP, PIP, DIP; the thumb's MCP
+/// and IP): the joint centre, and the proximal bone's end radius plus
+/// [`JOINT_GRADING_REACH`]. The skin there wraps the joint when it flexes.
+pub fn joint_balls(sk: &HandSkeleton) -> Vec<(Vector3<f64>, f64)> {
+    let t = sk.forward_kinematics(&Pose::default());
+    let mut out = Vec::new();
+    for d in Digit::ALL {
+        let chain = digit_chain(sk, d);
+        for w in chain.windows(2) {
+            let r = sk.bones[w[0].0 as usize].radii.1;
+            out.push((t[w[1].0 as usize].translation.vector, r + JOINT_GRADING_REACH));
+        }
+    }
+    out
 }
 
 /// The whole hand's volume (bones included), neutral pose.
@@ -269,6 +293,7 @@ fn muscle(
         tendon: None,
         feature_size: r0.min(r1),
         embedded: Vec::new(),
+        graded: Vec::new(),
     }
 }
 

@@ -191,7 +191,11 @@ pub fn tendons(sk: &HandSkeleton) -> Vec<OrganSpec> {
             .into_iter()
             .map(String::from)
             .collect();
-            let radius = if side == Side::Palmar { PALMAR_RADIUS } else { DORSAL_RADIUS };
+            let radius = if side == Side::Palmar {
+                PALMAR_RADIUS
+            } else {
+                DORSAL_RADIUS
+            };
             let line = centreline(sk, &t, d, side);
             let segs: Vec<BoxSdf> = line
                 .windows(2)
@@ -225,6 +229,7 @@ pub fn tendons(sk: &HandSkeleton) -> Vec<OrganSpec> {
                 }),
                 feature_size: radius,
                 embedded: Vec::new(),
+                graded: Vec::new(),
             });
         }
     }
@@ -250,7 +255,10 @@ mod tests {
                 for k in 1..chain.len() {
                     let want = sign * (sk.bones[chain[k - 1].0 as usize].radii.1 + gaps[gap_slot(d, k)] * MM);
                     let got = crossing(&line, &t[chain[k].0 as usize]).expect("the path crosses every joint");
-                    assert!((got - want).abs() < 0.02 * MM, "{d:?} {side:?} joint {k}: {got} vs {want}");
+                    assert!(
+                        (got - want).abs() < 0.02 * MM,
+                        "{d:?} {side:?} joint {k}: {got} vs {want}"
+                    );
                 }
             }
         }
