@@ -61,34 +61,50 @@ fn small_index_flexion_reaches_equilibrium_and_moves_its_tendons() {
 
 #[test]
 fn index_flexor_excursion_over_mcp_flexion_matches_its_moment_arm() {
-    // Ketchum et al. (1978): FDP moment arm at the index MCP 10.1 mm, so
-    // flexing the MCP 0 -> 90° draws the tendon about r * pi/2 = 15.9 mm.
+    // Ketchum et al. (1978), at full extension: the index flexors' moment
+    // arms at the MCP are 10.1 mm (FDP) to 12.1 mm (FDS). The body's
+    // excursion slope over the first 30° of MCP flexion lies within 10 % of
+    // that range (10.3 mm; the tissue holds the tendon back a little in the
+    // first frame). Flexed on to 90°, the sheath's corner bowstrings (the
+    // path shortens by 2 r tan(θ/2) and the fillet's share, not r θ; 21.7 mm
+    // where a constant moment arm would give 16.2 mm): the excursion lies
+    // between r θ and that bound, both for the slope r.
     let model = handsim::procedural::generate_hand(0).unwrap();
     let (body, mut state) = HandBody::new(&model, &BodySettings::default()).unwrap();
     let mut skeleton = Skeleton::new(model.skeleton.clone());
     let mut solver = NewtonSolver::new(&state.problem, NewtonSettings::default()).unwrap();
     let mut x = state.problem.mesh.vertices.clone();
     let frames = 6;
+    let step = std::f64::consts::FRAC_PI_2 / frames as f64;
+    let mut slope = 0.0;
     for f in 1..=frames {
         let mut pose = Pose::default();
-        pose.set(
-            Dof::McpFlexion(Digit::Index),
-            std::f64::consts::FRAC_PI_2 * f as f64 / frames as f64,
-        );
+        pose.set(Dof::McpFlexion(Digit::Index), step * f as f64);
         skeleton.set_pose(&pose);
         body.move_bones(&mut state, skeleton.transforms(), &mut x);
         let report = body.solve(&mut state, &mut solver, &mut x).unwrap();
         assert!(report.converged && report.inverted_tets == 0, "frame {f}: {report}");
+        if f == 2 {
+            let exc: std::collections::HashMap<String, f64> = body.tendon_excursions(&state, &x).into_iter().collect();
+            slope = -exc["tendon_index_palmar"] / (2.0 * step);
+        }
     }
-    let exc: std::collections::HashMap<String, f64> = body.tendon_excursions(&state, &x).into_iter().collect();
-    let expected = 10.1e-3 * std::f64::consts::FRAC_PI_2;
-    let got = -exc["tendon_index_palmar"];
-    // passes at level 0; `cargo run --release --example pose_hand -- 10 0 index-mcp` prints it
     assert!(
-        (got - expected).abs() < 0.3 * expected,
-        "index flexor excursion {:.1} mm, expected {:.1} mm ± 30 %",
+        (0.9 * 10.1e-3..=1.1 * 12.1e-3).contains(&slope),
+        "index flexor moment arm over MCP 0-30°: {:.2} mm, not within 10 % of Ketchum's 10.1-12.1 mm",
+        slope * 1e3
+    );
+    let exc: std::collections::HashMap<String, f64> = body.tendon_excursions(&state, &x).into_iter().collect();
+    let got = -exc["tendon_index_palmar"];
+    let theta = std::f64::consts::FRAC_PI_2;
+    let fillet = 2.0 * 2.2e-3 * (2.0 * (theta / 2.0).tan() - theta);
+    let (lo, hi) = (slope * theta, 2.0 * slope * (theta / 2.0).tan() + fillet);
+    assert!(
+        got > 0.95 * lo && got < 1.05 * hi,
+        "index flexor excursion over MCP 0-90°: {:.1} mm, outside {:.1}-{:.1} mm",
         got * 1e3,
-        expected * 1e3
+        lo * 1e3,
+        hi * 1e3
     );
 }
 

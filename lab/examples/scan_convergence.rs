@@ -3,7 +3,8 @@
 //! by `handsim scans --lod N` and `--lod N+1` with the same frames and
 //! poses) compared pose by pose: the symmetric surface error between the two
 //! levels' skin (the envelope's surface more than 1 mm from the bones, as
-//! the accuracy benchmarks measure it) and their muscles.
+//! the accuracy benchmarks measure it) and their muscles, beside the two
+//! levels' skin at rest (what meshing alone leaves between them).
 //!
 //! The criterion: the scans of level N have converged for a runtime target
 //! when the distance to level N+1 is well under it, a fifth of the held-out
@@ -15,7 +16,7 @@
 use std::path::PathBuf;
 
 use clap::Parser;
-use handsim::groundtruth::{ScanFolder, organ_errors, skin_only};
+use handsim::groundtruth::{ScanFolder, organ_errors, rest_surfaces, skin_only};
 use handsim::model::anatomy::OrganKind;
 
 #[derive(Parser)]
@@ -53,6 +54,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("| pose | skin mean | skin 99th percentile | skin max | muscles mean |");
     println!("|---|---|---|---|---|");
+    // the two levels at rest: what meshing alone leaves between them
+    let (mut ra, mut rb) = (rest_surfaces(&mc), rest_surfaces(&mf));
+    skin_only(&mut ra, &mc, 1e-3);
+    skin_only(&mut rb, &mf, 1e-3);
+    let rest_skin = organ_errors(&ra, &rb)
+        .into_iter()
+        .find(|e| mc.organ(&e.name).map(|o| o.kind) == Some(OrganKind::Envelope))
+        .ok_or("no skin in the model")?;
+    println!(
+        "| (rest, meshing only) | {:.3} | {:.3} | {:.3} | |",
+        rest_skin.error.mean * 1e3,
+        rest_skin.error.p99 * 1e3,
+        rest_skin.error.max * 1e3
+    );
     let mut worst = [0f64; 4];
     let mut n = 0;
     for name in coarse.pose_names() {
