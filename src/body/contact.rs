@@ -8,7 +8,7 @@
 //! with contact), and the opposed thumb metacarpal sweep 4 mm into the index
 //! flexor tendon (0.9 mm with contact). A vertex within
 //! [`super::BodySettings::contact_margin`] of a posed bone (its bone SDF $d$,
-//! the bones including the articular balls of [`bone_sdf`]) gets the bone's
+//! the bones including the articular balls of [`bone_sdf`](crate::model::bone_shape::bone_sdf)) gets the bone's
 //! tangent plane $\delta_v$ below the closest surface point,
 //! $t = x - (d + \delta_v)\,\nabla d$, $n = \nabla d$, with
 //! $\delta_v = \max(\delta, d^{rest}_v)$: [`super::BodySettings::contact_depth`]

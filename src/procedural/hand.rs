@@ -6,15 +6,16 @@
 //! swept tubes along their centrelines ([`super::tube`]): a few cells across,
 //! layers every few millimetres, which resolves them with a fraction of the
 //! tets a lattice fine enough for their thickness would need, and gives them
-//! explicit cross-section layers for the sheath constraints.
+//! explicit cross-section layers for the sheath constraints. A level may
+//! grade the envelope ([`LevelOfDetail::envelope_min_edge`]): its stuffed
+//! lattice refined by bisection at the skin around the joints.
 
+use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::organs::OrganSpec;
 use super::tube;
 use crate::fem::Tet4Mesh;
-use nalgebra::Vector3;
-
 use crate::mesher::{BoxSdf, MeshQuality, MesherError, RefineSettings, Sdf, StuffingSettings, refine, stuff};
 use crate::model::anatomy::OrganKind;
 
@@ -29,9 +30,9 @@ pub struct LevelOfDetail {
     pub tendon: f64,
     /// Tendon cells across the cross-section.
     pub tendon_across: usize,
-    /// The envelope's grading: its lattice is refined where the tissue is
-    /// thin ([`envelope_sizing`]) down to this edge length, m; `None` keeps
-    /// the lattice.
+    /// The envelope's grading: its lattice is refined at the skin around the
+    /// digits' joints ([`envelope_sizing`], [`crate::mesher::refine()`]) down
+    /// to this edge length, m; `None` keeps the lattice.
     pub envelope_min_edge: Option<f64>,
 }
 

@@ -20,7 +20,7 @@
 //!   Möller–Trumbore segment test.
 //! - **Outside** ([`SignedDistance`]): the signed distance of a point to a
 //!   closed, outward-oriented surface, positive outside: the closest point
-//!   (the bounding-volume hierarchy of [`TargetSurface`]) and the sign of
+//!   (the bounding-volume hierarchy of [`TargetSurface`](crate::geometry::TargetSurface)) and the sign of
 //!   the angle-weighted pseudo-normal of the closest feature (face, edge or
 //!   vertex), which is exact for a closed 2-manifold (Bærentzen and Aanæs
 //!   2005); where the surface intersects itself (a fingertip pressed into
