@@ -406,7 +406,7 @@ impl HandBody {
     }
 
     /// Carries the tissue `x` with the bones from the last call's transforms to
-    /// these ([`carry`], when [`BodySettings::carry`]: the warm start of the
+    /// these ([`CarryWeights::carry`](crate::model::skinning::CarryWeights::carry), when [`BodySettings::carry`]: the warm start of the
     /// next solve), moves every tie's target with its bone, re-seats every
     /// tendon vertex in the sheath of the posed path segment nearest its
     /// position in `x`

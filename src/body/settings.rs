@@ -58,7 +58,7 @@ pub struct BodySettings {
     /// and, on the level-0 fist, cycles between neighbouring seats.
     pub refresh_steps: usize,
     /// [`super::HandBody::move_bones`] carries the tissue with the bones
-    /// ([`super::carry`]) before the solve, so that it starts near the new
+    /// ([`CarryWeights::carry`](crate::model::skinning::CarryWeights::carry)) before the solve, so that it starts near the new
     /// equilibrium. Default true.
     pub carry: bool,
     /// After [`super::HandBody::solve`] converges, the contact planes are re-placed

@@ -15,7 +15,7 @@
 //! handle (whose constraints would contradict).
 //!
 //! Any list of tets with pairwise disjoint vertex sets can be given instead
-//! ([`check_handles`]).
+//! ([`check_handles`](crate::model::fibers::check_handles)).
 
 use nalgebra::Vector3;
 

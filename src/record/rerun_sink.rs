@@ -171,7 +171,7 @@ fn wait_for(url: &str, wait: std::time::Duration) -> Result<(), ViewerError> {
     }
 }
 
-/// Statistics shown as plots in the blueprint (all of [`super::StepStats::named`] are logged).
+/// Statistics shown as plots in the blueprint (all of [`StepStats::named`](crate::runtime::StepStats::named) are logged).
 /// Statistics shown as plots in the blueprint (all of [`crate::runtime::StepStats::named`] are logged).
 pub const PLOTTED_STATS: [&str; 5] = ["newton_iterations", "residual", "step_ms", "energy", "inverted_tets"];
 

@@ -3,7 +3,7 @@
 //!
 //! With $g(x, \theta) = \partial E / \partial x$ the gradient of the total
 //! energy (minus the forces) and $\theta$ the log-strain parameters
-//! ([`crate::fit::strain::log_strain`]), the equilibrium $x^*(\theta)$ solves
+//! ([`crate::fit::strain::log_strain()`]), the equilibrium $x^*(\theta)$ solves
 //! $g(x^*, \theta) = 0$. Differentiating,
 //! $$H\, \frac{dx^*}{d\theta} = -G, \qquad H = \frac{\partial g}{\partial x},\quad
 //! G = \frac{\partial g}{\partial \theta},$$

@@ -5,7 +5,7 @@
 //! $$\min_\theta\; J(\theta) = \frac12 \sum_i w_i\,(x^*_i - c_i)^T M_i (x^*_i - c_i) +
 //! \frac{\lambda_s}{2} \|L\theta\|^2_{V} + \frac{\gamma}{2}\|\theta - \theta^0\|^2_{V},
 //! \qquad g(x^*, F_p(\theta)) = 0,$$
-//! with $F_{p,e} = \exp\theta_e$ ([`log_strain`]), $c_i$ the closest
+//! with $F_{p,e} = \exp\theta_e$ ([`log_strain()`]), $c_i$ the closest
 //! points of the target to the surface vertices and $M_i$ the
 //! point-to-plane metric ([`objective`]), $L$ the tet umbrella
 //! Laplacian ([`smoothness`]) and $\theta^0$ the starting field
@@ -385,7 +385,7 @@ pub fn clamp_all(theta: &mut [f64], lo: f64, hi: f64, clamped: &mut [bool]) {
 }
 
 /// The damped Gauss–Newton step $(J^T J + \mu M)\,d = -g$, with $M$ the
-/// smoothness metric, by [`conjugate_gradients`]: `(step, CG iterations,
+/// smoothness metric, by `conjugate_gradients`: `(step, CG iterations,
 /// model curvature)`. Also the step of the seed's Eq. 5 fit
 /// (the lab's marker fit).
 pub fn damped_step(
