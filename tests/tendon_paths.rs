@@ -26,7 +26,6 @@ fn moment_arms() -> Vec<GroupArms> {
     for organ in tendons(&sk) {
         let group = organ.tendon.expect("a tendon group");
         let path = SheathPath::new(&sk, &rest, &group.centreline, 2.0 * group.radius);
-        let l0 = path.posed(&rest, &rest).length();
         let joints: Vec<(&str, Dof)> = if group.digit == Digit::Thumb {
             vec![("MCP", Dof::ThumbMcpFlexion), ("IP", Dof::ThumbIpFlexion)]
         } else {
@@ -42,10 +41,9 @@ fn moment_arms() -> Vec<GroupArms> {
                 let mut pose = Pose::default();
                 pose.set(dof, theta);
                 let posed = sk.forward_kinematics(&pose);
-                let l = path.posed(&rest, &posed).length();
                 // a flexor's path shortens on the inside of the bend, an extensor's lengthens
                 let sign = if group.side == Side::Palmar { 1.0 } else { -1.0 };
-                (name, sign * (l0 - l) / theta)
+                (name, sign * path.shortening(&rest, &posed) / theta)
             })
             .collect();
         out.push((group.digit, group.side, arms));

@@ -77,7 +77,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         let path = SheathPath::new(&model.skeleton, &rest, &group.centreline, 2.0 * group.radius);
         let posed = model.skeleton.forward_kinematics(pose);
-        let shortening = path.posed(&rest, &rest).length() - path.posed(&rest, &posed).length();
+        let shortening = path.shortening(&rest, &posed);
         let sign = if side == Side::Palmar { 1.0 } else { -1.0 };
         format!("{:.1}", sign * shortening / theta * 1e3)
     };

@@ -82,24 +82,23 @@ struct Worst {
 }
 
 impl Worst {
+    /// One frame's figures (its organs seen outside in that one frame).
+    fn of(r: &SkinReport) -> Self {
+        Self {
+            folded: r.folded,
+            intersecting: r.intersecting,
+            outside: r.outside,
+            deepest: r.deepest,
+            organs: r
+                .organs
+                .iter()
+                .map(|o| (o.name.clone(), (1, o.count, o.deepest)))
+                .collect(),
+        }
+    }
+
     fn add(&mut self, r: &SkinReport) {
-        self.folded = self.folded.max(r.folded);
-        self.intersecting = self.intersecting.max(r.intersecting);
-        if let Some((p, d)) = r.deepest
-            && self.deepest.is_none_or(|(_, e)| d > e)
-        {
-            self.deepest = Some((p, d));
-        }
-        for (a, b) in self.outside.iter_mut().zip(&r.outside) {
-            a.0 = a.0.max(b.0);
-            a.1 = a.1.max(b.1);
-        }
-        for o in &r.organs {
-            let e = self.organs.entry(o.name.clone()).or_default();
-            e.0 += 1;
-            e.1 = e.1.max(o.count);
-            e.2 = e.2.max(o.deepest);
-        }
+        self.merge(&Self::of(r));
     }
 
     fn merge(&mut self, o: &Worst) {
@@ -125,9 +124,8 @@ impl Worst {
 
 /// The drawn skin and what lies outside it, at the runtime's state.
 fn check(runtime: &Runtime) -> Result<SkinReport, String> {
-    let x = runtime.positions();
-    let per_organ: Vec<&[Vector3<f64>]> = runtime.body().organs.iter().map(|s| &x[s.vertices.clone()]).collect();
-    SkinReport::posed(runtime.model(), &per_organ, runtime.bone_transforms())
+    runtime
+        .skin_report()
         .ok_or_else(|| "the model has no envelope".to_string())
 }
 

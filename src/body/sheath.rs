@@ -322,6 +322,13 @@ impl SheathPath {
         })
     }
 
+    /// How much shorter the path is with the bones at `transforms` than at
+    /// `rest`, m: how far a tendon of fixed length held on it slides (its
+    /// excursion; negative where the path lengthens).
+    pub fn shortening(&self, rest: &[Isometry3<f64>], transforms: &[Isometry3<f64>]) -> f64 {
+        self.posed(rest, rest).length() - self.posed(rest, transforms).length()
+    }
+
     /// The path with the bones at `transforms`, given their `rest` transforms.
     pub fn posed(&self, rest: &[Isometry3<f64>], transforms: &[Isometry3<f64>]) -> PosedPath {
         let motion = |b: BoneId| transforms[b.0 as usize] * rest[b.0 as usize].inverse();

@@ -22,7 +22,6 @@ use crate::geometry::{SurfaceError, TargetSurface};
 use crate::mesher::sdf::Sdf;
 use crate::model::anatomy::OrganKind;
 use crate::model::bone_shape::bone_sdfs;
-use crate::model::skin_check::SkinReport;
 use crate::model::{HandModel, TriSurface};
 use crate::posespace::StrainSource;
 use crate::runtime::{Runtime, RuntimeError, RuntimeSettings};
@@ -43,7 +42,7 @@ pub struct RuntimeRun {
     pub clamped_strains: usize,
     /// The drawn skin at the end: whether it is whole and what shows
     /// through it (`None` for a model without an envelope).
-    pub skin: Option<SkinReport>,
+    pub skin: Option<crate::model::skin_check::SkinReport>,
 }
 
 /// One organ's error against its scan.
@@ -90,9 +89,7 @@ pub fn runtime_surfaces(
     }
     let x = runtime.positions();
     let bones = runtime.bone_transforms();
-    let per_organ: Vec<&[nalgebra::Vector3<f64>]> =
-        runtime.body().organs.iter().map(|s| &x[s.vertices.clone()]).collect();
-    run.skin = SkinReport::posed(model, &per_organ, bones);
+    run.skin = runtime.skin_report();
     let organs = model
         .organs
         .iter()

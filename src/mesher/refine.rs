@@ -46,6 +46,7 @@ use std::collections::{HashMap, HashSet};
 use nalgebra::Vector3;
 
 use super::{MesherError, Sdf};
+use crate::fem::mesh::signed_volume;
 use crate::fem::{Tet4, Tet4Mesh};
 
 /// A snapped surface vertex leaves each tet around it at least this share
@@ -123,11 +124,6 @@ fn edges(t: &Tet4) -> [(u32, u32); 6] {
         edge(t[1], t[3]),
         edge(t[2], t[3]),
     ]
-}
-
-fn signed_volume(x: &[Vector3<f64>], t: &Tet4) -> f64 {
-    let [a, b, c, d] = t.map(|v| x[v as usize]);
-    (b - a).cross(&(c - a)).dot(&(d - a)) / 6.0
 }
 
 /// Bisects every tet holding an edge of `split` (and what conformity needs:

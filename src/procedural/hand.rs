@@ -127,27 +127,29 @@ pub fn mesh_organs(organs: &[OrganSpec], lod: &LevelOfDetail) -> Result<Vec<Orga
                     };
                     let out =
                         stuff(&o.sdf, &StuffingSettings::with_spacing(spacing)).map_err(|e| (o.name.clone(), e))?;
-                    if o.kind == OrganKind::Muscle {
+                    let graded = match (o.kind, lod.envelope_min_edge) {
+                        (OrganKind::Envelope, Some(min_edge)) => {
+                            let size = |p: &Vector3<f64>| envelope_sizing(o, p, min_edge, spacing);
+                            let (mesh, _) = refine(&out.mesh, &o.sdf, &size, &RefineSettings::default())
+                                .map_err(|e| (o.name.clone(), e))?;
+                            Some(mesh)
+                        }
+                        _ => None,
+                    };
+                    let kept = if o.kind == OrganKind::Muscle {
                         // cutting the bones out can split off a sliver: keep the main piece
-                        let main = largest_piece(&out.mesh).map_err(|e| (o.name.clone(), MesherError::from(e)))?;
-                        let quality = MeshQuality::of(&main);
-                        (main, quality)
+                        Some(largest_piece(&out.mesh))
                     } else if !o.embedded.is_empty() {
-                        let graded = match lod.envelope_min_edge {
-                            Some(min_edge) => {
-                                let size = |p: &Vector3<f64>| envelope_sizing(o, p, min_edge, spacing);
-                                refine(&out.mesh, &o.sdf, &size, &RefineSettings::default())
-                                    .map_err(|e| (o.name.clone(), e))?
-                                    .0
-                            }
-                            None => out.mesh,
-                        };
-                        let kept = without_embedded(&graded, &o.embedded)
-                            .map_err(|e| (o.name.clone(), MesherError::from(e)))?;
-                        let quality = MeshQuality::of(&kept);
-                        (kept, quality)
+                        Some(without_embedded(graded.as_ref().unwrap_or(&out.mesh), &o.embedded))
                     } else {
-                        (out.mesh, out.quality)
+                        graded.map(Ok)
+                    };
+                    match kept.transpose().map_err(|e| (o.name.clone(), MesherError::from(e)))? {
+                        Some(mesh) => {
+                            let quality = MeshQuality::of(&mesh);
+                            (mesh, quality)
+                        }
+                        None => (out.mesh, out.quality),
                     }
                 }
             };

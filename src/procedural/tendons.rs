@@ -112,7 +112,8 @@ fn gap_slot(digit: Digit, k: usize) -> usize {
 /// $y = 0$ of bone `distal`'s frame (the joint at its base), or `None` if it
 /// does not cross it.
 fn crossing(line: &[(Vector3<f64>, Option<BoneId>)], frame: &Isometry3<f64>) -> Option<f64> {
-    let local: Vec<Point3<f64>> = line.iter().map(|(p, _)| frame.inverse() * Point3::from(*p)).collect();
+    let to_local = frame.inverse();
+    let local: Vec<Point3<f64>> = line.iter().map(|(p, _)| to_local * Point3::from(*p)).collect();
     local.windows(2).find_map(|w| {
         let (a, b) = (w[0], w[1]);
         (a.y >= 0.0 && b.y < 0.0).then(|| {

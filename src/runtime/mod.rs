@@ -396,6 +396,17 @@ impl Runtime {
         self.body.tendon_excursions(&self.state.body, &self.state.x)
     }
 
+    /// The drawn skin at the last step: whether it is whole and what shows
+    /// through it ([`crate::model::skin_check::SkinReport::posed`]; not part
+    /// of a step, it costs about a tenth of a second on the shipped hand);
+    /// `None` for a model without an envelope.
+    pub fn skin_report(&self) -> Option<crate::model::skin_check::SkinReport> {
+        let x = self.positions();
+        let per_organ: Vec<&[nalgebra::Vector3<f64>]> =
+            self.body.organs.iter().map(|s| &x[s.vertices.clone()]).collect();
+        crate::model::skin_check::SkinReport::posed(&self.model, &per_organ, self.bone_transforms())
+    }
+
     /// The static model.
     pub fn model(&self) -> &HandModel {
         &self.model
