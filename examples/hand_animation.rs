@@ -89,6 +89,9 @@ struct Args {
     /// Contact rounds after each converged solve (default: the runtime's, 0).
     #[arg(long)]
     contact_rounds: Option<usize>,
+    /// Skin self-contact stiffness, a multiple of the envelope's μ h̄ (default: the body's, 50; 0: off).
+    #[arg(long)]
+    self_contact: Option<f64>,
     /// Reuse the Cholesky factor (default: the solver's default).
     #[arg(long)]
     reuse: Option<Toggle>,
@@ -219,6 +222,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(r) = args.contact_rounds {
         settings.body.contact_rounds = r;
+    }
+    if let Some(c) = args.self_contact {
+        settings.body.self_contact = c;
     }
     // the files (none with --no-record) and, with --spawn or --connect, a live viewer
     let files = if args.no_record {

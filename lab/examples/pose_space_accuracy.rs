@@ -77,6 +77,10 @@ struct Args {
     /// skin's error the envelope's meshing makes.
     #[arg(long)]
     scan_envelope: bool,
+    /// Skin self-contact stiffness, a multiple of the envelope's μ h̄
+    /// (`BodySettings::self_contact`; 0: off; default: the body's).
+    #[arg(long)]
+    self_contact: Option<f64>,
 }
 
 /// Prints the `n` vertices of `sim` (skin, runtime) and of `scan` (skin, scan)
@@ -224,7 +228,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if poses.is_empty() {
         return Err(format!("no pose named {:?}", args.poses).into());
     }
-    let settings = RuntimeSettings::default();
+    let mut settings = RuntimeSettings::default();
+    if let Some(c) = args.self_contact {
+        settings.body.self_contact = c;
+    }
     let scan_settings = ScanSettings {
         frames: args.frames,
         ..Default::default()

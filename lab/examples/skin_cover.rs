@@ -57,6 +57,13 @@ struct Args {
     /// (`BodySettings::sheath_fat`; default: the body's).
     #[arg(long)]
     sheath_fat: Option<f64>,
+    /// Skin self-contact stiffness, as a multiple of the envelope's μ h̄
+    /// (`BodySettings::self_contact`; 0: off; default: the body's).
+    #[arg(long)]
+    self_contact: Option<f64>,
+    /// Gap of the skin self-contact planes, mm (`BodySettings::self_contact_gap`).
+    #[arg(long)]
+    self_contact_gap: Option<f64>,
     /// Measure how far the tip pinch drags the middle finger's tissue instead.
     #[arg(long)]
     drag: bool,
@@ -138,6 +145,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut settings = RuntimeSettings::default();
     if let Some(mm) = args.sheath_fat {
         settings.body.sheath_fat = mm * 1e-3;
+    }
+    if let Some(c) = args.self_contact {
+        settings.body.self_contact = c;
+    }
+    if let Some(mm) = args.self_contact_gap {
+        settings.body.self_contact_gap = mm * 1e-3;
     }
     if args.drag {
         return drag(&model, &settings, args.frames);
@@ -236,6 +249,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     row("rest", 1, &total);
     let mut frames_total = 0;
     let mut frames_bad = 0;
+    // frames with: a self-intersection, an organ outside, folds above 0.1 %
+    let mut frames_by = [0usize; 3];
     for (name, motion, frames) in motions {
         // each motion from the neutral pose at rest
         let mut runtime = Runtime::new(model.clone(), settings.clone())?;
@@ -245,6 +260,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let _ = runtime.step()?;
             let c = check(&runtime)?;
             frames_bad += usize::from(!c.is_whole());
+            frames_by[0] += usize::from(c.intersecting > 0);
+            frames_by[1] += usize::from(c.outside.iter().any(|o| o.0 > 0));
+            frames_by[2] += usize::from(c.folded as f64 > 1e-3 * c.topology.triangles as f64);
             if let Some(w) = csv.as_mut() {
                 writeln!(
                     w,
@@ -283,6 +301,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         CLASSES.join("/"),
         OUTSIDE_TOLERANCE * 1e3,
         rest.topology.triangles
+    );
+    println!(
+        "frames with skin self-intersections {}, with an organ outside {}, with more than 0.1 % folded {}",
+        frames_by[0], frames_by[1], frames_by[2]
     );
     if let Some(mut w) = csv {
         w.flush()?;

@@ -42,13 +42,13 @@ impl HandBody {
             for ((t, p), d) in trial.iter_mut().zip(x.iter()).zip(correction) {
                 *t = p + beta * d;
             }
-            self.refresh_seats(state, &trial);
+            self.refresh_seats(state, &trial, false);
             if state.problem.energy(&trial) < e0 {
                 x.copy_from_slice(&trial);
                 return beta;
             }
         }
-        self.refresh_seats(state, x);
+        self.refresh_seats(state, x, false);
         0.0
     }
 }

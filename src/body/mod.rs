@@ -40,6 +40,7 @@ pub mod coupling;
 mod embedded;
 pub mod extrapolate;
 pub mod pieces;
+pub mod self_contact;
 pub mod settings;
 pub mod sheath;
 
@@ -131,6 +132,8 @@ pub struct HandBody {
     rest: Vec<Isometry3<f64>>,
     /// Tissue-on-bone contact springs.
     contacts: Vec<contact::ContactSpring>,
+    /// Skin self-contact (`None`: off, [`BodySettings::self_contact`] 0).
+    self_contact: Option<self_contact::SelfContact>,
     /// Skinning weights of the warm start.
     carry: CarryWeights,
     skeleton: HandSkeleton,
@@ -150,6 +153,9 @@ pub struct BodyState {
     posed: Vec<sheath::PosedPath>,
     /// (n_bones) the bone transforms of the last [`HandBody::move_bones`].
     transforms: Vec<Isometry3<f64>>,
+    /// The skin points that had other skin within reach at the last
+    /// [`HandBody::move_bones`] ([`self_contact::SelfContact::place`]).
+    skin_reach: Vec<bool>,
 }
 
 impl BodyState {
@@ -363,6 +369,19 @@ impl HandBody {
                 problem.attachments.attachments.push(att);
             }
         }
+        let self_contact = model
+            .organs
+            .iter()
+            .zip(&organs)
+            .find(|(o, _)| o.kind == OrganKind::Envelope && settings.self_contact > 0.0)
+            .map(|(organ, slice)| {
+                let v0 = slice.vertices.start as u32;
+                let triangles = organ.surface.iter().map(|t| t.map(|v| v + v0)).collect();
+                let k = settings.self_contact * organ.material.lame.mu * mean_edge(&organ.mesh);
+                let free = |v: usize| !tied.contains(&v);
+                let x = problem.mesh.vertices.clone();
+                self_contact::SelfContact::new(triangles, &x, free, k, settings, &mut problem.attachments.attachments)
+            });
         let c0 = problem.attachments.len();
         let coupling = coupling::tie_muscles_to_envelope(&mut problem, &organs, &model.organs, settings.coupling)?;
         let couplings = c0..problem.attachments.len();
@@ -388,6 +407,7 @@ impl HandBody {
             sheath_paths,
             rest,
             contacts,
+            self_contact,
             carry,
             skeleton: sk.clone(),
             settings: *settings,
@@ -399,6 +419,7 @@ impl HandBody {
             problem,
             posed: Vec::new(),
             transforms: Vec::new(),
+            skin_reach: Vec::new(),
         };
         let mut x = state.problem.mesh.vertices.clone();
         let _ = body.move_bones(&mut state, &body.rest, &mut x);
@@ -434,15 +455,23 @@ impl HandBody {
                 att.slide = Some(t * s);
             }
         }
-        self.refresh_seats(state, x)
+        self.refresh_seats(state, x, true)
     }
 
     /// Re-seats every tendon vertex in its sheath and places the contact
     /// planes for the tissue at `x` (what [`Self::solve`] does after each of
     /// its first Newton steps). Returns how many vertices are in contact range.
-    fn refresh_seats(&self, state: &mut BodyState, x: &[Vector3<f64>]) -> usize {
+    ///
+    /// With `frame_start` (the first placement of a frame), the skin's
+    /// self-contact looks for other skin within a wider reach and keeps
+    /// which points found some; the placements after it in the same frame
+    /// look only at those ([`self_contact::SelfContact::place`]).
+    fn refresh_seats(&self, state: &mut BodyState, x: &[Vector3<f64>], frame_start: bool) -> usize {
         let atts = &mut state.problem.attachments.attachments;
         reseat(&self.sheaths, &state.posed, atts, x);
+        if let Some(c) = &self.self_contact {
+            c.place(&self.settings, atts, x, &mut state.skin_reach, frame_start);
+        }
         contact::place(
             &self.skeleton,
             &state.transforms,
@@ -473,6 +502,7 @@ impl HandBody {
         let Self {
             sheaths,
             contacts,
+            self_contact,
             skeleton,
             settings,
             ..
@@ -481,6 +511,7 @@ impl HandBody {
             problem,
             posed,
             transforms,
+            skin_reach,
         } = state;
         let mut left = settings.refresh_steps;
         let mut report = solver.solve_with(problem, x, |problem, x| {
@@ -489,20 +520,20 @@ impl HandBody {
                 let atts = &mut problem.attachments.attachments;
                 reseat(sheaths, posed, atts, x);
                 contact::place(skeleton, transforms, contacts, settings, atts, x);
+                if let Some(c) = self_contact {
+                    c.place(settings, atts, x, skin_reach, false);
+                }
             }
         })?;
         for _ in 0..settings.contact_rounds {
-            if !report.converged || contacts.is_empty() {
+            if !report.converged || (contacts.is_empty() && self_contact.is_none()) {
                 break;
             }
-            contact::place(
-                skeleton,
-                transforms,
-                contacts,
-                settings,
-                &mut problem.attachments.attachments,
-                x,
-            );
+            let atts = &mut problem.attachments.attachments;
+            contact::place(skeleton, transforms, contacts, settings, atts, x);
+            if let Some(c) = self_contact {
+                c.place(settings, atts, x, skin_reach, false);
+            }
             let next = solver.solve(problem, x)?;
             let done = next.iterations == 0;
             report.continue_with(next);
@@ -511,6 +542,16 @@ impl HandBody {
             }
         }
         Ok(report)
+    }
+
+    /// How many skin points press against other skin at `x`: the skin's
+    /// self-contact springs ([`self_contact`]) in compression.
+    pub fn skin_contacts(&self, state: &BodyState, x: &[Vector3<f64>]) -> usize {
+        let range = self.self_contact.as_ref().map_or(0..0, |c| c.attachments());
+        state.problem.attachments.attachments[range]
+            .iter()
+            .filter(|a| a.stiffness > 0.0 && a.energy(x) > 0.0)
+            .count()
     }
 
     /// The sheath paths of the tendon groups with the bones at `transforms`

@@ -50,6 +50,21 @@ pub struct BodySettings {
     /// vertex in the fold, so not monotonic; `HANDSIM_CONTACT_DEPTH` of
     /// `examples/pose_hand.rs`).
     pub contact_depth: f64,
+    /// Skin self-contact springs, as a multiple of the envelope's $\mu \bar h$
+    /// (0: off). Default 50, as the tissue-on-bone contact (see
+    /// [`super::self_contact`]).
+    pub self_contact: f64,
+    /// Skin that faces a skin vertex nearer than this gets a contact plane
+    /// for the step, m. Default 3e-3.
+    pub self_contact_margin: f64,
+    /// The self-contact plane lies this far in front of the other skin, m
+    /// (the drawn skin is embedded in the simulated one and departs from it
+    /// a little; a vertex whose facing skin is nearer at rest keeps its rest
+    /// clearance). Default 1e-3.
+    pub self_contact_gap: f64,
+    /// Skin within this of a vertex along the skin at rest is its own
+    /// neighbourhood, never in contact with it, m. Default 10e-3.
+    pub self_contact_exclusion: f64,
     /// [`super::HandBody::solve`] re-seats the sheaths and re-places the contact planes
     /// after each of the first this many Newton steps, then keeps them for the
     /// rest of the solve, so that the tail of the solve converges as fast as
@@ -90,6 +105,10 @@ impl Default for BodySettings {
             contact: 50.0,
             contact_margin: 1e-3,
             contact_depth: 0.25e-3,
+            self_contact: 50.0,
+            self_contact_margin: 3e-3,
+            self_contact_gap: 1e-3,
+            self_contact_exclusion: 10e-3,
             refresh_steps: 1,
             carry: true,
             contact_rounds: 2,

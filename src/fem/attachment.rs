@@ -247,12 +247,16 @@ pub struct AttachmentSet {
 impl AttachmentSet {
     /// Total attachment energy, J.
     pub fn energy(&self, x: &[Vector3<f64>]) -> f64 {
-        self.attachments.iter().map(|a| a.energy(x)).sum()
+        self.attachments
+            .iter()
+            .filter(|a| a.stiffness != 0.0)
+            .map(|a| a.energy(x))
+            .sum()
     }
 
     /// Adds all attachment gradients to `grad`.
     pub fn add_gradient(&self, x: &[Vector3<f64>], grad: &mut [Vector3<f64>]) {
-        for a in &self.attachments {
+        for a in self.attachments.iter().filter(|a| a.stiffness != 0.0) {
             a.add_gradient(x, grad);
         }
     }

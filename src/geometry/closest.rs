@@ -163,7 +163,15 @@ impl TargetSurface {
 
     /// The closest point of the surface to `p`.
     pub fn closest(&self, p: &Vector3<f64>) -> ClosestPoint {
-        let mut best = (f64::INFINITY, Vector3::zeros(), 0usize, [0.0; 3]);
+        self.closest_where(p, f64::INFINITY, |_| true)
+            .expect("a target surface has a triangle")
+    }
+
+    /// The closest point to `p` on the triangles that `accept` (by index)
+    /// and nearer than `radius`, if there is one: the branch and bound
+    /// starts at `radius`, so a small radius visits few nodes.
+    pub fn closest_where(&self, p: &Vector3<f64>, radius: f64, accept: impl Fn(usize) -> bool) -> Option<ClosestPoint> {
+        let mut best = (radius * radius, Vector3::zeros(), usize::MAX, [0.0; 3]);
         let mut stack = vec![0u32];
         while let Some(i) = stack.pop() {
             let node = &self.nodes[i as usize];
@@ -172,6 +180,9 @@ impl TargetSurface {
             }
             if node.count > 0 {
                 for &t in &self.order[node.start as usize..(node.start + node.count) as usize] {
+                    if !accept(t as usize) {
+                        continue;
+                    }
                     let [a, b, c] = self.surface.triangles[t as usize].map(|v| self.surface.vertices[v as usize]);
                     let (q, bary) = closest_on_triangle(p, &a, &b, &c);
                     let d2 = (p - q).norm_squared();
@@ -194,6 +205,9 @@ impl TargetSurface {
             }
         }
         let (d2, point, triangle, bary) = best;
+        if triangle == usize::MAX {
+            return None;
+        }
         let tri = self.surface.triangles[triangle];
         let normal = (0..3)
             .map(|k| self.normals[tri[k] as usize] * bary[k])
@@ -203,13 +217,44 @@ impl TargetSurface {
                 let [a, b, c] = tri.map(|v| self.surface.vertices[v as usize]);
                 (b - a).cross(&(c - a)).normalize()
             });
-        ClosestPoint {
+        Some(ClosestPoint {
             point,
             normal,
             distance: d2.sqrt(),
             triangle,
             barycentric: bary,
+        })
+    }
+
+    /// The winding number of the surface at `p` by a ray from `p` along
+    /// `direction`: the crossings of outward triangles less the crossings
+    /// of inward ones, found through the hierarchy (O(log n) for a ray that
+    /// meets few triangles). For a closed surface it is the generalized
+    /// winding number rounded ([`crate::geometry::skin::winding_number`],
+    /// which costs every triangle), 2 where `p` lies inside two overlapping
+    /// parts, as long as the ray meets no edge or vertex exactly.
+    pub fn ray_winding(&self, p: &Vector3<f64>, direction: &Vector3<f64>) -> i32 {
+        let inv = direction.map(|c| 1.0 / c);
+        let mut sum = 0;
+        let mut stack = vec![0u32];
+        while let Some(i) = stack.pop() {
+            let node = &self.nodes[i as usize];
+            if !ray_meets_box(p, &inv, &node.lo, &node.hi) {
+                continue;
+            }
+            if node.count > 0 {
+                for &t in &self.order[node.start as usize..(node.start + node.count) as usize] {
+                    let [a, b, c] = self.surface.triangles[t as usize].map(|v| self.surface.vertices[v as usize]);
+                    if let Some((_, det)) = ray_triangle(p, direction, &a, &b, &c) {
+                        sum += if det < 0.0 { 1 } else { -1 };
+                    }
+                }
+            } else {
+                stack.push(node.left);
+                stack.push(node.right);
+            }
         }
+        sum
     }
 
     /// Closest points of every `points` (in parallel).
@@ -277,6 +322,51 @@ fn build(
     node.left = left;
     node.right = right;
     index
+}
+
+/// Whether the ray from `p` with inverse direction `inv` meets the box (slabs).
+#[inline]
+fn ray_meets_box(p: &Vector3<f64>, inv: &Vector3<f64>, lo: &Vector3<f64>, hi: &Vector3<f64>) -> bool {
+    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+    for k in 0..3 {
+        let (a, b) = ((lo[k] - p[k]) * inv[k], (hi[k] - p[k]) * inv[k]);
+        t0 = t0.max(a.min(b));
+        t1 = t1.min(a.max(b));
+    }
+    t0 <= t1
+}
+
+/// Where the ray from `p` along `d` crosses triangle `abc` (Möller and
+/// Trumbore 1997): the ray parameter $t \ge 0$ of the crossing ($p + t d$)
+/// and the determinant $-d \cdot ((b - a) \times (c - a))$, negative where
+/// the ray leaves through the triangle (along its normal, by its winding).
+/// `None` when it misses, or runs parallel to the triangle's plane.
+#[inline]
+pub(crate) fn ray_triangle(
+    p: &Vector3<f64>,
+    d: &Vector3<f64>,
+    a: &Vector3<f64>,
+    b: &Vector3<f64>,
+    c: &Vector3<f64>,
+) -> Option<(f64, f64)> {
+    let (e1, e2) = (b - a, c - a);
+    let q = d.cross(&e2);
+    let det = e1.dot(&q);
+    if det.abs() <= 1e-12 * e1.norm() * e2.norm() * d.norm() {
+        return None;
+    }
+    let s = p - a;
+    let u = s.dot(&q) / det;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let r = s.cross(&e1);
+    let v = d.dot(&r) / det;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(&r) / det;
+    (t >= 0.0).then_some((t, det))
 }
 
 #[inline]

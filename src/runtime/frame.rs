@@ -68,6 +68,10 @@ pub struct StepStats {
     pub line_search_stalls: usize,
     /// Tets with $\det F \le 0$ after the solve.
     pub inverted_tets: usize,
+    /// Skin points pressed against other skin after the solve: the
+    /// self-contact springs in compression
+    /// ([`crate::body::HandBody::skin_contacts`]).
+    pub skin_contacts: usize,
     /// Numeric Cholesky factorizations of the solve (every attempt).
     pub factorizations: usize,
     /// PCG iterations of the solve ([`crate::solver::FactorReuse`]).
@@ -109,7 +113,7 @@ impl StepStats {
     /// `(name, value)` of the statistics a recording plots, in plot order;
     /// the names are the rerun entity names under `stats/` and the JSON keys
     /// of the MCAP `/stats` messages.
-    pub fn named(&self) -> [(&'static str, f64); 10] {
+    pub fn named(&self) -> [(&'static str, f64); 11] {
         [
             ("newton_iterations", self.newton_iterations as f64),
             ("residual", self.residual),
@@ -117,6 +121,7 @@ impl StepStats {
             ("step_ms", self.seconds.total * 1e3),
             ("energy", self.energy),
             ("inverted_tets", self.inverted_tets as f64),
+            ("skin_contacts", self.skin_contacts as f64),
             ("line_search_stalls", self.line_search_stalls as f64),
             ("clamped_strains", self.clamped_strains as f64),
             ("clamped_joints", self.clamped_joints as f64),

@@ -352,6 +352,7 @@ impl Runtime {
             max_strain_ratio: strain_report.max_eigenvalue_ratio,
             line_search_stalls: report.line_search_stalls,
             inverted_tets: report.inverted_tets,
+            skin_contacts: self.body.skin_contacts(body, x),
             factorizations: report.factorizations,
             cg_iterations: report.cg_iterations,
             chord_steps: report.chord_steps,

@@ -37,6 +37,8 @@ pub struct StatsSummary {
     pub line_search_stalls: usize,
     /// Most inverted tets after a frame's solve.
     pub max_inverted_tets: usize,
+    /// Most skin points pressed against other skin after a frame's solve.
+    pub max_skin_contacts: usize,
     /// Every stage's time summed over the frames (where the time goes).
     pub seconds: StepSeconds,
 }
@@ -72,6 +74,7 @@ impl StatsSummary {
             clamped_joint_frames: stats.iter().filter(|s| s.clamped_joints > 0).count(),
             line_search_stalls: sum(|s| s.line_search_stalls),
             max_inverted_tets: stats.iter().map(|s| s.inverted_tets).max().unwrap_or(0),
+            max_skin_contacts: stats.iter().map(|s| s.skin_contacts).max().unwrap_or(0),
             seconds: stats.iter().fold(StepSeconds::default(), |mut a, s| {
                 a += s.seconds;
                 a
@@ -119,12 +122,13 @@ impl fmt::Display for StatsSummary {
         )?;
         write!(
             f,
-            "  counters      clamped strains {} (at most {} in a frame), frames with clamped joints {}, line-search stalls {}, inverted tets at most {}",
+            "  counters      clamped strains {} (at most {} in a frame), frames with clamped joints {}, line-search stalls {}, inverted tets at most {}, skin points in self-contact at most {}",
             self.clamped_strains.0,
             self.clamped_strains.1,
             self.clamped_joint_frames,
             self.line_search_stalls,
-            self.max_inverted_tets
+            self.max_inverted_tets,
+            self.max_skin_contacts
         )
     }
 }

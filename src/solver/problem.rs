@@ -337,6 +337,10 @@ impl QuasistaticProblem {
                 // this part's share of the springs, into its own buffers too
                 for s in (c * att_chunk).min(atts.len())..((c + 1) * att_chunk).min(atts.len()) {
                     let att = &atts[s];
+                    if att.stiffness == 0.0 {
+                        // switched off (a contact spring out of contact): nothing to add
+                        continue;
+                    }
                     energy += att.energy(x);
                     att.add_gradient(x, &mut part.grad);
                     scatter_attachment(pattern, frozen, att, &pattern.attachment_ranks[s], x, &mut part.values);
@@ -415,6 +419,9 @@ impl QuasistaticProblem {
                     }
                 }
                 for att in &atts[(c * att_chunk).min(atts.len())..((c + 1) * att_chunk).min(atts.len())] {
+                    if att.stiffness == 0.0 {
+                        continue;
+                    }
                     energy += att.energy(x);
                     att.add_gradient(x, &mut part.grad);
                 }

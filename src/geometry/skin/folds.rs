@@ -97,28 +97,9 @@ pub fn triangles_intersect(a: &[Vector3<f64>; 3], b: &[Vector3<f64>; 3]) -> bool
         || (0..3).any(|k| segment_crosses_triangle(&b[k], &b[(k + 1) % 3], a))
 }
 
-/// Möller–Trumbore: whether the segment from `p` to `q` crosses triangle `t`.
+/// Whether the segment from `p` to `q` crosses triangle `t`.
 fn segment_crosses_triangle(p: &Vector3<f64>, q: &Vector3<f64>, t: &[Vector3<f64>; 3]) -> bool {
-    let d = q - p;
-    let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
-    let h = d.cross(&e2);
-    let det = e1.dot(&h);
-    let scale = e1.norm() * e2.norm() * d.norm();
-    if det.abs() <= 1e-12 * scale {
-        return false;
-    }
-    let s = p - t[0];
-    let u = s.dot(&h) / det;
-    if !(0.0..=1.0).contains(&u) {
-        return false;
-    }
-    let qv = s.cross(&e1);
-    let v = d.dot(&qv) / det;
-    if v < 0.0 || u + v > 1.0 {
-        return false;
-    }
-    let along = e2.dot(&qv) / det;
-    (0.0..=1.0).contains(&along)
+    crate::geometry::closest::ray_triangle(p, &(q - p), &t[0], &t[1], &t[2]).is_some_and(|(along, _)| along <= 1.0)
 }
 
 #[cfg(test)]

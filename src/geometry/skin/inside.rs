@@ -59,21 +59,7 @@ impl SignedDistance {
     /// surface overlap. Exact, O(triangles): for the few points the signed
     /// distance finds outside.
     pub fn winding_number(&self, p: &Vector3<f64>) -> f64 {
-        let x = &self.target.surface.vertices;
-        let sum: f64 = self
-            .target
-            .surface
-            .triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|v| x.get(v as usize).copied().unwrap_or_default() - p);
-                let (la, lb, lc) = (a.norm(), b.norm(), c.norm());
-                let num = a.dot(&b.cross(&c));
-                let den = la * lb * lc + a.dot(&b) * lc + b.dot(&c) * la + c.dot(&a) * lb;
-                2.0 * num.atan2(den)
-            })
-            .sum();
-        sum / (4.0 * std::f64::consts::PI)
+        winding_number(&self.target.surface.vertices, &self.target.surface.triangles, p)
     }
 
     /// How far `p` lies outside the surface, m, when it lies outside every
@@ -110,6 +96,25 @@ impl SignedDistance {
         let d = p - c.point;
         if d.dot(&normal) >= 0.0 { c.distance } else { -c.distance }
     }
+}
+
+/// The generalized winding number at `p` of the triangles `triangles` of
+/// the vertices `x` ([`SignedDistance::winding_number`]). A triangle that
+/// has `p` as a corner adds nothing, so a point of the surface itself gets
+/// about 1/2 from the rest of a smooth closed surface, and about 3/2 where
+/// it lies inside another part of it.
+pub fn winding_number(x: &[Vector3<f64>], triangles: &[[u32; 3]], p: &Vector3<f64>) -> f64 {
+    let sum: f64 = triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| x.get(v as usize).copied().unwrap_or_default() - p);
+            let (la, lb, lc) = (a.norm(), b.norm(), c.norm());
+            let num = a.dot(&b.cross(&c));
+            let den = la * lb * lc + a.dot(&b) * lc + b.dot(&c) * la + c.dot(&a) * lb;
+            2.0 * num.atan2(den)
+        })
+        .sum();
+    sum / (4.0 * std::f64::consts::PI)
 }
 
 #[cfg(test)]

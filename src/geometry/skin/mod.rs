@@ -42,7 +42,7 @@ mod inside;
 mod topology;
 
 pub use folds::{folded_triangles, self_intersections, triangles_intersect};
-pub use inside::SignedDistance;
+pub use inside::{SignedDistance, winding_number};
 pub use topology::{SurfaceTopology, split_non_manifold};
 
 use nalgebra::Vector3;
