@@ -379,8 +379,8 @@ impl HandBody {
                 let triangles = organ.surface.iter().map(|t| t.map(|v| v + v0)).collect();
                 let k = settings.self_contact * organ.material.lame.mu * mean_edge(&organ.mesh);
                 let free = |v: usize| !tied.contains(&v);
-                let x = problem.mesh.vertices.clone();
-                self_contact::SelfContact::new(triangles, &x, free, k, settings, &mut problem.attachments.attachments)
+                let rest = &problem.mesh.vertices;
+                self_contact::SelfContact::new(triangles, rest, free, k, settings, &mut problem.attachments.attachments)
             });
         let c0 = problem.attachments.len();
         let coupling = coupling::tie_muscles_to_envelope(&mut problem, &organs, &model.organs, settings.coupling)?;
@@ -469,17 +469,24 @@ impl HandBody {
     fn refresh_seats(&self, state: &mut BodyState, x: &[Vector3<f64>], frame_start: bool) -> usize {
         let atts = &mut state.problem.attachments.attachments;
         reseat(&self.sheaths, &state.posed, atts, x);
+        self.place_contacts(&state.transforms, atts, x, &mut state.skin_reach, frame_start)
+    }
+
+    /// Places the tissue-on-bone contact planes ([`contact`]) and the skin's
+    /// self-contact planes ([`self_contact`]) for the tissue at `x`; returns
+    /// how many vertices are near a bone.
+    fn place_contacts(
+        &self,
+        transforms: &[Isometry3<f64>],
+        atts: &mut [Attachment],
+        x: &[Vector3<f64>],
+        skin_reach: &mut Vec<bool>,
+        frame_start: bool,
+    ) -> usize {
         if let Some(c) = &self.self_contact {
-            c.place(&self.settings, atts, x, &mut state.skin_reach, frame_start);
+            c.place(&self.settings, atts, x, skin_reach, frame_start);
         }
-        contact::place(
-            &self.skeleton,
-            &state.transforms,
-            &self.contacts,
-            &self.settings,
-            atts,
-            x,
-        )
+        contact::place(&self.skeleton, transforms, &self.contacts, &self.settings, atts, x)
     }
 
     /// Solves the equilibrium at the bones of the last
@@ -503,7 +510,6 @@ impl HandBody {
             sheaths,
             contacts,
             self_contact,
-            skeleton,
             settings,
             ..
         } = self;
@@ -519,21 +525,14 @@ impl HandBody {
                 left -= 1;
                 let atts = &mut problem.attachments.attachments;
                 reseat(sheaths, posed, atts, x);
-                contact::place(skeleton, transforms, contacts, settings, atts, x);
-                if let Some(c) = self_contact {
-                    c.place(settings, atts, x, skin_reach, false);
-                }
+                self.place_contacts(transforms, atts, x, skin_reach, false);
             }
         })?;
         for _ in 0..settings.contact_rounds {
             if !report.converged || (contacts.is_empty() && self_contact.is_none()) {
                 break;
             }
-            let atts = &mut problem.attachments.attachments;
-            contact::place(skeleton, transforms, contacts, settings, atts, x);
-            if let Some(c) = self_contact {
-                c.place(settings, atts, x, skin_reach, false);
-            }
+            self.place_contacts(transforms, &mut problem.attachments.attachments, x, skin_reach, false);
             let next = solver.solve(problem, x)?;
             let done = next.iterations == 0;
             report.continue_with(next);
