@@ -22,7 +22,7 @@
 //!  data            model          the hand model, its asset folder and loader
 //!  core            geometry       triangle surfaces, closest points, distances
 //!                  mesher         SDFs and isosurface stuffing
-//!                  skeleton       bones, joints, kinematics, rapier bodies
+//!                  skeleton       bones, joints, rapier multibody, fingertip IK
 //!                  solver         projected Newton, sparse Cholesky
 //!                  fem            tet meshes, materials, plastic strains
 //!                  math           nalgebra <-> glam (the app boundary)
@@ -40,7 +40,8 @@
 //!   analysis reused, backtracking line search, a [`solver::NewtonReport`] per
 //!   solve; Dirichlet-constrained solves.
 //! - [`skeleton`]: the 20 bones with measured proportions and joint limits,
-//!   forward kinematics, and the rapier world that mirrors the bones.
+//!   a rapier multibody in reduced coordinates whose forward kinematics
+//!   places them, and fingertip inverse kinematics.
 //! - [`model`]: the static hand model ([`model::HandModel`]: skeleton,
 //!   organs, materials, regions, tendon paths, fibers, render surface,
 //!   per-pose strain assets), saved to and loaded from a validated folder.

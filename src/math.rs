@@ -1,7 +1,7 @@
 //! The two math libraries and every conversion between them.
 //!
 //! nalgebra is the numeric core (meshes, energies, Hessians, the solver, the
-//! skeleton's forward kinematics). glam is the math at the boundaries: it is
+//! bone transforms read from rapier). glam is the math at the boundaries: it is
 //! rapier's (its poses are a `DQuat` and a `DVec3`) and that of the apps a
 //! runtime is embedded in (Bevy), so the frame an app reads
 //! ([`crate::runtime::Frame`]) holds glam types: bone transforms as `DAffine3`

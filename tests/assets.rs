@@ -192,6 +192,14 @@ fn each_corruption_gives_its_typed_error() {
         matches!(&e, AssetError::Invalid { problem, .. } if problem.contains("index_knee")),
         "{e}"
     );
+    // an abduction axis the multibody cannot turn about
+    let e = corrupted("abduction_sign", |d| {
+        edit_manifest(d, "\"abduction_sign\": -1.0", "\"abduction_sign\": -0.5")
+    });
+    assert!(
+        matches!(&e, AssetError::Invalid { item, problem, .. } if item.contains("bones[") && problem.contains("abduction_sign")),
+        "{e}"
+    );
     // a bad material
     let e = corrupted("material", |d| {
         edit_manifest(d, "\"poisson\": 0.48", "\"poisson\": 0.7")

@@ -381,3 +381,79 @@ fn runtime_can_move_to_another_thread() {
     assert_send::<Runtime>();
     assert_send::<Motion>();
 }
+
+/// The fingertip of `digit` in a frame's bones (glam, from rapier's links).
+fn frame_fingertip(runtime: &Runtime, digit: Digit) -> nalgebra::Vector3<f64> {
+    let sk = &runtime.model().skeleton;
+    let b = sk.find(Some(digit), handsim::skeleton::Segment::Distal).unwrap();
+    let t = runtime.frame().unwrap().bones[b.id.0 as usize];
+    handsim::math::vector3(t.transform_point3(glam::DVec3::new(0.0, b.length, 0.0)))
+}
+
+#[test]
+fn fingertip_targets_drive_the_hand() {
+    use handsim::runtime::FingertipSource;
+    use handsim::skeleton::FingertipTargets;
+    let mut runtime = Runtime::new(model(), settings()).unwrap();
+    let sk = runtime.model().skeleton.clone();
+    // a reachable target: where a half-flexed index puts its tip
+    let mut goal = Pose::default();
+    goal.set(Dof::McpFlexion(Digit::Index), 0.4)
+        .set(Dof::PipFlexion(Digit::Index), 0.5)
+        .set(Dof::DipFlexion(Digit::Index), 0.3);
+    let x = sk.forward_kinematics(&goal);
+    let b = sk.find(Some(Digit::Index), handsim::skeleton::Segment::Distal).unwrap();
+    let target = (x[b.id.0 as usize] * nalgebra::Point3::new(0.0, b.length, 0.0)).coords;
+    let mut targets = FingertipTargets::new();
+    targets.set(Digit::Index, target);
+    let report = runtime.set_fingertip_targets(&targets);
+    assert_eq!(report.unreached().count(), 0, "{report}");
+    let frame = runtime.step().unwrap();
+    assert!(
+        frame.stats.converged && frame.stats.inverted_tets == 0,
+        "{}",
+        frame.report
+    );
+    let reached = frame_fingertip(&runtime, Digit::Index);
+    assert!(
+        (reached - target).norm() < 1e-5,
+        "{} mm off",
+        (reached - target).norm() * 1e3
+    );
+    // a stream of targets: where the middle finger curling at 1 rad/s
+    // (MCP, PIP; the DIP at half that) puts its tip
+    let m = sk
+        .find(Some(Digit::Middle), handsim::skeleton::Segment::Distal)
+        .unwrap();
+    let (tip_bone, tip_length) = (m.id.0 as usize, m.length);
+    let oracle = sk.clone();
+    let path = move |t: f64| {
+        let mut p = Pose::default();
+        p.set(Dof::McpFlexion(Digit::Middle), t)
+            .set(Dof::PipFlexion(Digit::Middle), t)
+            .set(Dof::DipFlexion(Digit::Middle), 0.5 * t);
+        (oracle.forward_kinematics_reference(&p)[tip_bone] * nalgebra::Point3::new(0.0, tip_length, 0.0)).coords
+    };
+    let path2 = path.clone();
+    let source = FingertipSource::new(&sk, move |t| {
+        let mut targets = FingertipTargets::new();
+        targets.set(Digit::Middle, path2(t));
+        targets
+    });
+    runtime.set_pose_source(Box::new(source));
+    for _ in 0..3 {
+        let frame = runtime.step().unwrap();
+        assert!(
+            frame.stats.converged && frame.stats.inverted_tets == 0,
+            "{}",
+            frame.report
+        );
+        let t = frame.time;
+        let tip = frame_fingertip(&runtime, Digit::Middle);
+        assert!(
+            (tip - path(t)).norm() < 1e-5,
+            "t {t}: middle fingertip {} mm off its target",
+            (tip - path(t)).norm() * 1e3
+        );
+    }
+}

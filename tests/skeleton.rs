@@ -3,7 +3,9 @@
 
 use std::collections::HashMap;
 
-use handsim::skeleton::{Digit, Dof, HandSkeleton, N_DOFS, Pose, Segment, Skeleton, bone_surface};
+use handsim::skeleton::{
+    Digit, Dof, FingertipTargets, HandSkeleton, IkSettings, N_DOFS, Pose, Segment, Skeleton, bone_surface,
+};
 use nalgebra::{Isometry3, Point3};
 use rand::{Rng, SeedableRng};
 
@@ -21,19 +23,60 @@ fn iso_close(a: &Isometry3<f64>, b: &Isometry3<f64>, tol: f64) -> bool {
 }
 
 #[test]
-fn forward_kinematics_matches_rapier_bodies() {
+fn rapier_forward_kinematics_matches_the_reference_product() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let mut skeleton = Skeleton::new(HandSkeleton::procedural_right_hand());
     assert_eq!(skeleton.model.len(), 20);
+    let mut worst: f64 = 0.0;
     for _ in 0..20 {
         let pose = random_pose(&mut rng);
         let report = skeleton.set_pose(&pose);
         assert_eq!(report.count(), 0);
-        let fk = skeleton.model.forward_kinematics(&pose);
+        let reference = skeleton.model.forward_kinematics_reference(&pose);
+        let links = skeleton.transforms();
         let bodies = skeleton.world().body_transforms();
-        for (b, (a, r)) in fk.iter().zip(&bodies).enumerate() {
-            assert!(iso_close(a, r, 1e-9), "bone {b}: fk {a} vs rapier {r}");
+        let fresh = skeleton.model.forward_kinematics(&pose);
+        for (b, ((r, l), (body, f))) in reference.iter().zip(links).zip(bodies.iter().zip(&fresh)).enumerate() {
+            assert!(iso_close(r, l, 1e-12), "bone {b}: reference {r} vs rapier link {l}");
+            assert!(iso_close(l, body, 1e-12), "bone {b}: link {l} vs its rigid body {body}");
+            assert!(
+                iso_close(l, f, 1e-12),
+                "bone {b}: kept multibody {l} vs a fresh one {f}"
+            );
+            worst = worst.max((r.translation.vector - l.translation.vector).norm());
         }
+        // the multibody's coordinates are the pose
+        let coords = skeleton
+            .world()
+            .articulation()
+            .coordinates(&skeleton.world().physics().multibody_joints);
+        for d in Dof::ALL {
+            assert!((coords.get(d) - pose.get(d)).abs() < 1e-12, "{}", d.name());
+        }
+    }
+    eprintln!("rapier vs reference forward kinematics: at most {worst:.1e} m");
+}
+
+#[test]
+fn the_joints_are_rapier_multibody_joints_with_the_limits() {
+    let skeleton = Skeleton::new(HandSkeleton::procedural_right_hand());
+    let world = skeleton.world();
+    let joints = &world.physics().multibody_joints;
+    let multibodies: Vec<_> = joints.multibodies().collect();
+    assert_eq!(multibodies.len(), 1, "one multibody rooted at the carpus");
+    // 20 revolute DoFs in reduced coordinates; the root is fixed
+    assert_eq!(multibodies[0].ndofs(), 20);
+    for d in Dof::ALL {
+        let id = world.articulation().dof_link(d).expect("every DoF has its joint");
+        let link = multibodies[0].link(id.id).unwrap();
+        let limits = link
+            .joint
+            .data
+            .limits(rapier3d_f64::prelude::JointAxis::AngX)
+            .expect("limited");
+        let (lo, hi) = d.limits();
+        assert_eq!((limits.min, limits.max), (lo, hi), "{}", d.name());
+        assert!(link.joint.kinematic, "{}: a kinematic joint", d.name());
     }
 }
 
@@ -232,4 +275,108 @@ fn bone_lengths_match_the_literature_table() {
         }
     }
     assert_eq!(checked, 19);
+}
+
+fn fingertip(sk: &HandSkeleton, x: &[Isometry3<f64>], d: Digit) -> nalgebra::Vector3<f64> {
+    let b = sk.find(Some(d), Segment::Distal).unwrap();
+    (x[b.id.0 as usize] * Point3::new(0.0, b.length, 0.0)).coords
+}
+
+#[test]
+fn fingertip_targets_within_reach_are_reached_within_the_limits() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let skeleton = Skeleton::new(HandSkeleton::procedural_right_hand());
+    let sk = &skeleton.model;
+    let mut worst: f64 = 0.0;
+    let mut iterations = 0;
+    for _ in 0..30 {
+        let goal = random_pose(&mut rng);
+        let x = sk.forward_kinematics_reference(&goal);
+        let mut targets = FingertipTargets::new();
+        for d in Digit::ALL {
+            targets.set(d, fingertip(sk, &x, d));
+        }
+        let (pose, report) = skeleton.solve_fingertips(&targets, &IkSettings::default());
+        assert_eq!(report.digits.len(), 5);
+        assert_eq!(report.unreached().count(), 0, "{report}");
+        // the report's tips are where the pose puts them
+        let reached = sk.forward_kinematics_reference(&pose);
+        for r in &report.digits {
+            let tip = fingertip(sk, &reached, r.digit);
+            assert!((tip - r.tip).norm() < 1e-12);
+            assert!(
+                (tip - r.target).norm() <= 1e-5,
+                "{:?}: {} mm",
+                r.digit,
+                (tip - r.target).norm() * 1e3
+            );
+            worst = worst.max((tip - r.target).norm());
+            iterations = iterations.max(r.iterations);
+        }
+        assert_eq!(pose.clamped().1.count(), 0, "the pose is within the limits");
+    }
+    eprintln!(
+        "reachable targets: at most {:.1e} m off, {iterations} iterations",
+        worst
+    );
+}
+
+#[test]
+fn a_target_out_of_reach_ends_at_the_closest_point_within_the_limits() {
+    let skeleton = Skeleton::new(HandSkeleton::procedural_right_hand());
+    let sk = &skeleton.model;
+    let neutral = sk.forward_kinematics_reference(&Pose::default());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    // far out: distal of the straight finger, behind the hand (dorsal, which
+    // the finger cannot bend toward), and across the palm out of reach
+    for (d, offset) in [
+        (Digit::Index, nalgebra::Vector3::new(0.0, 0.2, 0.0)),
+        (Digit::Middle, nalgebra::Vector3::new(0.0, 0.0, -0.08)),
+        (Digit::Little, nalgebra::Vector3::new(0.15, -0.05, 0.05)),
+        (Digit::Thumb, nalgebra::Vector3::new(-0.2, 0.05, 0.03)),
+    ] {
+        let target = fingertip(sk, &neutral, d) + offset;
+        let mut targets = FingertipTargets::new();
+        targets.set(d, target);
+        let (pose, report) = skeleton.solve_fingertips(&targets, &IkSettings::default());
+        assert_eq!(pose.clamped().1.count(), 0, "{d:?}: within the limits");
+        let r = &report.digits[0];
+        assert_eq!(report.unreached().count(), 1, "{report}");
+        assert!(report.to_string().contains("out of reach"), "{report}");
+        // no pose of that digit within the limits gets closer (20,000 samples)
+        let mut best = f64::INFINITY;
+        for _ in 0..20_000 {
+            let x = sk.forward_kinematics_reference(&random_pose(&mut rng));
+            best = best.min((fingertip(sk, &x, d) - target).norm());
+        }
+        assert!(
+            r.distance() <= best + 1e-4,
+            "{d:?}: IK ends {:.2} mm away, a sampled pose {:.2} mm",
+            r.distance() * 1e3,
+            best * 1e3
+        );
+        // and the other digits kept the start pose
+        for o in Dof::ALL {
+            let same_digit = sk
+                .bones
+                .iter()
+                .any(|b| b.digit == Some(d) && (b.flexion == Some(o) || b.abduction.map(|a| a.0) == Some(o)));
+            if !same_digit {
+                assert_eq!(pose.get(o), 0.0, "{}", o.name());
+            }
+        }
+    }
+}
+
+#[test]
+fn a_target_that_is_not_finite_leaves_its_digit_and_is_reported() {
+    let skeleton = Skeleton::new(HandSkeleton::procedural_right_hand());
+    let mut targets = FingertipTargets::new();
+    targets
+        .set(Digit::Ring, nalgebra::Vector3::new(f64::NAN, 0.1, 0.0))
+        .set(Digit::Index, nalgebra::Vector3::new(0.0, f64::INFINITY, 0.0));
+    let (pose, report) = skeleton.solve_fingertips(&targets, &IkSettings::default());
+    assert_eq!(pose, Pose::default());
+    assert_eq!(report.unreached().count(), 2, "{report}");
+    assert!(pose.angles.iter().all(|a| a.is_finite()));
 }

@@ -93,6 +93,16 @@ pub(super) fn bone_from_entry(path: &Path, i: usize, e: &BoneEntry, earlier: &[B
             format!("rotation is not a unit quaternion (norm {})", q.norm()),
         ));
     }
+    if e.abduction.is_some() && e.abduction_sign.abs() != 1.0 {
+        return Err(invalid(
+            path,
+            &item,
+            format!(
+                "abduction_sign must be 1 or -1 (the abduction axis is the bone's +z or -z), found {}",
+                e.abduction_sign
+            ),
+        ));
+    }
     let flexion = e.flexion.as_deref().map(|d| parse_dof(path, &item, d)).transpose()?;
     let abduction = e
         .abduction

@@ -7,7 +7,9 @@
 //! 1. the pose $q(t)$ of the [`PoseSource`] at the runtime's clock $t$
 //!    ([`Motion`] keyframes, a fixed [`Pose`], or any closure of $t$);
 //! 2. the skeleton clamps it to the joint limits (the clamped joints are
-//!    counted) and moves the rapier bones ([`crate::skeleton::Skeleton::set_pose`]);
+//!    counted) and sets the joint coordinates of its rapier multibody, whose
+//!    forward kinematics places the bones
+//!    ([`crate::skeleton::Skeleton::set_pose`]);
 //! 3. the [`StrainSource`] gives every tet's plastic strain $F_p(q)$ (the
 //!    pose space; clamped strains are counted) and the problem takes them;
 //! 4. the attachment targets follow the bones and the tendons re-seat in
@@ -35,6 +37,7 @@
 //! - Zheng, M., Wang, B., Huang, J., Barbič, J. (2022). Simulation of hand anatomy using medical imaging. ACM TOG 41(6).
 
 mod description;
+mod fingertips;
 mod frame;
 pub mod motion;
 pub mod output;
@@ -48,6 +51,7 @@ use std::time::Instant;
 use nalgebra::Vector3;
 
 pub use description::{BoneMesh, Camera, OrganSurface, SceneDescription};
+pub use fingertips::FingertipSource;
 pub use frame::{FiberArrows, Frame, OrganFrame, StepSeconds, StepStats};
 pub use motion::{Interpolation, Keyframe, Location, Motion, MotionError};
 pub use scene::{Scene, SceneError, SceneMotion, ScenePlan};
@@ -59,7 +63,7 @@ use crate::body::{BodyState, HandBody};
 use crate::fem::PlasticStrain;
 use crate::model::HandModel;
 use crate::posespace::{IdentityStrains, StrainSource};
-use crate::skeleton::{Pose, Skeleton};
+use crate::skeleton::{FingertipTargets, IkReport, IkSettings, Pose, Skeleton};
 use crate::solver::{NewtonSettings, NewtonSolver};
 use output::HandFrameBuilder;
 
@@ -253,6 +257,18 @@ impl Runtime {
         self.state.warm.reset();
     }
 
+    /// Holds, from the next step on, the pose whose fingertips reach
+    /// `targets` (hand frame, m): solved by the skeleton's inverse
+    /// kinematics from the current pose, within the joint limits; the
+    /// digits without a target keep their angles. Returns which targets were
+    /// reached and how far the others are. For a stream of targets, a
+    /// [`FingertipSource`] solves them at every step.
+    pub fn set_fingertip_targets(&mut self, targets: &FingertipTargets) -> IkReport {
+        let (pose, report) = self.state.skeleton.solve_fingertips(targets, &IkSettings::default());
+        self.set_pose(pose);
+        report
+    }
+
     /// Takes poses from `source` from the next step on (the clock keeps running).
     pub fn set_pose_source(&mut self, source: Box<dyn PoseSource>) {
         self.poses = source;
@@ -419,10 +435,10 @@ impl Runtime {
         self.state.skeleton.transforms()
     }
 
-    /// The rapier world that mirrors the bones (kinematic bodies with a
-    /// collider each, moved to every step's pose): for an app's queries
-    /// against the bones (ray casts, intersections, the bones' velocities)
-    /// or its own bodies beside them.
+    /// The rapier world of the bones: the skeleton's multibody, whose links
+    /// give the bone transforms every step, with a collider on each bone:
+    /// for an app's queries against the bones (ray casts, intersections, the
+    /// bones' velocities) or its own bodies beside them.
     pub fn skeleton_world(&self) -> &crate::skeleton::SkeletonWorld {
         self.state.skeleton.world()
     }

@@ -1,5 +1,5 @@
-//! The bones of the hand as an articulated hierarchy, and its forward
-//! kinematics.
+//! The bones of the hand as an articulated hierarchy, and the equation of
+//! its forward kinematics (computed by rapier: [`super::articulation`]).
 //!
 //! Every bone has a frame whose origin is its proximal joint centre, whose +y
 //! axis runs along the bone to its distal joint centre and whose +z is its
@@ -201,8 +201,22 @@ impl HandSkeleton {
     }
 
     /// World (hand-frame) transform of every bone for `pose` (angles used as
-    /// given; clamp first with [`Pose::clamped`]).
+    /// given; clamp first with [`Pose::clamped`]), by rapier's forward
+    /// kinematics on the skeleton's multibody ([`super::articulation`]),
+    /// built for this call. A posed [`super::Skeleton`] keeps its multibody
+    /// and reads the same transforms from it.
     pub fn forward_kinematics(&self, pose: &Pose) -> Vec<Isometry3<f64>> {
+        let mut bodies = rapier3d_f64::prelude::RigidBodySet::new();
+        let mut joints = rapier3d_f64::prelude::MultibodyJointSet::new();
+        let articulation = super::articulation::Articulation::build(self, &mut bodies, &mut joints, None);
+        articulation.set_pose(pose, &mut bodies, &mut joints);
+        articulation.transforms(&joints, &bodies)
+    }
+
+    /// The same transforms composed directly, $T_b = T_{parent}\,O_b\,R_z(s\phi)\,R_x(\theta)$
+    /// in nalgebra: the oracle the multibody is tested against, and the
+    /// neutral pose the multibody's bodies start at.
+    pub fn forward_kinematics_reference(&self, pose: &Pose) -> Vec<Isometry3<f64>> {
         let mut out: Vec<Isometry3<f64>> = Vec::with_capacity(self.bones.len());
         for bone in &self.bones {
             let parent = bone.parent.map_or(Isometry3::identity(), |p| out[p.0 as usize]);

@@ -1,115 +1,168 @@
-//! The bones as rapier rigid bodies: the only module that touches rapier's
-//! types.
+//! The bones in a rapier world: the only place the runtime's skeleton meets
+//! rapier's pipeline.
 //!
-//! **What rapier does here.** The transforms the tissue follows come from
-//! the skeleton's own forward kinematics
-//! ([`super::HandSkeleton::forward_kinematics`], nalgebra, exact). rapier
-//! mirrors them for the app around the simulation: every bone is a
-//! kinematic position-based body with a collider (a capsule, the carpus a
-//! box; sensors, so the bones do not collide with each other), and each
-//! step hands the body its transform with `set_next_kinematic_position` and
-//! steps the pipeline once, so rapier moves the bodies exactly there and
-//! derives their velocities (a motor would lag the prescribed angles by
-//! 1e-2 to 1 rad). An app reads the world through
-//! `crate::runtime::Runtime::skeleton_world`: the bodies and colliders for
-//! its own queries (rays, intersections with its objects) and the bones'
-//! velocities. Nothing in the simulation reads the world back.
+//! **What rapier does here.** The skeleton is one rapier multibody
+//! ([`super::articulation`]): the pose sets its joint coordinates and
+//! rapier's forward kinematics places the links, and the bone transforms
+//! the tissue follows are read from those links. Every bone body carries a
+//! collider (a capsule along the bone, the carpus a box; sensors, so the
+//! bones never collide with each other), moved with its body. An app reads
+//! the world through `crate::runtime::Runtime::skeleton_world`: the bodies
+//! and colliders for its own queries (rays, intersections with its
+//! objects), the bones' velocities, and the fingertip inverse kinematics
+//! ([`SkeletonWorld::solve_fingertips`]).
+//!
+//! The world is not stepped: the joints are kinematic and the pose decides
+//! everything. Each move gives the bodies the velocity of the move (the
+//! transform's change over [`DEFAULT_STEP`]), what rapier would use for a
+//! contact with a moving bone.
 
 use nalgebra::{Isometry3, Vector3};
 use rapier3d_f64::prelude::*;
 
+use super::articulation::Articulation;
+use super::ik::{self, FingertipTargets, IkReport, IkSettings};
 use super::kinematics::HandSkeleton;
-use crate::math::{dquat, dvec3, isometry3, vector3};
+use super::pose::Pose;
+use crate::math::{dvec3, vector3};
 
-/// Time step used when moving the kinematic bodies, s (rapier derives body
-/// velocities from it). Default 1/30.
+/// Time step of a move, s: the bodies' velocities are a move's change over
+/// it. Default 1/30.
 pub const DEFAULT_STEP: f64 = 1.0 / 30.0;
 
-/// A rapier world holding one kinematic body per bone.
+/// A rapier world holding the skeleton's multibody.
 pub struct SkeletonWorld {
     world: PhysicsWorld,
-    handles: Vec<RigidBodyHandle>,
+    articulation: Articulation,
+    /// The bone transforms after the last move.
+    transforms: Vec<Isometry3<f64>>,
 }
 
 impl std::fmt::Debug for SkeletonWorld {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("SkeletonWorld")
-            .field("bodies", &self.handles.len())
+            .field("bodies", &self.articulation.bodies().len())
             .finish()
     }
 }
 
-fn to_rapier(t: &Isometry3<f64>) -> Pose {
-    Pose::from_parts(dvec3(&t.translation.vector), dquat(&t.rotation))
-}
-
-fn from_rapier(p: &Pose) -> Isometry3<f64> {
-    isometry3(p.rotation, p.translation)
-}
-
 impl SkeletonWorld {
-    /// Bodies for every bone, placed at `transforms` (one per bone).
-    pub fn new(skeleton: &HandSkeleton, transforms: &[Isometry3<f64>]) -> Self {
+    /// The multibody of `skeleton` with a collider on every bone, in the
+    /// neutral pose.
+    pub fn new(skeleton: &HandSkeleton) -> Self {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
         world.integration_parameters.dt = DEFAULT_STEP;
-        let mut handles = Vec::with_capacity(skeleton.len());
-        for (bone, t) in skeleton.bones.iter().zip(transforms) {
-            let body = RigidBodyBuilder::kinematic_position_based().pose(to_rapier(t)).build();
-            let handle = world.bodies.insert(body);
-            let radius = 0.5 * (bone.radii.0 + bone.radii.1);
-            let collider = if bone.length > 2.0 * radius {
-                let half = 0.5 * bone.length - radius;
-                ColliderBuilder::capsule_y(half, radius).translation(Vector::new(0.0, 0.5 * bone.length, 0.0))
-            } else {
-                let e = super::anatomy::CARPUS_HALF_EXTENTS_MM;
-                ColliderBuilder::cuboid(e[0] * 1e-3, e[1] * 1e-3, e[2] * 1e-3)
+        let articulation = Articulation::build(
+            skeleton,
+            &mut world.bodies,
+            &mut world.multibody_joints,
+            Some(&mut world.colliders),
+        );
+        let mut this = Self {
+            world,
+            articulation,
+            transforms: Vec::new(),
+        };
+        this.set_pose(&Pose::default());
+        this.set_velocities(&this.transforms.clone());
+        this
+    }
+
+    /// Sets the joint coordinates to `pose` (used as given: clamp first),
+    /// places the bodies and their colliders by rapier's forward kinematics,
+    /// and gives the bodies the velocity of the move.
+    pub fn set_pose(&mut self, pose: &Pose) {
+        let before = std::mem::take(&mut self.transforms);
+        let PhysicsWorld {
+            bodies,
+            colliders,
+            multibody_joints,
+            ..
+        } = &mut self.world;
+        self.articulation.set_pose(pose, bodies, multibody_joints);
+        bodies.propagate_modified_body_positions_to_colliders(colliders);
+        self.transforms = self.articulation.transforms(multibody_joints, bodies);
+        if before.len() == self.transforms.len() {
+            self.set_velocities(&before);
+        }
+    }
+
+    /// Each body's velocity: from its pose `before` to its pose now in one
+    /// [`DEFAULT_STEP`] (the centre of mass's chord and the rotation vector).
+    fn set_velocities(&mut self, before: &[Isometry3<f64>]) {
+        for ((&h, a), b) in self.articulation.bodies().iter().zip(before).zip(&self.transforms) {
+            let Some(body) = self.world.bodies.get_mut(h) else {
+                continue;
             };
-            world
-                .colliders
-                .insert_with_parent(collider.sensor(true).build(), handle, &mut world.bodies);
-            handles.push(handle);
-        }
-        Self { world, handles }
-    }
-
-    /// Moves every body to its transform (one per bone) and steps the world once.
-    pub fn move_bodies(&mut self, transforms: &[Isometry3<f64>]) {
-        for (&h, t) in self.handles.iter().zip(transforms) {
-            if let Some(body) = self.world.bodies.get_mut(h) {
-                body.set_next_kinematic_position(to_rapier(t));
+            if !body.is_dynamic() {
+                continue;
             }
+            let com = vector3(body.mass_properties().local_mprops.local_com);
+            let linear = (b * nalgebra::Point3::from(com) - a * nalgebra::Point3::from(com)) / DEFAULT_STEP;
+            let angular = (b.rotation * a.rotation.inverse()).scaled_axis() / DEFAULT_STEP;
+            body.set_linvel(dvec3(&linear), false);
+            body.set_angvel(dvec3(&angular), false);
         }
-        self.world.step();
     }
 
-    /// The rapier world (bodies, colliders, the query pipeline's inputs).
+    /// The pose that puts the targeted fingertips at `targets`, from `start`,
+    /// within the joint limits (see [`super::ik`]). The world is not moved.
+    pub fn solve_fingertips(
+        &self,
+        skeleton: &HandSkeleton,
+        start: &Pose,
+        targets: &FingertipTargets,
+        settings: &IkSettings,
+    ) -> (Pose, IkReport) {
+        ik::solve(
+            skeleton,
+            &self.articulation,
+            &self.world.multibody_joints,
+            &self.world.bodies,
+            start,
+            targets,
+            settings,
+        )
+    }
+
+    /// The rapier world (bodies, colliders, multibody joints, the query
+    /// pipeline's inputs).
     pub fn physics(&self) -> &PhysicsWorld {
         &self.world
     }
 
-    /// The body of every bone, in [`HandSkeleton::bones`] order.
-    pub fn handles(&self) -> &[RigidBodyHandle] {
-        &self.handles
+    /// The skeleton's multibody in that world.
+    pub fn articulation(&self) -> &Articulation {
+        &self.articulation
     }
 
-    /// Current transform of every body, as rapier holds it.
+    /// The body of every bone, in [`HandSkeleton::bones`] order.
+    pub fn handles(&self) -> &[RigidBodyHandle] {
+        self.articulation.bodies()
+    }
+
+    /// The world transform of every bone, read from rapier's links.
+    pub fn bone_transforms(&self) -> &[Isometry3<f64>] {
+        &self.transforms
+    }
+
+    /// Current transform of every body, as rapier's rigid bodies hold it.
     pub fn body_transforms(&self) -> Vec<Isometry3<f64>> {
-        self.handles
+        self.handles()
             .iter()
             .map(|&h| {
-                self.world
-                    .bodies
-                    .get(h)
-                    .map_or(Isometry3::identity(), |b| from_rapier(b.position()))
+                self.world.bodies.get(h).map_or(Isometry3::identity(), |b| {
+                    super::articulation::from_rapier(b.position())
+                })
             })
             .collect()
     }
 
     /// Velocity of each bone frame's origin (its proximal joint centre), m/s,
-    /// as rapier derived it from the last move.
+    /// over the last move.
     pub fn body_velocities(&self) -> Vec<Vector3<f64>> {
-        self.handles
+        self.handles()
             .iter()
             .map(|&h| {
                 self.world.bodies.get(h).map_or(Vector3::zeros(), |b| {
