@@ -206,7 +206,7 @@ fn envelope_vertices_inside_the_bones_move_with_them_exactly() {
     let report = body.solve(&mut state, &mut solver, &mut x).unwrap();
     assert!(report.converged && report.inverted_tets == 0, "{report}");
     // each frozen vertex is where a rigid motion of one bone takes its rest position
-    let rest = model.skeleton.forward_kinematics(&Pose::default());
+    let rest = model.skeleton.rest_transforms();
     let sdfs = handsim::model::bone_shape::bone_sdfs(&model.skeleton, &rest);
     for (v, _) in frozen.iter().enumerate().filter(|(_, f)| **f) {
         let p = state.problem.mesh.vertices[v];

@@ -48,7 +48,7 @@ fn organs_cover_the_required_anatomy() {
             // the group leaves the palm proximally, past the wrist, into the forearm stump
             assert!(t.centreline.last().unwrap().0.y < -0.005);
             // palmar groups run on the palmar side (local +z) of their sheath bones, dorsal ones dorsally
-            let fk = sk.forward_kinematics(&Pose::default());
+            let fk = sk.rest_transforms();
             for (p, b) in &t.centreline {
                 let Some(b) = b else { continue };
                 if b.0 == 0 {
@@ -83,7 +83,7 @@ fn organs_mesh_into_valid_connected_meshes() {
         assert!(m.mesh.n_tets() > 50, "{}: only {} tets", m.name, m.mesh.n_tets());
         if m.kind == OrganKind::Envelope {
             // the bones are embedded in the envelope: no tet lies wholly inside one
-            let sdfs = handsim::model::bone_shape::bone_sdfs(&sk, &sk.forward_kinematics(&Pose::default()));
+            let sdfs = handsim::model::bone_shape::bone_sdfs(&sk, &sk.rest_transforms());
             let inside = m
                 .mesh
                 .tets

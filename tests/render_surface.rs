@@ -90,7 +90,6 @@ fn the_recording_draws_the_skin_by_its_render_surface() {
 
 #[test]
 fn the_bones_carry_the_skin_the_coarse_mesh_misses_in_proportion() {
-    use handsim::skeleton::Pose;
     let model = shipped();
     let organ = skin();
     let r = organ.render_surface.as_ref().unwrap();
@@ -100,7 +99,7 @@ fn the_bones_carry_the_skin_the_coarse_mesh_misses_in_proportion() {
     // no share inside the mesh; a share in (0, 1] outside, all of it where
     // the coarse envelope's point lies on a bone, which it never does: the
     // bones are embedded in the envelope, whose boundary is the skin alone
-    let rest = model.skeleton.forward_kinematics(&Pose::default());
+    let rest = model.skeleton.rest_transforms();
     let mut on_bone = 0;
     for (v, d) in r.offsets.iter().enumerate() {
         let a = carry.share(v);

@@ -184,7 +184,7 @@ fn bone_surfaces_are_closed_outward_and_follow_their_bodies() {
 #[test]
 fn proportions_and_directions_are_anatomical() {
     let sk = HandSkeleton::procedural_right_hand();
-    let neutral = sk.forward_kinematics(&Pose::default());
+    let neutral = sk.rest_transforms();
     let tip = |d: Digit, x: &[Isometry3<f64>]| {
         let b = sk.find(Some(d), Segment::Distal).unwrap();
         x[b.id.0 as usize] * Point3::new(0.0, b.length, 0.0)

@@ -20,7 +20,7 @@ type GroupArms = (Digit, Side, Vec<(&'static str, f64)>);
 /// proximal first.
 fn moment_arms() -> Vec<GroupArms> {
     let sk = HandSkeleton::procedural_right_hand();
-    let rest = sk.forward_kinematics(&Pose::default());
+    let rest = sk.rest_transforms();
     let theta = 5f64.to_radians();
     let mut out = Vec::new();
     for organ in tendons(&sk) {

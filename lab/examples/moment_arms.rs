@@ -64,7 +64,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "| digit | joint | palmar group | palmar path | dorsal group | dorsal path | reference, index flexors (Ketchum 1978) |"
     );
     println!("|---|---|---|---|---|---|---|");
-    let rest = model.skeleton.forward_kinematics(&Pose::default());
+    let rest = model.skeleton.rest_transforms();
     // the excursion of a group's sheath path alone over the flexion
     let path_arm = |digit: Digit, side: Side, pose: &Pose| -> String {
         let Some(group) = model

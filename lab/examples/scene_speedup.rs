@@ -23,7 +23,7 @@ use handsim::mesher::sdf::Sdf;
 use handsim::model::HandModel;
 use handsim::model::bone_shape::bone_sdf;
 use handsim::runtime::{Motion, Runtime, RuntimeSettings, Scene};
-use handsim::skeleton::{Digit, Pose};
+use handsim::skeleton::Digit;
 
 struct Run {
     label: String,
@@ -87,7 +87,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     eprintln!("level-0 hand, {frames} frames of {}", scene_path.display());
 
     // the skin surface vertices on the index finger: nearest bone an index phalanx at rest
-    let rest = model.skeleton.forward_kinematics(&Pose::default());
+    let rest = model.skeleton.rest_transforms();
     let sdfs: Vec<_> = model
         .skeleton
         .bones

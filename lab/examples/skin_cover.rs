@@ -317,7 +317,7 @@ fn drag(model: &HandModel, settings: &RuntimeSettings, frames: usize) -> Result<
     use handsim::mesher::Sdf;
     use handsim::skeleton::{Digit, Segment};
     let sk = &model.skeleton;
-    let rest = sk.forward_kinematics(&Pose::default());
+    let rest = sk.rest_transforms();
     let sdfs = handsim::model::bone_shape::bone_sdfs(sk, &rest);
     let middle: Vec<usize> = [Segment::Proximal, Segment::Middle, Segment::Distal]
         .iter()

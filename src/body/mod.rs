@@ -39,11 +39,14 @@ pub mod contact;
 pub mod coupling;
 mod embedded;
 pub mod extrapolate;
+pub mod object_contact;
 pub mod pieces;
 pub mod self_contact;
 pub mod settings;
 pub mod sheath;
+mod skin_samples;
 
+pub use object_contact::{ContactObject, ObjectContactReport};
 pub use settings::BodySettings;
 
 use std::ops::Range;
@@ -58,7 +61,7 @@ use crate::model::HandModel;
 use crate::model::anatomy::{OrganKind, region_tie_bone};
 use crate::model::bone_shape::bone_sdfs;
 use crate::model::skinning::CarryWeights;
-use crate::skeleton::{BoneId, HandSkeleton, Pose};
+use crate::skeleton::{BoneId, HandSkeleton};
 use crate::solver::{NewtonReport, NewtonSolver, ProblemError, QuasistaticProblem, SolverError};
 
 /// Where an organ lives in the combined body.
@@ -134,6 +137,8 @@ pub struct HandBody {
     contacts: Vec<contact::ContactSpring>,
     /// Skin self-contact (`None`: off, [`BodySettings::self_contact`] 0).
     self_contact: Option<self_contact::SelfContact>,
+    /// Skin-on-object contact (`None`: off, [`BodySettings::object_contact`] 0).
+    object_contact: Option<object_contact::ObjectContact>,
     /// Skinning weights of the warm start.
     carry: CarryWeights,
     skeleton: HandSkeleton,
@@ -156,6 +161,8 @@ pub struct BodyState {
     /// The skin points that had other skin within reach at the last
     /// [`HandBody::move_bones`] ([`self_contact::SelfContact::place`]).
     skin_reach: Vec<bool>,
+    /// The rigid objects the skin is in contact with ([`object_contact`]).
+    objects: Vec<ContactObject>,
 }
 
 impl BodyState {
@@ -164,6 +171,23 @@ impl BodyState {
     pub fn transforms(&self) -> &[Isometry3<f64>] {
         &self.transforms
     }
+
+    /// Sets the rigid objects the skin is in contact with from the next
+    /// [`HandBody::move_bones`] on (shapes and poses, hand frame).
+    pub fn set_objects(&mut self, objects: Vec<ContactObject>) {
+        self.objects = objects;
+    }
+
+    /// The rigid objects the skin is in contact with.
+    pub fn objects(&self) -> &[ContactObject] {
+        &self.objects
+    }
+}
+
+/// What the contact planes are placed against: the bones and the objects.
+struct Places<'a> {
+    transforms: &'a [Isometry3<f64>],
+    objects: &'a [ContactObject],
 }
 
 pub(crate) fn mean_edge(mesh: &Tet4Mesh) -> f64 {
@@ -175,7 +199,7 @@ impl HandBody {
     /// Builds the combined body of `model` and its state at the neutral pose.
     pub fn new(model: &HandModel, settings: &BodySettings) -> Result<(Self, BodyState), ProblemError> {
         let sk = &model.skeleton;
-        let rest = sk.forward_kinematics(&Pose::default());
+        let rest = sk.rest_transforms();
         let bone_sdfs = bone_sdfs(sk, &rest);
         // joint centres (the proximal end of every moving bone) and their radii
         let joints: Vec<(Vector3<f64>, f64)> = sk
@@ -382,6 +406,19 @@ impl HandBody {
                 let rest = &problem.mesh.vertices;
                 self_contact::SelfContact::new(triangles, rest, free, k, settings, &mut problem.attachments.attachments)
             });
+        let object_contact = model
+            .organs
+            .iter()
+            .zip(&organs)
+            .find(|(o, _)| o.kind == OrganKind::Envelope && settings.object_contact > 0.0)
+            .map(|(organ, slice)| {
+                let v0 = slice.vertices.start as u32;
+                let triangles: Vec<[u32; 3]> = organ.surface.iter().map(|t| t.map(|v| v + v0)).collect();
+                let k = settings.object_contact * organ.material.lame.mu * mean_edge(&organ.mesh);
+                let free = |v: usize| !tied.contains(&v);
+                let rest = &problem.mesh.vertices;
+                object_contact::ObjectContact::new(&triangles, rest, free, k, &mut problem.attachments.attachments)
+            });
         let c0 = problem.attachments.len();
         let coupling = coupling::tie_muscles_to_envelope(&mut problem, &organs, &model.organs, settings.coupling)?;
         let couplings = c0..problem.attachments.len();
@@ -408,6 +445,7 @@ impl HandBody {
             rest,
             contacts,
             self_contact,
+            object_contact,
             carry,
             skeleton: sk.clone(),
             settings: *settings,
@@ -420,6 +458,7 @@ impl HandBody {
             posed: Vec::new(),
             transforms: Vec::new(),
             skin_reach: Vec::new(),
+            objects: Vec::new(),
         };
         let mut x = state.problem.mesh.vertices.clone();
         let _ = body.move_bones(&mut state, &body.rest, &mut x);
@@ -469,15 +508,20 @@ impl HandBody {
     fn refresh_seats(&self, state: &mut BodyState, x: &[Vector3<f64>], frame_start: bool) -> usize {
         let atts = &mut state.problem.attachments.attachments;
         reseat(&self.sheaths, &state.posed, atts, x);
-        self.place_contacts(&state.transforms, atts, x, &mut state.skin_reach, frame_start)
+        let places = Places {
+            transforms: &state.transforms,
+            objects: &state.objects,
+        };
+        self.place_contacts(&places, atts, x, &mut state.skin_reach, frame_start)
     }
 
-    /// Places the tissue-on-bone contact planes ([`contact`]) and the skin's
-    /// self-contact planes ([`self_contact`]) for the tissue at `x`; returns
-    /// how many vertices are near a bone.
+    /// Places the tissue-on-bone contact planes ([`contact`]), the skin's
+    /// self-contact planes ([`self_contact`]) and the skin's planes against
+    /// the objects ([`object_contact`]) for the tissue at `x`; returns how
+    /// many vertices are near a bone.
     fn place_contacts(
         &self,
-        transforms: &[Isometry3<f64>],
+        places: &Places<'_>,
         atts: &mut [Attachment],
         x: &[Vector3<f64>],
         skin_reach: &mut Vec<bool>,
@@ -486,7 +530,32 @@ impl HandBody {
         if let Some(c) = &self.self_contact {
             c.place(&self.settings, atts, x, skin_reach, frame_start);
         }
-        contact::place(&self.skeleton, transforms, &self.contacts, &self.settings, atts, x)
+        if let Some(c) = &self.object_contact {
+            c.place(places.objects, &self.settings, atts, x);
+        }
+        contact::place(
+            &self.skeleton,
+            places.transforms,
+            &self.contacts,
+            &self.settings,
+            atts,
+            x,
+        )
+    }
+
+    /// What the skin at `x` does to each of the state's objects: force,
+    /// torque, pressed points, contact area, deepest point inside
+    /// ([`object_contact`]). Empty without objects or with object contact off.
+    pub fn object_reports(&self, state: &BodyState, x: &[Vector3<f64>]) -> Vec<ObjectContactReport> {
+        match &self.object_contact {
+            Some(c) => c.report(
+                &state.objects,
+                &self.settings,
+                &state.problem.attachments.attachments,
+                x,
+            ),
+            None => vec![ObjectContactReport::default(); state.objects.len()],
+        }
     }
 
     /// Solves the equilibrium at the bones of the last
@@ -518,21 +587,24 @@ impl HandBody {
             posed,
             transforms,
             skin_reach,
+            objects,
         } = state;
+        let places = Places { transforms, objects };
         let mut left = settings.refresh_steps;
         let mut report = solver.solve_with(problem, x, |problem, x| {
             if left > 0 {
                 left -= 1;
                 let atts = &mut problem.attachments.attachments;
                 reseat(sheaths, posed, atts, x);
-                self.place_contacts(transforms, atts, x, skin_reach, false);
+                self.place_contacts(&places, atts, x, skin_reach, false);
             }
         })?;
         for _ in 0..settings.contact_rounds {
-            if !report.converged || (contacts.is_empty() && self_contact.is_none()) {
+            let touching = self_contact.is_some() || (self.object_contact.is_some() && !places.objects.is_empty());
+            if !report.converged || (contacts.is_empty() && !touching) {
                 break;
             }
-            self.place_contacts(transforms, &mut problem.attachments.attachments, x, skin_reach, false);
+            self.place_contacts(&places, &mut problem.attachments.attachments, x, skin_reach, false);
             let next = solver.solve(problem, x)?;
             let done = next.iterations == 0;
             report.continue_with(next);

@@ -64,25 +64,9 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::BodySettings;
+use super::skin_samples::{Sample, skin_samples};
 use crate::fem::Attachment;
 use crate::geometry::TargetSurface;
-
-/// A point of the skin that carries a contact spring: a vertex, an edge's
-/// midpoint or a triangle's centroid, $p = \sum_a w_a x_a$.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Sample {
-    corners: [u32; 3],
-    weights: [f64; 3],
-    len: u8,
-}
-
-impl Sample {
-    fn at(&self, x: &[Vector3<f64>]) -> Vector3<f64> {
-        (0..self.len as usize)
-            .map(|a| x[self.corners[a] as usize] * self.weights[a])
-            .sum()
-    }
-}
 
 /// How far inside its own skin a point's winding number is taken, m: off
 /// the surface, where the winding number is 1 inside and 2 inside two parts.
@@ -170,32 +154,7 @@ impl SelfContact {
             near.extend(own);
             near_offsets.push(near.len() as u32);
         }
-        let mut edges: Vec<(u32, u32)> = triangles
-            .iter()
-            .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
-            .collect();
-        edges.sort_unstable();
-        edges.dedup();
-        let third = 1.0 / 3.0;
-        let samples = skin
-            .iter()
-            .map(|&v| Sample {
-                corners: [v; 3],
-                weights: [1.0, 0.0, 0.0],
-                len: 1,
-            })
-            .chain(edges.iter().map(|&(a, b)| Sample {
-                corners: [a, b, b],
-                weights: [0.5, 0.5, 0.0],
-                len: 2,
-            }))
-            .chain(triangles.iter().map(|&t| Sample {
-                corners: t,
-                weights: [third; 3],
-                len: 3,
-            }))
-            .filter(|s| s.corners[..s.len as usize].iter().all(|&v| free(v as usize)))
-            .collect::<Vec<_>>();
+        let samples = skin_samples(&triangles, x, free);
         let mut this = Self {
             triangles,
             skin,
@@ -203,11 +162,7 @@ impl SelfContact {
             near_offsets,
             near,
         };
-        for sample in samples {
-            let mut vertices = [sample.corners[0]; crate::fem::attachment::MAX_ATTACHMENT_VERTICES];
-            let mut weights = [0.0; crate::fem::attachment::MAX_ATTACHMENT_VERTICES];
-            vertices[..3].copy_from_slice(&sample.corners);
-            weights[..3].copy_from_slice(&sample.weights);
+        for (sample, _) in samples {
             let ball = this.skin.binary_search(&sample.corners[0]).unwrap_or_default() as u32;
             this.springs.push(SelfSpring {
                 attachment: atts.len(),
@@ -216,15 +171,7 @@ impl SelfContact {
                 stiffness,
                 rest_gap: f64::INFINITY,
             });
-            atts.push(Attachment {
-                vertices,
-                weights,
-                len: sample.len,
-                stiffness: 0.0,
-                target: sample.at(x),
-                slide: None,
-                normal: Some(Vector3::z()),
-            });
+            atts.push(sample.attachment(x));
         }
         let rest = this.facing(x, settings.self_contact_margin, None);
         for (s, hit) in this.springs.iter_mut().zip(rest) {

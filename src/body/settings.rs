@@ -65,6 +65,17 @@ pub struct BodySettings {
     /// Skin within this of a vertex along the skin at rest is its own
     /// neighbourhood, never in contact with it, m. Default 10e-3.
     pub self_contact_exclusion: f64,
+    /// Skin-on-object contact springs, as a multiple of the envelope's
+    /// $\mu \bar h$ (0: off; see [`super::object_contact`]). Default 2000:
+    /// stiff enough that 1 N on the level-0 fingertip pad leaves the skin
+    /// less than 0.1 mm inside the object.
+    pub object_contact: f64,
+    /// A skin point nearer to an object than this gets a contact plane, m.
+    /// Default 3e-3.
+    pub object_contact_margin: f64,
+    /// The object contact plane lies this far in front of the object's
+    /// surface, m. Default 0.05e-3.
+    pub object_contact_gap: f64,
     /// [`super::HandBody::solve`] re-seats the sheaths and re-places the contact planes
     /// after each of the first this many Newton steps, then keeps them for the
     /// rest of the solve, so that the tail of the solve converges as fast as
@@ -109,6 +120,9 @@ impl Default for BodySettings {
             self_contact_margin: 3e-3,
             self_contact_gap: 1e-3,
             self_contact_exclusion: 10e-3,
+            object_contact: 2000.0,
+            object_contact_margin: 3e-3,
+            object_contact_gap: 0.05e-3,
             refresh_steps: 1,
             carry: true,
             contact_rounds: 2,

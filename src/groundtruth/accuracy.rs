@@ -140,7 +140,7 @@ pub fn organ_errors(simulated: &[ScannedOrgan], scan: &[ScannedOrgan]) -> Vec<Or
 /// `margin` from every bone at rest. The rest are the walls of the bones'
 /// holes, which a scan of the skin does not see.
 pub fn skin_only(organs: &mut [ScannedOrgan], model: &HandModel, margin: f64) {
-    let rest = model.skeleton.forward_kinematics(&Pose::default());
+    let rest = model.skeleton.rest_transforms();
     let bones = bone_sdfs(&model.skeleton, &rest);
     for (organ, out) in model.organs.iter().zip(organs.iter_mut()) {
         if organ.kind != OrganKind::Envelope {

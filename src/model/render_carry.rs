@@ -35,7 +35,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use super::skinning::CarryWeights;
 use crate::mesher::sdf::Sdf;
 use crate::model::bone_shape::bone_sdfs;
-use crate::skeleton::{HandSkeleton, Pose};
+use crate::skeleton::HandSkeleton;
 
 /// Per render vertex: its bones' skinning weights and their share $\alpha$.
 #[derive(Clone, Debug, PartialEq)]
@@ -51,7 +51,7 @@ impl BoneCarry {
     /// The carrying of render vertices at rest positions `vertices` with rest
     /// offsets `offsets` (zero inside the mesh) by the bones of `skeleton`.
     pub fn new(vertices: &[Vector3<f64>], offsets: &[Vector3<f64>], skeleton: &HandSkeleton) -> Self {
-        let rest = skeleton.forward_kinematics(&Pose::default());
+        let rest = skeleton.rest_transforms();
         let bones = bone_sdfs(skeleton, &rest);
         let share = vertices
             .iter()

@@ -12,7 +12,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use super::HandModel;
 use super::anatomy::OrganKind;
 use crate::geometry::{SignedDistance, SurfaceTopology, folded_triangles, self_intersections};
-use crate::skeleton::{Pose, bone_surface};
+use crate::skeleton::bone_surface;
 
 /// A vertex farther than this outside the skin shows through it, m (0.2 mm).
 pub const OUTSIDE_TOLERANCE: f64 = 0.2e-3;
@@ -56,7 +56,7 @@ pub struct SkinReport {
 impl SkinReport {
     /// The report of `model` at rest; `None` without an envelope.
     pub fn of(model: &HandModel) -> Option<Self> {
-        let rest = model.skeleton.forward_kinematics(&Pose::default());
+        let rest = model.skeleton.rest_transforms();
         let x: Vec<&[Vector3<f64>]> = model.organs.iter().map(|o| o.mesh.vertices.as_slice()).collect();
         Self::posed(model, &x, &rest)
     }

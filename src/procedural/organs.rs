@@ -164,7 +164,7 @@ pub fn envelope(sk: &HandSkeleton) -> OrganSpec {
         insertion: Vec::new(),
         tendon: None,
         feature_size: 4.0 * MM,
-        embedded: bone_sdfs(sk, &sk.forward_kinematics(&Pose::default())),
+        embedded: bone_sdfs(sk, &sk.rest_transforms()),
         graded: joint_balls(sk),
     }
 }
@@ -177,7 +177,7 @@ pub const JOINT_GRADING_REACH: f64 = 3.0 * MM;
 /// and IP): the joint centre, and the proximal bone's end radius plus
 /// [`JOINT_GRADING_REACH`]. The skin there wraps the joint when it flexes.
 pub fn joint_balls(sk: &HandSkeleton) -> Vec<(Vector3<f64>, f64)> {
-    let t = sk.forward_kinematics(&Pose::default());
+    let t = sk.rest_transforms();
     let mut out = Vec::new();
     for d in Digit::ALL {
         let chain = digit_chain(sk, d);
@@ -191,7 +191,7 @@ pub fn joint_balls(sk: &HandSkeleton) -> Vec<(Vector3<f64>, f64)> {
 
 /// The whole hand's volume (bones included), neutral pose.
 pub fn hand_volume(sk: &HandSkeleton) -> BoxSdf {
-    let t = sk.forward_kinematics(&Pose::default());
+    let t = sk.rest_transforms();
     let mut parts: Vec<BoxSdf> = Vec::new();
     for d in Digit::ALL {
         let chain = digit_chain(sk, d);
@@ -303,7 +303,7 @@ pub(super) fn region(bone: BoneId, centre: Vector3<f64>, radius: f64) -> BoneReg
 
 /// The intrinsic muscles, neutral pose.
 pub fn muscles(sk: &HandSkeleton) -> Vec<OrganSpec> {
-    let t = sk.forward_kinematics(&Pose::default());
+    let t = sk.rest_transforms();
     let carpus = BoneId(0);
     let thumb_meta = bone(sk, Digit::Thumb, Segment::Metacarpal);
     let thumb_prox = bone(sk, Digit::Thumb, Segment::Proximal);

@@ -45,7 +45,7 @@ use super::organs::{MM, OrganSpec, TENDON_YOUNG, at, bone, digit_chain, region};
 use crate::fem::Material;
 use crate::mesher::{BoxSdf, RoundCone, SdfExt, union_all};
 use crate::model::anatomy::{OrganKind, Side, TendonGroup};
-use crate::skeleton::{BoneId, Digit, HandSkeleton, Pose, Segment};
+use crate::skeleton::{BoneId, Digit, HandSkeleton, Segment};
 
 /// Gap between a tendon and the bone surface under it along the shafts, m
 /// (the sheath wall and synovium; also keeps the smoothed tube clear of the
@@ -177,7 +177,7 @@ fn centreline(sk: &HandSkeleton, t: &[Isometry3<f64>], d: Digit, side: Side) -> 
 
 /// The 10 tendon groups (seed Table 1), neutral pose.
 pub fn tendons(sk: &HandSkeleton) -> Vec<OrganSpec> {
-    let t = sk.forward_kinematics(&Pose::default());
+    let t = sk.rest_transforms();
     let mut out = Vec::new();
     for d in Digit::ALL {
         for side in [Side::Palmar, Side::Dorsal] {
@@ -244,7 +244,7 @@ mod tests {
     #[test]
     fn smoothed_centrelines_cross_each_joint_at_its_gap() {
         let sk = HandSkeleton::procedural_right_hand();
-        let t = sk.forward_kinematics(&Pose::default());
+        let t = sk.rest_transforms();
         for d in Digit::ALL {
             let chain = digit_chain(&sk, d);
             for side in [Side::Palmar, Side::Dorsal] {

@@ -26,6 +26,12 @@ pub const CENTRELINE: Rgba = [20, 90, 220, 255];
 /// Colour of the muscle fiber arrows (pale, to stand out on the muscle red).
 pub const FIBER: Rgba = [245, 238, 220, 255];
 
+/// A rigid object: a cool grey, apart from every tissue colour.
+pub const OBJECT: Rgba = [150, 165, 185, 255];
+
+/// The skin points pressed against an object and the force on it.
+pub const CONTACT: Rgba = [230, 40, 160, 255];
+
 /// `(unstrained, strained)` colours of a tissue.
 pub fn tissue_colours(kind: OrganKind) -> (Rgba, Rgba) {
     match kind {

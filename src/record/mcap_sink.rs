@@ -12,6 +12,11 @@
 //! - `/ROOT/fibers`, `foxglove.SceneUpdate` (when the scene has fibers): per
 //!   frame, a line list per muscle (id `muscles/<organ>/fibers`), one segment
 //!   per fiber arrow, tail to head ([`crate::runtime::output::FiberSamples`]);
+//! - with objects in the world: `/tf` also holds `ROOT` → `object_<name>`;
+//!   `/ROOT/objects`, `foxglove.SceneUpdate`: once, each object's mesh in its
+//!   frame (`frame_locked`); `/objects`, JSON (`handsim.ObjectContact`): per
+//!   frame, each object's force and torque from the skin, contact area,
+//!   deepest skin point inside and the pressed skin points;
 //! - `/stats`, JSON (`handsim.StepStats`, JSON schema): per frame
 //!   `{"frame", "sim_time", "stats": {<quantity>: value}}`
 //!   ([`crate::runtime::StepStats::named`]).
@@ -39,7 +44,7 @@ use foxglove::messages::{
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{WriteOptions, Writer};
 
-use super::colormap::{self, BONE, CENTRELINE, FIBER};
+use super::colormap::{self, BONE, CENTRELINE, FIBER, OBJECT};
 use super::{RecordError, Sink, organ_path};
 use crate::math::rotation_of;
 use crate::runtime::{Frame, SceneDescription};
@@ -52,6 +57,14 @@ pub const CHUNK_SIZE: u64 = 4 << 20;
 /// at zstd's default (3), for a file 1.2 % larger.
 pub const ZSTD_LEVEL: u32 = 1;
 
+/// The JSON schema of the `/objects` messages.
+const OBJECTS_SCHEMA: &str = r#"{"title":"handsim.ObjectContact","type":"object","properties":{"frame":{"type":"integer"},"sim_time":{"type":"number"},"objects":{"type":"array","items":{"type":"object","properties":{"name":{"type":"string"},"force_n":{"type":"array"},"torque_nm":{"type":"array"},"normal_force_n":{"type":"number"},"contact_area_m2":{"type":"number"},"max_depth_m":{"type":"number"},"contact_points_m":{"type":"array"}}}}}}"#;
+
+/// The TF frame of an object.
+fn object_frame(name: &str) -> String {
+    format!("object_{name}")
+}
+
 /// The JSON schema of the `/stats` messages.
 const STATS_SCHEMA: &str = r#"{"title":"handsim.StepStats","type":"object","properties":{"frame":{"type":"integer"},"sim_time":{"type":"number"},"stats":{"type":"object","additionalProperties":{"type":"number"}}}}"#;
 
@@ -63,6 +76,8 @@ struct Channels {
     tendons: u16,
     fibers: Option<u16>,
     stats: u16,
+    /// `/ROOT/objects` (meshes, once) and `/objects` (the contact, per frame).
+    objects: Option<(u16, u16)>,
 }
 
 /// Writes a recording to an MCAP file.
@@ -189,6 +204,17 @@ impl Sink for McapSink {
         if !scene.fibers.is_empty() {
             self.channels.fibers = Some(self.foxglove_channel::<SceneUpdate>(&format!("/{root}/fibers"))?);
         }
+        let object_meshes = if scene.objects.is_empty() {
+            None
+        } else {
+            Some(self.foxglove_channel::<SceneUpdate>(&format!("/{root}/objects"))?)
+        };
+        let w = self.writer()?;
+        if let Some(meshes) = object_meshes {
+            let schema = w.add_schema("handsim.ObjectContact", "jsonschema", OBJECTS_SCHEMA.as_bytes())?;
+            let contact = w.add_channel(schema, "/objects", "json", &BTreeMap::new())?;
+            self.channels.objects = Some((meshes, contact));
+        }
         let w = self.writer()?;
         let stats_schema = w.add_schema("handsim.StepStats", "jsonschema", STATS_SCHEMA.as_bytes())?;
         let stats = w.add_channel(stats_schema, "/stats", "json", &BTreeMap::new())?;
@@ -248,6 +274,31 @@ impl Sink for McapSink {
         };
         let data = encode(&bones, "bone scene update")?;
         self.write(self.channels.bones, 0, &data)?;
+        if let Some((meshes, _)) = self.channels.objects {
+            let objects = SceneUpdate {
+                deletions: Vec::new(),
+                entities: scene
+                    .objects
+                    .iter()
+                    .map(|o| SceneEntity {
+                        timestamp: timestamp(0),
+                        frame_id: object_frame(&o.name),
+                        id: format!("objects/{}", o.name),
+                        frame_locked: true,
+                        triangles: vec![TriangleListPrimitive {
+                            pose: identity_pose(),
+                            points: o.vertices.iter().map(point).collect(),
+                            color: Some(colour(OBJECT)),
+                            colors: Vec::new(),
+                            indices: o.triangles.iter().flatten().copied().collect(),
+                        }],
+                        ..Default::default()
+                    })
+                    .collect(),
+            };
+            let data = encode(&objects, "object scene update")?;
+            self.write(meshes, 0, &data)?;
+        }
         self.writer()?.flush()?;
         Ok(())
     }
@@ -259,14 +310,22 @@ impl Sink for McapSink {
             transforms: scene
                 .bones
                 .iter()
+                .map(|b| b.name.clone())
                 .zip(&frame.bones)
-                .map(|(b, iso)| {
+                .chain(
+                    scene
+                        .objects
+                        .iter()
+                        .map(|o| object_frame(&o.name))
+                        .zip(frame.objects.iter().map(|o| &o.pose)),
+                )
+                .map(|(name, iso)| {
                     let v = iso.translation;
                     let q = rotation_of(iso);
                     FrameTransform {
                         timestamp: timestamp(t),
                         parent_frame_id: root.clone(),
-                        child_frame_id: b.name.clone(),
+                        child_frame_id: name,
                         translation: Some(Vector3 { x: v.x, y: v.y, z: v.z }),
                         rotation: Some(Quaternion {
                             x: q.x,
@@ -390,6 +449,30 @@ impl Sink for McapSink {
             message: e.to_string(),
         })?;
         self.write(self.channels.stats, t, &data)?;
+        if let Some((_, contact)) = self.channels.objects {
+            let objects: Vec<serde_json::Value> = scene
+                .objects
+                .iter()
+                .zip(&frame.objects)
+                .map(|(o, f)| {
+                    serde_json::json!({
+                        "name": o.name,
+                        "force_n": f.force.to_array(),
+                        "torque_nm": f.torque.to_array(),
+                        "normal_force_n": f.normal_force,
+                        "contact_area_m2": f.contact_area,
+                        "max_depth_m": f.max_depth,
+                        "contact_points_m": f.contact_points.iter().map(|p| p.to_array()).collect::<Vec<_>>(),
+                    })
+                })
+                .collect();
+            let msg = serde_json::json!({"frame": frame.index, "sim_time": frame.sim_time, "objects": objects});
+            let data = serde_json::to_vec(&msg).map_err(|e| RecordError::Encode {
+                what: "object contact".into(),
+                message: e.to_string(),
+            })?;
+            self.write(contact, t, &data)?;
+        }
         // close the chunk: everything up to this frame survives an interrupted run
         self.writer()?.flush()?;
         Ok(())

@@ -191,6 +191,7 @@ pub fn check_frame(frame: &Frame, scene: &SceneDescription) -> Result<(), Record
         ("organs", frame.organs.len(), scene.organs.len()),
         ("tendon centrelines", frame.tendons.len(), scene.tendons.len()),
         ("fiber arrow sets", frame.fibers.len(), scene.fibers.len()),
+        ("objects", frame.objects.len(), scene.objects.len()),
     ];
     for (what, got, expected) in counts {
         if got != expected {

@@ -29,9 +29,9 @@ use rerun::blueprint::{
 };
 use rerun::external::re_log_types::{ApplicationId, LogMsg, StoreKind};
 use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
-use rerun::{Arrows3D, LineStrips3D, Mesh3D, RecordingStream, RecordingStreamBuilder, Scalars, Transform3D};
+use rerun::{Arrows3D, LineStrips3D, Mesh3D, Points3D, RecordingStream, RecordingStreamBuilder, Scalars, Transform3D};
 
-use super::colormap::{self, BONE, CENTRELINE, FIBER};
+use super::colormap::{self, BONE, CENTRELINE, CONTACT, FIBER, OBJECT};
 use super::{RecordError, Sink, organ_path};
 use crate::math::rotation_of;
 use crate::model::OrganKind;
@@ -95,6 +95,10 @@ pub enum ViewerError {
 
 /// How long [`RerunTarget::ready`] waits for a spawned viewer to listen
 /// after rerun's `spawn` has waited (about 6 s).
+/// Length of the force arrow drawn on an object per newton of the skin's
+/// push, m/N (1 N: a 20 mm arrow).
+const FORCE_SCALE: f64 = 0.02;
+
 const VIEWER_WAIT: std::time::Duration = std::time::Duration::from_secs(5);
 
 impl RerunTarget {
@@ -319,6 +323,15 @@ impl Sink for RerunSink {
                     .with_albedo_factor(BONE),
             )?;
         }
+        for object in &scene.objects {
+            rec.log_static(
+                format!("{root}/objects/{}", object.name),
+                &Mesh3D::new(object.vertices.iter().map(|v| v.to_array()))
+                    .with_triangle_indices(object.triangles.iter().copied())
+                    .with_vertex_normals(bone_normals(&object.vertices, &object.triangles))
+                    .with_albedo_factor(OBJECT),
+            )?;
+        }
         for (i, organ) in scene.organs.iter().enumerate() {
             rec.log_static(
                 format!("{root}/{}", organ_path(scene, i)),
@@ -375,6 +388,41 @@ impl Sink for RerunSink {
                     .with_origins(arrows.origins.iter().map(|o| o.to_array()))
                     .with_radii([0.0002f32])
                     .with_colors([FIBER]),
+            )?;
+        }
+        for (object, data) in scene.objects.iter().zip(&frame.objects) {
+            let v = data.pose.translation.as_vec3();
+            let q = rotation_of(&data.pose).as_quat();
+            rec.log(
+                format!("{root}/objects/{}", object.name),
+                &Transform3D::from_translation_rotation(v.to_array(), rerun::Quaternion::from_xyzw(q.to_array())),
+            )?;
+            // in the hand frame, beside the object (its entity moves with it)
+            rec.log(
+                format!("{root}/contacts/{}/points", object.name),
+                &Points3D::new(data.contact_points.iter().map(|p| p.to_array()))
+                    .with_radii([0.0006f32])
+                    .with_colors([CONTACT]),
+            )?;
+            let force = (data.force * FORCE_SCALE).as_vec3();
+            rec.log(
+                format!("{root}/contacts/{}/force", object.name),
+                &Arrows3D::from_vectors([force.to_array()])
+                    .with_origins([v.to_array()])
+                    .with_radii([0.0008f32])
+                    .with_colors([CONTACT]),
+            )?;
+            rec.log(
+                format!("stats/objects/{}/force_n", object.name),
+                &Scalars::single(data.force.length()),
+            )?;
+            rec.log(
+                format!("stats/objects/{}/normal_force_n", object.name),
+                &Scalars::single(data.normal_force),
+            )?;
+            rec.log(
+                format!("stats/objects/{}/contact_area_mm2", object.name),
+                &Scalars::single(data.contact_area * 1e6),
             )?;
         }
         for (quantity, value) in frame.stats.named() {

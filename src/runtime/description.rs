@@ -32,6 +32,17 @@ pub struct OrganSurface {
     pub triangles: Vec<[u32; 3]>,
 }
 
+/// A rigid object's surface, in the object's own frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectMesh {
+    /// Object name (an entity / frame name).
+    pub name: String,
+    /// Vertices in the object frame, m.
+    pub vertices: Vec<Vec3>,
+    /// Outward triangles.
+    pub triangles: Vec<[u32; 3]>,
+}
+
 /// A viewpoint for the 3D views (world coordinates, m).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
@@ -65,6 +76,9 @@ pub struct SceneDescription {
     pub metadata: BTreeMap<String, String>,
     /// Where the 3D views look from (`None`: the viewer's default). Default `None`.
     pub camera: Option<Camera>,
+    /// The rigid objects in the world and their meshes
+    /// ([`super::Runtime::add_object`]). Default none.
+    pub objects: Vec<ObjectMesh>,
 }
 
 impl SceneDescription {
@@ -80,6 +94,7 @@ impl SceneDescription {
             strain_range: 0.3,
             metadata: BTreeMap::new(),
             camera: None,
+            objects: Vec::new(),
         }
     }
 }

@@ -72,6 +72,11 @@ pub struct StepStats {
     /// self-contact springs in compression
     /// ([`crate::body::HandBody::skin_contacts`]).
     pub skin_contacts: usize,
+    /// Skin points pressed against the objects after the solve
+    /// ([`crate::body::object_contact`]).
+    pub object_contacts: usize,
+    /// The deepest skin point inside an object after the solve, m.
+    pub object_depth: f64,
     /// Numeric Cholesky factorizations of the solve (every attempt).
     pub factorizations: usize,
     /// PCG iterations of the solve ([`crate::solver::FactorReuse`]).
@@ -176,6 +181,9 @@ pub struct Frame {
     pub tendons: Vec<Vec<Vec3>>,
     /// (n_fibers) fiber arrows of each muscle that has them.
     pub fibers: Vec<FiberArrows>,
+    /// (n_objects) what the skin does to each object of the world, in
+    /// [`super::SceneDescription::objects`] order.
+    pub objects: Vec<super::objects::ObjectFrame>,
     /// Step statistics.
     pub stats: StepStats,
     /// The Newton solve's full report.

@@ -40,6 +40,7 @@ mod description;
 mod fingertips;
 mod frame;
 pub mod motion;
+pub mod objects;
 pub mod output;
 pub mod scene;
 mod settings;
@@ -50,10 +51,11 @@ use std::time::Instant;
 
 use nalgebra::Vector3;
 
-pub use description::{BoneMesh, Camera, OrganSurface, SceneDescription};
+pub use description::{BoneMesh, Camera, ObjectMesh, OrganSurface, SceneDescription};
 pub use fingertips::FingertipSource;
 pub use frame::{FiberArrows, Frame, OrganFrame, StepSeconds, StepStats};
 pub use motion::{Interpolation, Keyframe, Location, Motion, MotionError};
+pub use objects::{Object, ObjectError, ObjectFrame, ObjectMotion, ObjectSettings, ObjectShape};
 pub use scene::{Scene, SceneError, SceneMotion, ScenePlan};
 pub use settings::{RuntimeError, RuntimeSettings};
 pub use stats::StatsSummary;
@@ -112,6 +114,8 @@ struct SimState {
     /// The last solve's correction of its carried warm start
     /// ([`RuntimeSettings::extrapolate`]).
     warm: Extrapolation,
+    /// The rigid objects of the world ([`objects`]).
+    objects: objects::Objects,
     /// Frame index at which the clock was last restarted ([`Runtime::play`]):
     /// the next frame's time is `(frames - clock_start) / fps`, s.
     clock_start: u64,
@@ -200,6 +204,7 @@ impl Runtime {
             solver,
             warm: Extrapolation::default(),
             frames: 0,
+            objects: objects::Objects::default(),
             clock_start: 0,
         };
         Ok(Self {
@@ -257,6 +262,24 @@ impl Runtime {
         self.state.warm.reset();
     }
 
+    /// Puts a rigid object in the world from the next step on: a rapier
+    /// body with the object's collider, fixed, scripted or dynamic, in
+    /// contact with the skin ([`objects`]). Add the objects before a
+    /// recording begins: the scene description lists them. Returns the
+    /// object's index in [`Frame::objects`].
+    pub fn add_object(&mut self, object: Object) -> Result<usize, ObjectError> {
+        let (vertices, triangles) = objects::shape_mesh(&object.shape);
+        let name = object.name.clone();
+        let world = self.state.skeleton.world_mut().physics_mut();
+        let index = self.state.objects.insert(world, object)?;
+        self.builder.scene_mut().objects.push(ObjectMesh {
+            name,
+            vertices,
+            triangles,
+        });
+        Ok(index)
+    }
+
     /// Holds, from the next step on, the pose whose fingertips reach
     /// `targets` (hand frame, m): solved by the skeleton's inverse
     /// kinematics from the current pose, within the joint limits; the
@@ -299,6 +322,7 @@ impl Runtime {
             strains,
             warm,
             frames,
+            objects,
             clock_start,
         } = &mut self.state;
         let frame = *frames;
@@ -307,6 +331,26 @@ impl Runtime {
         // 1–2. the pose at the clock, clamped to the joint limits; the bones follow
         let clamp = skeleton.set_pose(&self.poses.pose_at(time));
         let pose = *skeleton.pose();
+        // the scripted objects at the clock; all of them in the skin's contact
+        let object_poses = if objects.objects.is_empty() {
+            Vec::new()
+        } else {
+            let world = skeleton.world_mut().physics_mut();
+            objects.script(world, time);
+            let poses = objects.poses(world);
+            body.set_objects(
+                objects
+                    .shapes
+                    .iter()
+                    .zip(&poses)
+                    .map(|(shape, pose)| crate::body::ContactObject {
+                        shape: shape.clone(),
+                        pose: *pose,
+                    })
+                    .collect(),
+            );
+            poses
+        };
         let pose_seconds = lap(&mut since);
 
         // 3. plastic strains from the pose space
@@ -343,6 +387,15 @@ impl Runtime {
             freeze(&self.body, body, solver, Some(mask), self.settings.newton)?;
             warm.reset();
         }
+        // what the skin does to the objects; the dynamic ones move under it
+        let object_reports = self.body.object_reports(body, x);
+        let forces: Vec<_> = object_reports.iter().map(|r| (r.force, r.torque)).collect();
+        objects.step_dynamic(
+            skeleton.world_mut().physics_mut(),
+            &forces,
+            1.0 / self.settings.fps,
+            &self.settings.objects,
+        );
         since = Instant::now();
 
         // 6. the frame: the surfaces and paths, with the step's statistics
@@ -369,6 +422,8 @@ impl Runtime {
             line_search_stalls: report.line_search_stalls,
             inverted_tets: report.inverted_tets,
             skin_contacts: self.body.skin_contacts(body, x),
+            object_contacts: object_reports.iter().map(|r| r.points.len()).sum(),
+            object_depth: object_reports.iter().map(|r| r.max_depth).fold(0.0, f64::max),
             factorizations: report.factorizations,
             cg_iterations: report.cg_iterations,
             chord_steps: report.chord_steps,
@@ -383,6 +438,7 @@ impl Runtime {
             clamp,
             stats,
             report,
+            objects: objects::object_frames(&object_poses, &object_reports),
             ..geometry
         }))
     }

@@ -313,7 +313,7 @@ pub fn frozen_vertices(
     margin: f64,
 ) -> (Vec<bool>, Vec<String>) {
     let sk = &model.skeleton;
-    let rest = sk.forward_kinematics(&Pose::default());
+    let rest = sk.rest_transforms();
     // a bone moves when its joint or any joint above it moves
     let own = |b: &crate::skeleton::Bone| {
         b.flexion.is_some_and(|d| moving.contains(&d)) || b.abduction.is_some_and(|(d, _)| moving.contains(&d))

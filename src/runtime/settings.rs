@@ -56,6 +56,9 @@ pub struct RuntimeSettings {
     pub extrapolate: bool,
     /// Frames per second of the clock (a step advances it by 1/fps), > 0. Default 30.
     pub fps: f64,
+    /// The world of the rigid objects (gravity, rapier sub-steps;
+    /// [`super::objects`]).
+    pub objects: super::objects::ObjectSettings,
 }
 
 impl RuntimeSettings {
@@ -82,6 +85,7 @@ impl Default for RuntimeSettings {
             },
             extrapolate: true,
             fps: 30.0,
+            objects: Default::default(),
         }
     }
 }

@@ -141,7 +141,7 @@ impl Articulation {
         joints: &mut MultibodyJointSet,
         mut colliders: Option<&mut ColliderSet>,
     ) -> Self {
-        let rest = skeleton.forward_kinematics_reference(&Pose::default());
+        let rest = skeleton.rest_transforms();
         let mut handles: Vec<RigidBodyHandle> = Vec::with_capacity(skeleton.len());
         let mut dof_bodies: Vec<(Dof, RigidBodyHandle)> = Vec::new();
         let mut tip_bodies: Vec<(usize, RigidBodyHandle)> = Vec::new();

@@ -213,6 +213,15 @@ impl HandSkeleton {
         articulation.transforms(&joints, &bodies)
     }
 
+    /// The bones' frames in the neutral pose (all angles zero): their
+    /// offsets composed down the tree. A property of the model (the rest
+    /// shape every organ is built and attached in), where the multibody
+    /// starts; the same as [`Self::forward_kinematics_reference`] of the
+    /// neutral pose.
+    pub fn rest_transforms(&self) -> Vec<Isometry3<f64>> {
+        self.forward_kinematics_reference(&Pose::default())
+    }
+
     /// The same transforms composed directly, $T_b = T_{parent}\,O_b\,R_z(s\phi)\,R_x(\theta)$
     /// in nalgebra: the oracle the multibody is tested against, and the
     /// neutral pose the multibody's bodies start at.

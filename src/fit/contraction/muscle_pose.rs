@@ -86,7 +86,7 @@ pub fn posed_muscle(
     settings: &MusclePoseSettings,
 ) -> Result<MusclePose, FiberError> {
     let mesh = &organ.mesh;
-    let rest = skeleton.forward_kinematics(&Pose::default());
+    let rest = skeleton.rest_transforms();
     let posed = skeleton.forward_kinematics(&pose.clamped().0);
     let motion = |b: BoneId| -> Isometry3<f64> { posed[b.0 as usize] * rest[b.0 as usize].inverse() };
     let carry = |b: BoneId, p: &Vector3<f64>| (motion(b) * Point3::from(*p)).coords;

@@ -91,7 +91,7 @@ impl AttachedOrgan {
         skeleton: &HandSkeleton,
         settings: &AttachedOrganSettings,
     ) -> Result<Self, StrainFitError> {
-        let rest = skeleton.forward_kinematics(&Pose::default());
+        let rest = skeleton.rest_transforms();
         let bone_sdfs = bone_sdfs(skeleton, &rest);
         let mut problem = QuasistaticProblem::new(organ.mesh.clone(), organ.material);
         let k = settings.bone_tie * organ.material.lame.mu * crate::body::mean_edge(&organ.mesh);

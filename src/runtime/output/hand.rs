@@ -188,6 +188,11 @@ impl HandFrameBuilder {
         &self.scene
     }
 
+    /// The scene description, to add to (the objects of the world).
+    pub(crate) fn scene_mut(&mut self) -> &mut SceneDescription {
+        &mut self.scene
+    }
+
     /// The geometry of the frame at positions `x` of `problem` (the body's,
     /// [`crate::body::BodyState::problem`])
     /// with the bone transforms `bones` (world from bone, e.g.

@@ -1,0 +1,281 @@
+//! The hand in contact with rigid objects, on the shipped hand: prints every
+//! frame's contact (force on the object, contact area, pressed skin points,
+//! deepest skin point inside the object) and records the run to
+//! `recordings/contact_<scene>.rrd` and `.mcap`.
+//!
+//! Run: `cargo run --release --example contact -- --scene press|grasp [OPTIONS]`
+//! - `press`: a 24 × 24 mm block pressed 3 mm into the pad of the straight
+//!   index finger (the fingertip pressed into a table), over 0.5 s, then
+//!   held 0.3 s;
+//! - `grasp`: the fingers and thumb close over 1 s around a fixed cylinder of
+//!   40 mm diameter lying across the palm, each joint flexed until its bones
+//!   are 3.5 mm of tissue from the cylinder, then hold 0.3 s;
+//! - `--no-record`, `--out DIR` (default `recordings`), `--model DIR`
+//!   (default `assets/hand`), `--fps F` (default 30).
+//!
+//! Open the recording with `rerun recordings/contact_press.rrd`.
+
+use std::path::PathBuf;
+
+use clap::{Parser, ValueEnum};
+use handsim::model::HandModel;
+use handsim::record::{Recorder, RecordingSettings};
+use handsim::runtime::{Keyframe, Motion, Object, ObjectMotion, ObjectShape, Runtime, RuntimeSettings};
+use handsim::skeleton::{Digit, Dof, Pose, Segment};
+use nalgebra::{Isometry3, Point3, Vector3};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Scene {
+    Press,
+    Grasp,
+}
+
+#[derive(Parser)]
+#[command(about = "The hand in contact with rigid objects")]
+struct Args {
+    /// Which scene.
+    #[arg(long, value_enum, default_value = "press")]
+    scene: Scene,
+    /// Do not record.
+    #[arg(long)]
+    no_record: bool,
+    /// Recording folder.
+    #[arg(long, default_value = "recordings")]
+    out: PathBuf,
+    /// Model folder.
+    #[arg(long, default_value = "assets/hand")]
+    model: PathBuf,
+    /// Frames per second.
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+}
+
+const MM: f64 = 1e-3;
+
+/// The skin's rest vertices (the envelope's surface).
+fn skin_points(model: &HandModel) -> Vec<Vector3<f64>> {
+    let Some(skin) = model.organ("skin") else {
+        return Vec::new();
+    };
+    let mut ids: Vec<u32> = skin.surface.iter().flatten().copied().collect();
+    ids.sort_unstable();
+    ids.dedup();
+    ids.iter().map(|&v| skin.mesh.vertices[v as usize]).collect()
+}
+
+/// The press: where the index pad is, and a block moving 3 mm into it.
+fn press(model: &HandModel) -> (Object, Motion) {
+    let sk = &model.skeleton;
+    let rest = sk.rest_transforms();
+    let distal = sk.find(Some(Digit::Index), Segment::Distal).expect("an index finger");
+    let t = rest[distal.id.0 as usize];
+    let base = t * Point3::origin();
+    let tip = t * Point3::new(0.0, distal.length, 0.0);
+    let centre = (base.coords + tip.coords) / 2.0;
+    // the pad: the most palmar skin over the distal phalanx
+    let pad = skin_points(model)
+        .into_iter()
+        .filter(|p| (p.x - centre.x).abs() < 6.0 * MM && p.y > base.y && p.y < tip.y)
+        .map(|p| p.z)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let half = [12.0 * MM, 12.0 * MM, 5.0 * MM];
+    let at = |z_face: f64| Isometry3::translation(centre.x, centre.y, z_face + half[2]);
+    let keys = vec![
+        (0.0, at(pad + 1.0 * MM)),
+        (0.5, at(pad - 3.0 * MM)),
+        (0.8, at(pad - 3.0 * MM)),
+    ];
+    let block = Object {
+        name: "table".into(),
+        shape: ObjectShape::Cuboid { half_extents: half },
+        pose: keys[0].1,
+        motion: ObjectMotion::Kinematic(keys),
+    };
+    let motion = Motion::new(
+        vec![
+            Keyframe {
+                time: 0.0,
+                pose: Pose::default(),
+            },
+            Keyframe {
+                time: 0.8,
+                pose: Pose::default(),
+            },
+        ],
+        Default::default(),
+    )
+    .expect("two keyframes");
+    (block, motion)
+}
+
+/// Distance from point `p` to the segment `a`–`b`.
+fn to_segment(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let ab = b - a;
+    let u = ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
+    (p - (a + ab * u)).norm()
+}
+
+/// The grasp: a 40 mm cylinder across the palm, touching the palm's skin;
+/// each finger closes joint by joint (MCP, then PIP, then DIP; the thumb's
+/// MCP then IP) until one of its bones comes within `radius + bone radius +
+/// tissue` of the cylinder's axis, so that no bone sweeps through it (the
+/// bones are driven; the skin between a bone and the cylinder cannot stop
+/// it). Returns the cylinder, the motion (open to that grasp over 1 s,
+/// held 0.3 s) and the grasp pose.
+fn grasp(model: &HandModel) -> (Object, Motion) {
+    let sk = &model.skeleton;
+    let radius = 20.0 * MM;
+    let tissue = 3.5 * MM;
+    let rest = sk.rest_transforms();
+    let head = |d: Digit| {
+        let b = sk.find(Some(d), Segment::Metacarpal).expect("metacarpals");
+        (rest[b.id.0 as usize] * Point3::new(0.0, b.length, 0.0)).coords
+    };
+    // across the palm just proximal of the metacarpal heads, on the palm's skin
+    let (index, little) = (head(Digit::Index), head(Digit::Little));
+    let y = 0.5 * (index.y + little.y) - 12.0 * MM;
+    let x_mid = 0.5 * (index.x + little.x);
+    // from the little finger's side to the index's, with 12 mm to spare
+    let half_length = 0.5 * (index.x - little.x) + 12.0 * MM;
+    // the most palmar skin under the cylinder (the thenar and hypothenar
+    // bulges included) at the neutral pose, the thumb's own skin left out
+    let thumb_base = head(Digit::Thumb);
+    let palm = skin_points(model)
+        .into_iter()
+        .filter(|p| (p.y - y).abs() < 5.0 * MM)
+        .filter(|p| (p - thumb_base).norm() > 25.0 * MM)
+        .filter(|p| (p.x - x_mid).abs() < half_length)
+        .map(|p| p.z)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let axis = Vector3::new(x_mid, y, palm + radius - 0.5 * MM);
+    // a bone's clearance from the cylinder beyond `tissue` (its axis segment
+    // against the cylinder's axis along x)
+    let clear = |pose: &Pose, bones: &[usize]| {
+        let x = sk.forward_kinematics(pose);
+        bones.iter().all(|&i| {
+            let b = &sk.bones[i];
+            let (a, e) = (
+                (x[i] * Point3::origin()).coords,
+                (x[i] * Point3::new(0.0, b.length, 0.0)).coords,
+            );
+            let (a2, e2) = (Vector3::new(0.0, a.y, a.z), Vector3::new(0.0, e.y, e.z));
+            let d = to_segment(&Vector3::new(0.0, axis.y, axis.z), &a2, &e2);
+            d - radius - 0.5 * (b.radii.0 + b.radii.1) >= tissue
+        })
+    };
+    let mut pose = Pose::default();
+    pose.set(Dof::ThumbCmcAbduction, 15f64.to_radians())
+        .set(Dof::ThumbCmcFlexion, 10f64.to_radians());
+    for d in Digit::ALL {
+        let dofs: Vec<Dof> = if d == Digit::Thumb {
+            vec![Dof::ThumbMcpFlexion, Dof::ThumbIpFlexion]
+        } else {
+            vec![Dof::McpFlexion(d), Dof::PipFlexion(d), Dof::DipFlexion(d)]
+        };
+        let bones: Vec<usize> = sk
+            .bones
+            .iter()
+            .filter(|b| b.digit == Some(d) && b.segment != Segment::Metacarpal)
+            .map(|b| b.id.0 as usize)
+            .collect();
+        for dof in dofs {
+            let (_, hi) = dof.limits();
+            while pose.get(dof) < hi {
+                let mut next = pose;
+                next.set(dof, (pose.get(dof) + 0.5f64.to_radians()).min(hi));
+                if !clear(&next, &bones) {
+                    break;
+                }
+                pose = next;
+            }
+        }
+    }
+    let cylinder = Object {
+        name: "cylinder".into(),
+        shape: ObjectShape::Cylinder {
+            radius,
+            half_height: half_length,
+        },
+        pose: Isometry3::new(axis, Vector3::z() * std::f64::consts::FRAC_PI_2),
+        motion: ObjectMotion::Fixed,
+    };
+    let keys = vec![
+        Keyframe {
+            time: 0.0,
+            pose: Pose::default(),
+        },
+        Keyframe { time: 1.0, pose },
+        Keyframe { time: 1.3, pose },
+    ];
+    (
+        cylinder,
+        Motion::new(keys, Default::default()).expect("keyframes ascend"),
+    )
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args = Args::parse();
+    let model = HandModel::load(&args.model)?;
+    let (object, motion) = match args.scene {
+        Scene::Press => press(&model),
+        Scene::Grasp => grasp(&model),
+    };
+    let settings = RuntimeSettings {
+        fps: args.fps,
+        ..Default::default()
+    };
+    let mut runtime = Runtime::new(model, settings)?;
+    let name = format!("contact_{}", format!("{:?}", args.scene).to_lowercase());
+    runtime.add_object(object)?;
+    let frames = motion.frames(args.fps);
+    runtime.play(motion);
+    let mut recorder = if args.no_record {
+        None
+    } else {
+        std::fs::create_dir_all(&args.out)?;
+        let files = RecordingSettings::files(&args.out, &name);
+        Some(Recorder::files(runtime.scene(), &files)?)
+    };
+    println!("frame  time_s  net_N  normal_N  area_mm2  points  depth_mm  newton  step_ms  inverted");
+    let mut peak = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
+    for _ in 0..frames {
+        let frame = runtime.step()?;
+        let o = &frame.objects[0];
+        let s = frame.stats;
+        println!(
+            "{:5}  {:6.3}  {:5.2}  {:8.2}  {:8.1}  {:6}  {:8.3}  {:6}  {:7.1}  {:8}",
+            frame.index,
+            frame.time,
+            o.force.length(),
+            o.normal_force,
+            o.contact_area * 1e6,
+            o.contact_points.len(),
+            o.max_depth * 1e3,
+            s.newton_iterations,
+            s.seconds.total * 1e3,
+            s.inverted_tets
+        );
+        if std::env::var_os("HANDSIM_CONTACT_POINTS").is_some() {
+            for p in &o.contact_points {
+                eprintln!("  point {:.1} {:.1} {:.1} mm", p.x * 1e3, p.y * 1e3, p.z * 1e3);
+            }
+        }
+        peak.0 = peak.0.max(o.force.length());
+        peak.1 = peak.1.max(o.contact_area * 1e6);
+        peak.2 = peak.2.max(o.max_depth * 1e3);
+        peak.3 = peak.3.max(o.normal_force);
+        peak.4 = peak.4.max(s.inverted_tets);
+        if let Some(r) = recorder.as_mut() {
+            r.record(frame)?;
+        }
+    }
+    println!(
+        "peak: net force {:.2} N, normal force {:.2} N, contact area {:.1} mm², deepest skin point inside {:.3} mm, inverted tets {}",
+        peak.0, peak.3, peak.1, peak.2, peak.4
+    );
+    if let Some(r) = recorder {
+        let summary = r.finish()?;
+        println!("recorded {} frames to {}", summary.frames, args.out.display());
+    }
+    Ok(())
+}
