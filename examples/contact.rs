@@ -10,6 +10,9 @@
 //! - `grasp`: the fingers and thumb close over 1 s around a fixed cylinder of
 //!   40 mm diameter lying across the palm, each joint flexed until its bones
 //!   are 3.5 mm of tissue from the cylinder, then hold 0.3 s;
+//! - `hold`: a 40 mm wooden ball (700 kg/m³, 23 g) placed 0.1 mm above
+//!   the open palm, gravity toward the back of the hand, held 1.5 s: rapier
+//!   moves the ball under gravity and the skin's push;
 //! - `--no-record`, `--out DIR` (default `recordings`), `--model DIR`
 //!   (default `assets/hand`), `--fps F` (default 30).
 //!
@@ -28,6 +31,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 enum Scene {
     Press,
     Grasp,
+    Hold,
 }
 
 #[derive(Parser)]
@@ -213,17 +217,53 @@ fn grasp(model: &HandModel) -> (Object, Motion) {
     )
 }
 
+/// The hold: a ball over the middle of the palm, 0.1 mm above its skin.
+fn hold(model: &HandModel) -> (Object, Motion) {
+    let sk = &model.skeleton;
+    let rest = sk.rest_transforms();
+    let b = sk
+        .find(Some(Digit::Middle), Segment::Metacarpal)
+        .expect("a middle finger");
+    let centre = (rest[b.id.0 as usize] * Point3::new(0.0, 0.6 * b.length, 0.0)).coords;
+    let radius = 20.0 * MM;
+    let palm = skin_points(model)
+        .into_iter()
+        .filter(|p| ((p.x - centre.x).powi(2) + (p.y - centre.y).powi(2)).sqrt() < radius)
+        .map(|p| p.z)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let ball = Object {
+        name: "ball".into(),
+        shape: ObjectShape::Ball { radius },
+        pose: Isometry3::translation(centre.x, centre.y, palm + radius + 0.1 * MM),
+        motion: ObjectMotion::Dynamic { density: 700.0 },
+    };
+    let keys = vec![
+        Keyframe {
+            time: 0.0,
+            pose: Pose::default(),
+        },
+        Keyframe {
+            time: 1.5,
+            pose: Pose::default(),
+        },
+    ];
+    (ball, Motion::new(keys, Default::default()).expect("keyframes ascend"))
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
     let model = HandModel::load(&args.model)?;
     let (object, motion) = match args.scene {
         Scene::Press => press(&model),
         Scene::Grasp => grasp(&model),
+        Scene::Hold => hold(&model),
     };
-    let settings = RuntimeSettings {
+    let mut settings = RuntimeSettings {
         fps: args.fps,
         ..Default::default()
     };
+    // the palm faces +z: gravity pulls toward the back of the hand
+    settings.objects.gravity = [0.0, 0.0, -9.81];
     let mut runtime = Runtime::new(model, settings)?;
     let name = format!("contact_{}", format!("{:?}", args.scene).to_lowercase());
     runtime.add_object(object)?;
@@ -236,14 +276,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let files = RecordingSettings::files(&args.out, &name);
         Some(Recorder::files(runtime.scene(), &files)?)
     };
-    println!("frame  time_s  net_N  normal_N  area_mm2  points  depth_mm  newton  step_ms  inverted");
+    println!("frame  time_s  net_N  normal_N  area_mm2  points  depth_mm  z_mm  newton  step_ms  inverted");
     let mut peak = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
     for _ in 0..frames {
         let frame = runtime.step()?;
         let o = &frame.objects[0];
         let s = frame.stats;
         println!(
-            "{:5}  {:6.3}  {:5.2}  {:8.2}  {:8.1}  {:6}  {:8.3}  {:6}  {:7.1}  {:8}",
+            "{:5}  {:6.3}  {:5.2}  {:8.2}  {:8.1}  {:6}  {:8.3}  {:5.1}  {:6}  {:7.1}  {:8}",
             frame.index,
             frame.time,
             o.force.length(),
@@ -251,6 +291,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             o.contact_area * 1e6,
             o.contact_points.len(),
             o.max_depth * 1e3,
+            o.pose.translation.z * 1e3,
             s.newton_iterations,
             s.seconds.total * 1e3,
             s.inverted_tets

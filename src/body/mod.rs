@@ -543,6 +543,13 @@ impl HandBody {
         )
     }
 
+    /// Re-places the contact planes and re-seats the sheaths for the tissue
+    /// at `x`, the bones where they are: after the objects moved within a
+    /// frame ([`BodyState::set_objects`]), before solving again.
+    pub fn objects_moved(&self, state: &mut BodyState, x: &[Vector3<f64>]) {
+        self.refresh_seats(state, x, false);
+    }
+
     /// What the skin at `x` does to each of the state's objects: force,
     /// torque, pressed points, contact area, deepest point inside
     /// ([`object_contact`]). Empty without objects or with object contact off.

@@ -263,15 +263,14 @@ impl Runtime {
     }
 
     /// Puts a rigid object in the world from the next step on: a rapier
-    /// body with the object's collider, fixed, scripted or dynamic, in
+    /// body with the object's collider (in [`Runtime::objects_world`]), fixed, scripted or dynamic, in
     /// contact with the skin ([`objects`]). Add the objects before a
     /// recording begins: the scene description lists them. Returns the
     /// object's index in [`Frame::objects`].
     pub fn add_object(&mut self, object: Object) -> Result<usize, ObjectError> {
         let (vertices, triangles) = objects::shape_mesh(&object.shape);
         let name = object.name.clone();
-        let world = self.state.skeleton.world_mut().physics_mut();
-        let index = self.state.objects.insert(world, object)?;
+        let index = self.state.objects.insert(object, self.settings.objects.damping)?;
         self.builder.scene_mut().objects.push(ObjectMesh {
             name,
             vertices,
@@ -335,20 +334,9 @@ impl Runtime {
         let object_poses = if objects.objects.is_empty() {
             Vec::new()
         } else {
-            let world = skeleton.world_mut().physics_mut();
-            objects.script(world, time);
-            let poses = objects.poses(world);
-            body.set_objects(
-                objects
-                    .shapes
-                    .iter()
-                    .zip(&poses)
-                    .map(|(shape, pose)| crate::body::ContactObject {
-                        shape: shape.clone(),
-                        pose: *pose,
-                    })
-                    .collect(),
-            );
+            objects.script(time);
+            let poses = objects.poses();
+            body.set_objects(objects.contact_objects(&poses));
             poses
         };
         let pose_seconds = lap(&mut since);
@@ -387,15 +375,28 @@ impl Runtime {
             freeze(&self.body, body, solver, Some(mask), self.settings.newton)?;
             warm.reset();
         }
-        // what the skin does to the objects; the dynamic ones move under it
-        let object_reports = self.body.object_reports(body, x);
-        let forces: Vec<_> = object_reports.iter().map(|r| (r.force, r.torque)).collect();
-        objects.step_dynamic(
-            skeleton.world_mut().physics_mut(),
-            &forces,
-            1.0 / self.settings.fps,
-            &self.settings.objects,
-        );
+        // what the skin does to the objects; the dynamic ones move under it,
+        // in rounds, the tissue solved again against them after each
+        let mut report = report;
+        let mut object_reports = self.body.object_reports(body, x);
+        let mut object_poses = object_poses;
+        if objects.any_dynamic() {
+            let rounds = self.settings.objects.coupling.max(1);
+            let dt = 1.0 / (self.settings.fps * rounds as f64);
+            for _ in 0..rounds {
+                let forces: Vec<_> = object_reports.iter().map(|r| (r.force, r.torque)).collect();
+                objects.step_dynamic(&forces, dt, &self.settings.objects);
+                object_poses = objects.poses();
+                body.set_objects(objects.contact_objects(&object_poses));
+                self.body.objects_moved(body, x);
+                let next = self
+                    .body
+                    .solve(body, solver, x)
+                    .map_err(|source| RuntimeError::Solve { frame, source })?;
+                report.continue_with(next);
+                object_reports = self.body.object_reports(body, x);
+            }
+        }
         since = Instant::now();
 
         // 6. the frame: the surfaces and paths, with the step's statistics
@@ -497,6 +498,13 @@ impl Runtime {
     /// bones' velocities) or its own bodies beside them.
     pub fn skeleton_world(&self) -> &crate::skeleton::SkeletonWorld {
         self.state.skeleton.world()
+    }
+
+    /// The rapier world of the objects ([`Runtime::add_object`]; bodies in
+    /// the order of [`Frame::objects`]), for an app's queries or its own
+    /// bodies beside them.
+    pub fn objects_world(&self) -> &rapier3d_f64::prelude::PhysicsWorld {
+        &self.state.objects.world
     }
 
     /// The combined body (organ slices, attachments).

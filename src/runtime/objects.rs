@@ -10,15 +10,24 @@
 //! 2. the skin's contact planes are placed against every object's collider
 //!    and the tissue is solved with them;
 //! 3. the skin's force and torque on each object are summed from the pressed
-//!    contact springs; a dynamic object gets them as an external force and
-//!    rapier steps the world by one frame (gravity −9.81 m/s² along the
-//!    world's `gravity` direction, [`ObjectSettings`]), in sub-steps.
+//!    contact springs;
+//! 4. with a dynamic object, the frame's time is split into
+//!    [`ObjectSettings::coupling`] rounds: in each, the dynamic objects get
+//!    the skin's last force and torque as external forces, rapier steps the
+//!    world through the round (gravity [`ObjectSettings::gravity`], rapier's
+//!    own contacts between the objects, in [`ObjectSettings::substeps`]
+//!    steps), and the tissue is solved again against the moved objects.
 //!
-//! The coupling of a dynamic object is explicit (the skin's force of the
-//! frame's solve drives the object's next step), which is stable while the
-//! object is heavy against the skin's contact stiffness over a sub-step;
-//! the sub-steps ([`ObjectSettings::substeps`]) keep it so for objects of a
-//! few tens of grams.
+//! Within a round the skin's force is taken as linear in the object's
+//! motion, $f(v) = f_0 - h K v$ over the round of length $h$, with $K$ the
+//! skin's contact stiffness against the object (the secant of the last two
+//! rounds' force against the object's motion), and the object's velocity
+//! implicit in it: $(m + h^2 K)\,v_1 = m v_0 + h (f_0 + m g)$. An explicit
+//! force (constant through the round) bounces a light object off the stiff
+//! contact and gains energy each bounce: a 23 g ball dropped 1 mm onto the
+//! palm left at 4 N and flew 0.2 m. The quasistatic skin does not
+//! dissipate, so the dynamic objects also carry rapier's damping
+//! ([`ObjectSettings::damping`]).
 
 use glam::{DAffine3, DVec3, Vec3};
 use nalgebra::{Isometry3, Translation3, Vector3};
@@ -109,15 +118,26 @@ pub struct ObjectSettings {
     /// Gravity, m/s², hand frame. Default `(0, 0, 0)`: the hand frame has no
     /// up; a scene says where gravity points.
     pub gravity: [f64; 3],
-    /// rapier sub-steps per frame for dynamic objects. Default 20.
+    /// Coupling rounds per frame with a dynamic object: the frame's time is
+    /// split into this many intervals; in each, rapier moves the dynamic
+    /// objects under the skin's last force and the tissue is solved again
+    /// against them. Default 4.
+    pub coupling: usize,
+    /// rapier steps per coupling round. Default 5.
     pub substeps: usize,
+    /// Linear and angular damping of the dynamic objects, 1/s (rapier's):
+    /// the quasistatic skin stores the energy of a bounce without losing
+    /// any, and this is what dissipates it. Default 5.
+    pub damping: f64,
 }
 
 impl Default for ObjectSettings {
     fn default() -> Self {
         Self {
             gravity: [0.0; 3],
-            substeps: 20,
+            coupling: 4,
+            substeps: 5,
+            damping: 5.0,
         }
     }
 }
@@ -273,17 +293,59 @@ pub fn shape_mesh(shape: &ObjectShape) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     (v.iter().map(|p| vec3(&vector3(*p))).collect(), t)
 }
 
-/// The objects in the world: their rapier bodies and what they are.
-#[derive(Debug, Default)]
+/// The objects: their rapier world, their bodies and what they are.
+///
+/// The objects have a rapier world of their own, beside the skeleton's:
+/// rapier's pipeline does not step a multibody whose joints are all
+/// kinematic and never stepped (its augmented mass is never built), and the
+/// bones touch the objects only through the skin.
 pub(super) struct Objects {
+    pub world: PhysicsWorld,
     pub objects: Vec<Object>,
     pub handles: Vec<RigidBodyHandle>,
     pub shapes: Vec<SharedShape>,
+    /// Per object: the skin's contact stiffness against it, N/m (the
+    /// secant of the last rounds, [`INITIAL_STIFFNESS`] at first).
+    stiffness: Vec<f64>,
+    /// Per object: its centre of mass and the skin's force on it at the last round.
+    last: Vec<Option<(Vector3<f64>, Vector3<f64>)>>,
+}
+
+/// The skin's contact stiffness against a dynamic object before the
+/// rounds have measured it, N/m (a fingertip pad pressed 1–3 mm: about
+/// 1 N/mm).
+const INITIAL_STIFFNESS: f64 = 1000.0;
+/// The range the measured stiffness is kept in, N/m.
+const MIN_STIFFNESS: f64 = 50.0;
+const MAX_STIFFNESS: f64 = 1e6;
+
+impl Default for Objects {
+    fn default() -> Self {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::ZERO;
+        Self {
+            world,
+            objects: Vec::new(),
+            handles: Vec::new(),
+            shapes: Vec::new(),
+            stiffness: Vec::new(),
+            last: Vec::new(),
+        }
+    }
+}
+
+impl std::fmt::Debug for Objects {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Objects")
+            .field("objects", &self.objects)
+            .finish_non_exhaustive()
+    }
 }
 
 impl Objects {
     /// Puts `object` in `world`.
-    pub fn insert(&mut self, world: &mut PhysicsWorld, object: Object) -> Result<usize, ObjectError> {
+    pub fn insert(&mut self, object: Object, damping: f64) -> Result<usize, ObjectError> {
+        let world = &mut self.world;
         let shape = object.collider_shape()?;
         if self.objects.iter().any(|o| o.name == object.name) {
             return Err(ObjectError {
@@ -295,7 +357,10 @@ impl Objects {
         let body = match object.motion {
             ObjectMotion::Fixed => RigidBodyBuilder::fixed(),
             ObjectMotion::Kinematic(_) => RigidBodyBuilder::kinematic_position_based(),
-            ObjectMotion::Dynamic { .. } => RigidBodyBuilder::dynamic().can_sleep(false),
+            ObjectMotion::Dynamic { .. } => RigidBodyBuilder::dynamic()
+                .can_sleep(false)
+                .linear_damping(damping)
+                .angular_damping(damping),
         }
         .pose(to_rapier(&pose))
         .build();
@@ -309,11 +374,14 @@ impl Objects {
         self.objects.push(object);
         self.handles.push(handle);
         self.shapes.push(shape);
+        self.stiffness.push(INITIAL_STIFFNESS);
+        self.last.push(None);
         Ok(self.objects.len() - 1)
     }
 
     /// Moves the kinematic objects to their scripts' poses at `time`.
-    pub fn script(&self, world: &mut PhysicsWorld, time: f64) {
+    pub fn script(&mut self, time: f64) {
+        let world = &mut self.world;
         for (o, &h) in self.objects.iter().zip(&self.handles) {
             if let (Some(pose), Some(body)) = (o.scripted_pose(time), world.bodies.get_mut(h)) {
                 body.set_position(to_rapier(&pose), true);
@@ -325,7 +393,8 @@ impl Objects {
     }
 
     /// The pose of every object now.
-    pub fn poses(&self, world: &PhysicsWorld) -> Vec<Isometry3<f64>> {
+    pub fn poses(&self) -> Vec<Isometry3<f64>> {
+        let world = &self.world;
         self.handles
             .iter()
             .map(|&h| {
@@ -337,33 +406,64 @@ impl Objects {
             .collect()
     }
 
+    /// The objects' shapes at `poses`, as the skin's contact takes them.
+    pub fn contact_objects(&self, poses: &[Isometry3<f64>]) -> Vec<crate::body::ContactObject> {
+        self.shapes
+            .iter()
+            .zip(poses)
+            .map(|(shape, pose)| crate::body::ContactObject {
+                shape: shape.clone(),
+                pose: *pose,
+            })
+            .collect()
+    }
+
+    /// Whether any object is dynamic.
+    pub fn any_dynamic(&self) -> bool {
+        self.objects
+            .iter()
+            .any(|o| matches!(o.motion, ObjectMotion::Dynamic { .. }))
+    }
+
     /// Applies the skin's `forces` and `torques` to the dynamic objects and
     /// steps the world by `dt` in `settings.substeps` steps.
-    pub fn step_dynamic(
-        &self,
-        world: &mut PhysicsWorld,
-        forces: &[(Vector3<f64>, Vector3<f64>)],
-        dt: f64,
-        settings: &ObjectSettings,
-    ) {
-        let dynamic = self
-            .objects
-            .iter()
-            .any(|o| matches!(o.motion, ObjectMotion::Dynamic { .. }));
-        if !dynamic {
+    pub fn step_dynamic(&mut self, forces: &[(Vector3<f64>, Vector3<f64>)], dt: f64, settings: &ObjectSettings) {
+        if !self.any_dynamic() {
             return;
         }
-        for ((o, &h), (f, torque)) in self.objects.iter().zip(&self.handles).zip(forces) {
+        let world = &mut self.world;
+        let gravity = Vector3::from(settings.gravity);
+        for (i, ((o, &h), (f, torque))) in self.objects.iter().zip(&self.handles).zip(forces).enumerate() {
             let (ObjectMotion::Dynamic { .. }, Some(body)) = (&o.motion, world.bodies.get_mut(h)) else {
                 continue;
             };
+            let com = vector3(body.center_of_mass());
+            // the skin's stiffness against this object: the secant of the
+            // last two rounds' force against the centre's motion
+            if let Some((p0, f0)) = self.last[i] {
+                let dp = com - p0;
+                if dp.norm() > 1e-9 && f.norm() > 0.0 && f0.norm() > 0.0 {
+                    let secant = -(f - f0).dot(&dp) / dp.norm_squared();
+                    if secant.is_finite() && secant > 0.0 {
+                        self.stiffness[i] = secant.clamp(MIN_STIFFNESS, MAX_STIFFNESS);
+                    }
+                }
+            }
+            self.last[i] = Some((com, *f));
+            // implicit in the skin's stiffness K (module docs):
+            // (m + dt² K) v₁ = m v₀ + dt (f + m g); the skin's force applied
+            // is f − dt K v₁
+            let m = body.mass();
+            let k = if f.norm() > 0.0 { self.stiffness[i] } else { 0.0 };
+            let v0 = vector3(body.linvel());
+            let v1 = (v0 * m + (f + gravity * m) * dt) / (m + dt * dt * k);
+            let applied = f - v1 * (dt * k);
             body.reset_forces(false);
             body.reset_torques(false);
             // the torque is about the object's origin; rapier's force acts at the centre of mass
-            let com = vector3(body.center_of_mass());
             let origin = body.position().translation;
             let about_com = torque + (vector3(origin) - com).cross(f);
-            body.add_force(dvec3(f), true);
+            body.add_force(dvec3(&applied), true);
             body.add_torque(dvec3(&about_com), true);
         }
         let n = settings.substeps.max(1);

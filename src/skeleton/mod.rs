@@ -79,9 +79,4 @@ impl Skeleton {
     pub fn world(&self) -> &SkeletonWorld {
         &self.world
     }
-
-    /// The rapier world of the bones, to add bodies beside them.
-    pub(crate) fn world_mut(&mut self) -> &mut SkeletonWorld {
-        &mut self.world
-    }
 }

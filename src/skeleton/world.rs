@@ -132,12 +132,6 @@ impl SkeletonWorld {
         &self.world
     }
 
-    /// The rapier world, to add bodies beside the bones (the runtime's
-    /// objects).
-    pub(crate) fn physics_mut(&mut self) -> &mut PhysicsWorld {
-        &mut self.world
-    }
-
     /// The skeleton's multibody in that world.
     pub fn articulation(&self) -> &Articulation {
         &self.articulation

@@ -26,7 +26,7 @@ def describe(topic, decoded):
                 "translations": [[t.translation.x, t.translation.y, t.translation.z] for t in decoded.transforms],
                 "rotations": [[t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w] for t in decoded.transforms],
                 "stamp_ns": [t.timestamp.seconds * 10**9 + t.timestamp.nanos for t in decoded.transforms]}
-    if topic.endswith(("/bones", "/organs", "/tendons", "/fibers")):
+    if topic.endswith(("/bones", "/organs", "/tendons", "/fibers", "/objects")) and not isinstance(decoded, dict):
         return {"entities": [{"id": e.id, "frame_id": e.frame_id, "frame_locked": e.frame_locked,
                               "triangles": [{"points": len(t.points), "indices": len(t.indices),
                                              "colors": len(t.colors), "has_color": t.HasField("color")}
