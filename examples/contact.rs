@@ -13,6 +13,11 @@
 //! - `hold`: a 40 mm wooden ball (700 kg/m³, 23 g) placed 0.1 mm above
 //!   the open palm, gravity toward the back of the hand, held 1.5 s: rapier
 //!   moves the ball under gravity and the skin's push;
+//! - `push`: the hand held palm down 1 mm over a table (gravity toward the
+//!   table); a 16 mm ball (1000 kg/m³, 2 g) lies on it against the radial
+//!   side of the index fingertip, and the index abducts 15° over 0.6 s,
+//!   pushing the ball across the table (rapier's contact between ball and
+//!   table, friction 0.5; the skin's push from the finger);
 //! - `--no-record`, `--out DIR` (default `recordings`), `--model DIR`
 //!   (default `assets/hand`), `--fps F` (default 30).
 //!
@@ -32,6 +37,7 @@ enum Scene {
     Press,
     Grasp,
     Hold,
+    Push,
 }
 
 #[derive(Parser)]
@@ -231,10 +237,17 @@ fn hold(model: &HandModel) -> (Object, Motion) {
         .filter(|p| ((p.x - centre.x).powi(2) + (p.y - centre.y).powi(2)).sqrt() < radius)
         .map(|p| p.z)
         .fold(f64::NEG_INFINITY, f64::max);
+    let at = Vector3::new(centre.x, centre.y, palm + radius + 0.1 * MM);
+    eprintln!(
+        "the ball's centre at ({:.1}, {:.1}, {:.1}) mm",
+        at.x * 1e3,
+        at.y * 1e3,
+        at.z * 1e3
+    );
     let ball = Object {
         name: "ball".into(),
         shape: ObjectShape::Ball { radius },
-        pose: Isometry3::translation(centre.x, centre.y, palm + radius + 0.1 * MM),
+        pose: Isometry3::translation(at.x, at.y, at.z),
         motion: ObjectMotion::Dynamic { density: 700.0 },
     };
     let keys = vec![
@@ -250,23 +263,110 @@ fn hold(model: &HandModel) -> (Object, Motion) {
     (ball, Motion::new(keys, Default::default()).expect("keyframes ascend"))
 }
 
+/// The push: a table under the palm-down hand, a ball on it beside the
+/// index fingertip, the index abducting into it.
+fn push(model: &HandModel) -> (Vec<Object>, Motion) {
+    let sk = &model.skeleton;
+    let rest = sk.rest_transforms();
+    let b = sk.find(Some(Digit::Index), Segment::Distal).expect("an index finger");
+    let t = rest[b.id.0 as usize];
+    let (base, tip) = (t * Point3::origin(), t * Point3::new(0.0, b.length, 0.0));
+    let skin = skin_points(model);
+    // the table's top 1 mm below the lowest skin over it (the hand is palm
+    // down: "below" is +z); it spans the index and the space radial of it
+    let (x0, x1) = (base.x - 15.0 * MM, base.x + 70.0 * MM);
+    let (y0, y1) = (base.y - 10.0 * MM, tip.y + 40.0 * MM);
+    let lowest = skin
+        .iter()
+        .filter(|p| p.x > x0 && p.x < x1 && p.y > y0 && p.y < y1)
+        .map(|p| p.z)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let top = lowest + 1.0 * MM;
+    let thickness = 10.0 * MM;
+    let table = Object {
+        name: "table".into(),
+        shape: ObjectShape::Cuboid {
+            half_extents: [0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * thickness],
+        },
+        pose: Isometry3::translation(0.5 * (x0 + x1), 0.5 * (y0 + y1), top + 0.5 * thickness),
+        motion: ObjectMotion::Fixed,
+    };
+    // the ball on the table against the radial side of the fingertip
+    let radius = 8.0 * MM;
+    let y = 0.5 * (base.y + tip.y);
+    let side = skin
+        .iter()
+        .filter(|p| (p.y - y).abs() < 3.0 * MM && (p.x - base.x).abs() < 15.0 * MM)
+        .map(|p| p.x)
+        .fold(f64::NEG_INFINITY, f64::max);
+    eprintln!(
+        "table top z {:.1} mm; fingertip side x {:.1} mm at y {:.1} mm; index axis x {:.1} z {:.1} mm",
+        top * 1e3,
+        side * 1e3,
+        y * 1e3,
+        base.x * 1e3,
+        base.z * 1e3
+    );
+    let ball = Object {
+        name: "ball".into(),
+        shape: ObjectShape::Ball { radius },
+        pose: Isometry3::translation(side + radius + 0.2 * MM, y, top - radius),
+        motion: ObjectMotion::Dynamic { density: 1000.0 },
+    };
+    let mut spread = Pose::default();
+    spread.set(Dof::McpAbduction(Digit::Index), 15f64.to_radians());
+    let keys = vec![
+        Keyframe {
+            time: 0.0,
+            pose: Pose::default(),
+        },
+        Keyframe {
+            time: 0.2,
+            pose: Pose::default(),
+        },
+        Keyframe {
+            time: 0.8,
+            pose: spread,
+        },
+        Keyframe {
+            time: 1.2,
+            pose: spread,
+        },
+    ];
+    (
+        vec![table, ball],
+        Motion::new(keys, Default::default()).expect("keyframes ascend"),
+    )
+}
+
+fn one((object, motion): (Object, Motion)) -> (Vec<Object>, Motion) {
+    (vec![object], motion)
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
     let model = HandModel::load(&args.model)?;
-    let (object, motion) = match args.scene {
-        Scene::Press => press(&model),
-        Scene::Grasp => grasp(&model),
-        Scene::Hold => hold(&model),
+    let (objects, motion) = match args.scene {
+        Scene::Press => one(press(&model)),
+        Scene::Grasp => one(grasp(&model)),
+        Scene::Hold => one(hold(&model)),
+        Scene::Push => push(&model),
     };
     let mut settings = RuntimeSettings {
         fps: args.fps,
         ..Default::default()
     };
-    // the palm faces +z: gravity pulls toward the back of the hand
-    settings.objects.gravity = [0.0, 0.0, -9.81];
+    // the palm faces +z: holding, gravity pulls toward the back of the
+    // hand; pushing, the hand is palm down and it pulls toward the palm
+    settings.objects.gravity = match args.scene {
+        Scene::Push => [0.0, 0.0, 9.81],
+        _ => [0.0, 0.0, -9.81],
+    };
     let mut runtime = Runtime::new(model, settings)?;
     let name = format!("contact_{}", format!("{:?}", args.scene).to_lowercase());
-    runtime.add_object(object)?;
+    for object in objects {
+        runtime.add_object(object)?;
+    }
     let frames = motion.frames(args.fps);
     runtime.play(motion);
     let mut recorder = if args.no_record {
@@ -276,14 +376,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let files = RecordingSettings::files(&args.out, &name);
         Some(Recorder::files(runtime.scene(), &files)?)
     };
-    println!("frame  time_s  net_N  normal_N  area_mm2  points  depth_mm  z_mm  newton  step_ms  inverted");
+    println!("frame  time_s  net_N  normal_N  area_mm2  points  depth_mm  x_mm   z_mm  newton  step_ms  inverted");
     let mut peak = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
     for _ in 0..frames {
         let frame = runtime.step()?;
-        let o = &frame.objects[0];
+        // the object the scene is about: the ball when it has one
+        let o = frame.objects.last().expect("an object");
         let s = frame.stats;
         println!(
-            "{:5}  {:6.3}  {:5.2}  {:8.2}  {:8.1}  {:6}  {:8.3}  {:5.1}  {:6}  {:7.1}  {:8}",
+            "{:5}  {:6.3}  {:5.2}  {:8.2}  {:8.1}  {:6}  {:8.3}  {:5.1}  {:5.1}  {:6}  {:7.1}  {:8}",
             frame.index,
             frame.time,
             o.force.length(),
@@ -291,6 +392,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             o.contact_area * 1e6,
             o.contact_points.len(),
             o.max_depth * 1e3,
+            o.pose.translation.x * 1e3,
             o.pose.translation.z * 1e3,
             s.newton_iterations,
             s.seconds.total * 1e3,

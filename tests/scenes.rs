@@ -193,3 +193,47 @@ fn the_index_finger_scene_follows_the_full_hand_on_the_index_finger() {
         .fold(0.0, f64::max);
     assert!(moved > 2e-3, "the index finger hardly moved: {:.2} mm", moved * 1e3);
 }
+
+#[test]
+fn a_scene_file_puts_its_objects_in_the_world() {
+    let scene_path = Path::new("assets/scenes/ball_in_palm.toml");
+    let scene = Scene::load(scene_path).unwrap();
+    assert_eq!(scene.objects.len(), 1);
+    assert_eq!(scene.gravity, Some([0.0, 0.0, -9.81]));
+    let (mut runtime, plan) = Runtime::from_scene(
+        &scene,
+        scene_path,
+        HandModel::load(scene.model_folder(Path::new("assets/hand"))).unwrap(),
+        RuntimeSettings::default(),
+    )
+    .unwrap();
+    // a scene with objects is simulated whole
+    assert_eq!(plan.n_frozen(), 0);
+    assert_eq!(runtime.settings().objects.gravity, [0.0, 0.0, -9.81]);
+    assert_eq!(runtime.scene().objects[0].name, "ball");
+    let start = scene.objects[0].pose.translation.z;
+    for _ in 0..3 {
+        let frame = runtime.step().unwrap();
+        assert!(
+            frame.stats.converged && frame.stats.inverted_tets == 0,
+            "{}",
+            frame.report
+        );
+        assert_eq!(frame.objects.len(), 1);
+    }
+    // the ball came down onto the palm and the skin pushes it back
+    let frame = runtime.frame().unwrap();
+    assert!(frame.objects[0].pose.translation.z < start);
+    assert!(frame.objects[0].force.z > 0.0, "{}", frame.objects[0].force);
+    // a bad object names the file, the object and the key
+    let bad = Scene::parse(
+        "motion = \"demo\"\n[[objects]]\nname = \"b\"\nshape = \"ball\"\n",
+        Path::new("bad.toml"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        bad.contains("bad.toml") && bad.contains("objects[0]") && bad.contains("radius_mm"),
+        "{bad}"
+    );
+}

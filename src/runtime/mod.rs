@@ -43,6 +43,7 @@ pub mod motion;
 pub mod objects;
 pub mod output;
 pub mod scene;
+mod scene_objects;
 mod settings;
 pub mod stats;
 

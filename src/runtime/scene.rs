@@ -11,6 +11,15 @@
 //! error_budget_mm = 0.5       # skin mean error allowed at the held-out poses; default 0.5
 //! margin_mm = 30              # tissue this close to a moving bone is simulated; default 30
 //! model = "../assets/hand"    # level-0 model folder, relative to this file; default: the caller's
+//! gravity = [0, 0, -9.81]     # m/s², hand frame, for dynamic objects; default none
+//!
+//! [[objects]]                 # rigid objects in contact with the skin (`super::scene_objects`)
+//! name = "ball"
+//! shape = "ball"
+//! radius_mm = 20
+//! position_mm = [0, 75, 40]
+//! motion = "dynamic"
+//! density = 700
 //! ```
 //!
 //! What the runtime does with it ([`Runtime::from_scene`]):
@@ -29,6 +38,9 @@
 //!    its (still) bones, and costs nothing.
 //! 4. **Output**: only the organs wanted are built into the frames and
 //!    recorded.
+//! 5. **Objects**: put in the world before the first frame; a scene with
+//!    objects is simulated whole (an object may touch tissue a motion leaves
+//!    at rest, and frozen tissue would not give way).
 //!
 //! An index-finger motion therefore pays neither for the thumb nor for the
 //! other fingers (`lab/examples/scene_speedup.rs` measures the speed-up and the
@@ -89,6 +101,10 @@ pub struct Scene {
     pub margin_mm: f64,
     /// The level-0 model folder (`None`: the caller's default).
     pub model: Option<PathBuf>,
+    /// Gravity for the dynamic objects, m/s², hand frame (`None`: none).
+    pub gravity: Option<[f64; 3]>,
+    /// The rigid objects in contact with the skin.
+    pub objects: Vec<super::Object>,
 }
 
 impl Default for Scene {
@@ -99,6 +115,8 @@ impl Default for Scene {
             error_budget_mm: 0.5,
             margin_mm: 30.0,
             model: None,
+            gravity: None,
+            objects: Vec::new(),
         }
     }
 }
@@ -166,6 +184,9 @@ pub enum SceneError {
     /// The runtime cannot be set up.
     #[error(transparent)]
     Runtime(#[from] RuntimeError),
+    /// An object cannot be put in the world.
+    #[error(transparent)]
+    Object(#[from] super::ObjectError),
 }
 
 impl Scene {
@@ -224,9 +245,11 @@ impl Scene {
                     let m = item.as_str().ok_or_else(|| bad("'model' must be a string".into()))?;
                     scene.model = Some(base.join(m));
                 }
+                "gravity" => scene.gravity = Some(super::scene_objects::gravity(item).map_err(bad)?),
+                "objects" => scene.objects = super::scene_objects::objects(item, base).map_err(bad)?,
                 other => {
                     return Err(bad(format!(
-                        "unknown key '{other}' (known: motion, organs, error_budget_mm, margin_mm, model)"
+                        "unknown key '{other}' (known: motion, organs, error_budget_mm, margin_mm, model, gravity, objects)"
                     )));
                 }
             }
@@ -394,6 +417,10 @@ impl Runtime {
                     .join(", "),
             });
         }
+        let mut settings = settings;
+        if let Some(g) = scene.gravity {
+            settings.objects.gravity = g;
+        }
         let mut runtime = Runtime::new(model, settings)?;
         let moving = moving_dofs(&motion);
         let (frozen, whole) = frozen_vertices(
@@ -406,7 +433,16 @@ impl Runtime {
         if let Some(wanted) = &scene.organs {
             runtime.retain_organs(|name| wanted.iter().any(|w| w == name));
         }
-        runtime.freeze_after_first_step(frozen.clone());
+        for object in &scene.objects {
+            runtime.add_object(object.clone())?;
+        }
+        // with objects, nothing is frozen (module docs)
+        let frozen = if scene.objects.is_empty() {
+            runtime.freeze_after_first_step(frozen.clone());
+            frozen
+        } else {
+            vec![false; frozen.len()]
+        };
         runtime.play(motion);
         Ok((
             runtime,

@@ -39,6 +39,10 @@ pub struct StatsSummary {
     pub max_inverted_tets: usize,
     /// Most skin points pressed against other skin after a frame's solve.
     pub max_skin_contacts: usize,
+    /// Most skin points pressed against the objects after a frame's solve.
+    pub max_object_contacts: usize,
+    /// The deepest skin point inside an object after a frame's solve, m.
+    pub max_object_depth: f64,
     /// Every stage's time summed over the frames (where the time goes).
     pub seconds: StepSeconds,
 }
@@ -75,6 +79,8 @@ impl StatsSummary {
             line_search_stalls: sum(|s| s.line_search_stalls),
             max_inverted_tets: stats.iter().map(|s| s.inverted_tets).max().unwrap_or(0),
             max_skin_contacts: stats.iter().map(|s| s.skin_contacts).max().unwrap_or(0),
+            max_object_contacts: stats.iter().map(|s| s.object_contacts).max().unwrap_or(0),
+            max_object_depth: stats.iter().map(|s| s.object_depth).fold(0.0, f64::max),
             seconds: stats.iter().fold(StepSeconds::default(), |mut a, s| {
                 a += s.seconds;
                 a
@@ -129,6 +135,15 @@ impl fmt::Display for StatsSummary {
             self.line_search_stalls,
             self.max_inverted_tets,
             self.max_skin_contacts
-        )
+        )?;
+        if self.max_object_contacts > 0 {
+            write!(
+                f,
+                "\n  objects       skin points on objects at most {}, deepest skin point inside an object {:.3} mm",
+                self.max_object_contacts,
+                self.max_object_depth * 1e3
+            )?;
+        }
+        Ok(())
     }
 }
