@@ -58,6 +58,10 @@ struct Args {
     /// Frames per second.
     #[arg(long, default_value_t = 30.0)]
     fps: f64,
+    /// Play the scene's motion without its objects (the cost of contact,
+    /// side by side).
+    #[arg(long)]
+    without_objects: bool,
 }
 
 const MM: f64 = 1e-3;
@@ -364,8 +368,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let mut runtime = Runtime::new(model, settings)?;
     let name = format!("contact_{}", format!("{:?}", args.scene).to_lowercase());
-    for object in objects {
-        runtime.add_object(object)?;
+    if !args.without_objects {
+        for object in objects {
+            runtime.add_object(object)?;
+        }
     }
     let frames = motion.frames(args.fps);
     runtime.play(motion);
@@ -378,10 +384,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     println!("frame  time_s  net_N  normal_N  area_mm2  points  depth_mm  x_mm   z_mm  newton  step_ms  inverted");
     let mut peak = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
+    let mut steps = Vec::with_capacity(frames);
     for _ in 0..frames {
         let frame = runtime.step()?;
+        steps.push(frame.stats.seconds.total);
         // the object the scene is about: the ball when it has one
-        let o = frame.objects.last().expect("an object");
+        let none = handsim::runtime::ObjectFrame {
+            pose: glam::DAffine3::IDENTITY,
+            force: glam::DVec3::ZERO,
+            torque: glam::DVec3::ZERO,
+            normal_force: 0.0,
+            contact_points: Vec::new(),
+            contact_area: 0.0,
+            max_depth: 0.0,
+        };
+        let o = frame.objects.last().unwrap_or(&none);
         let s = frame.stats;
         println!(
             "{:5}  {:6.3}  {:5.2}  {:8.2}  {:8.1}  {:6}  {:8.3}  {:5.1}  {:5.1}  {:6}  {:7.1}  {:8}",
@@ -415,6 +432,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "peak: net force {:.2} N, normal force {:.2} N, contact area {:.1} mm², deepest skin point inside {:.3} mm, inverted tets {}",
         peak.0, peak.3, peak.1, peak.2, peak.4
+    );
+    steps.sort_by(f64::total_cmp);
+    println!(
+        "step time: median {:.1} ms, max {:.1} ms over {} frames{}",
+        steps.get(steps.len() / 2).copied().unwrap_or(0.0) * 1e3,
+        steps.last().copied().unwrap_or(0.0) * 1e3,
+        steps.len(),
+        if args.without_objects {
+            " (without the objects)"
+        } else {
+            ""
+        }
     );
     if let Some(r) = recorder {
         let summary = r.finish()?;

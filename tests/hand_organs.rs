@@ -5,7 +5,7 @@
 
 use handsim::mesher::Sdf;
 use handsim::model::anatomy::{OrganKind, Side};
-use handsim::model::bone_shape::bones_sdf;
+use handsim::model::bone_shape::rest_bones_sdf;
 use handsim::procedural::hand::{LevelOfDetail, mesh_organs};
 use handsim::procedural::organs::hand_organs;
 use handsim::skeleton::{Digit, HandSkeleton, Pose};
@@ -75,7 +75,7 @@ fn organs_mesh_into_valid_connected_meshes() {
     let organs = hand_organs(&sk);
     let lod = LevelOfDetail::level(0).unwrap();
     let meshes = mesh_organs(&organs, &lod).unwrap();
-    let bones = bones_sdf(&sk, &Pose::default());
+    let bones = rest_bones_sdf(&sk);
     for m in &meshes {
         let report = m.mesh.report();
         assert_eq!(report.components, 1, "{} has {} pieces", m.name, report.components);

@@ -6,7 +6,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::mesher::{BoxSdf, Ellipsoid, RoundCone, SdfExt, Sphere, union_all};
-use crate::skeleton::{HandSkeleton, Pose, Segment};
+use crate::skeleton::{HandSkeleton, Segment};
 
 /// Radius of the articular ball at a joint, as a multiple of the distal bone's
 /// proximal radius.
@@ -57,10 +57,11 @@ pub fn bone_bounds(b: &crate::skeleton::Bone, t: &Isometry3<f64>) -> Option<(Vec
     Some(((t * Point3::new(0.0, half, 0.0)).coords, shaft.max(ball)))
 }
 
-/// The union of all bone volumes at `pose` (tapered capsules and the carpal
-/// ellipsoid; the carpus is never moved, so its axis-aligned ellipsoid stays exact).
-pub fn bones_sdf(sk: &HandSkeleton, pose: &Pose) -> BoxSdf {
-    union_all(bone_sdfs(sk, &sk.forward_kinematics(pose)))
+/// The union of all bone volumes at rest (tapered capsules and the carpal
+/// ellipsoid; the carpus is never moved, so its axis-aligned ellipsoid stays
+/// exact), where the organs are built.
+pub fn rest_bones_sdf(sk: &HandSkeleton) -> BoxSdf {
+    union_all(bone_sdfs(sk, &sk.rest_transforms()))
 }
 
 /// Every bone's [`bone_sdf`] at its transform in `transforms` (hand from

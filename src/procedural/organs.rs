@@ -50,8 +50,8 @@ pub use super::tendons::{DORSAL_JOINT_GAP_MM, PALMAR_JOINT_GAP_MM, TENDON_CLEARA
 use crate::fem::Material;
 use crate::mesher::{BoxSdf, Ellipsoid, RoundCone, SdfExt, union_all};
 use crate::model::anatomy::{BoneRegion, OrganKind, TendonGroup};
-use crate::model::bone_shape::{bone_sdfs, bones_sdf};
-use crate::skeleton::{BoneId, Digit, HandSkeleton, Pose, Segment};
+use crate::model::bone_shape::{bone_sdfs, rest_bones_sdf};
+use crate::skeleton::{BoneId, Digit, HandSkeleton, Segment};
 
 /// One organ: name, tissue, shape, material, attachments.
 pub struct OrganSpec {
@@ -252,7 +252,7 @@ pub fn hand_volume(sk: &HandSkeleton) -> BoxSdf {
     // (blended in, so that the skin over a tendon is a broad ridge the
     // render surface's lattice resolves, not a groove-edged tube)
     smooth_union_all(parts, 6.0 * MM)
-        .union(bones_sdf(sk, &Pose::default()).offset(BONE_COVER))
+        .union(rest_bones_sdf(sk).offset(BONE_COVER))
         .smooth_union(tendons, 3.0 * MM)
         .boxed()
 }
@@ -435,11 +435,7 @@ pub fn hand_organs(sk: &HandSkeleton) -> Vec<OrganSpec> {
     let mut v = vec![envelope(sk)];
     v.extend(muscles(sk).into_iter().map(|mut m| {
         let inside = hand_volume(sk).offset(-MUSCLE_SKIN_CLEARANCE);
-        m.sdf = m
-            .sdf
-            .intersection(inside)
-            .difference(bones_sdf(sk, &Pose::default()))
-            .boxed();
+        m.sdf = m.sdf.intersection(inside).difference(rest_bones_sdf(sk)).boxed();
         m
     }));
     v.extend(tendons(sk));
