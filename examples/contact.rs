@@ -18,6 +18,11 @@
 //!   side of the index fingertip, and the index abducts 15° over 0.6 s,
 //!   pushing the ball across the table (rapier's contact between ball and
 //!   table, friction 0.5; the skin's push from the finger);
+//! - `pinch`, `fist`: no object: the tip pinch (thumb and index pads pressed
+//!   together) and the full fist, 0.6 s each from the open hand, held 0.2 s;
+//!   every frame's drawn skin is tested exactly for self-intersecting
+//!   triangle pairs (`Runtime::skin_report`), printed beside the skin points
+//!   in self-contact;
 //! - `--no-record`, `--out DIR` (default `recordings`), `--model DIR`
 //!   (default `assets/hand`), `--fps F` (default 30).
 //!
@@ -38,6 +43,8 @@ enum Scene {
     Grasp,
     Hold,
     Push,
+    Pinch,
+    Fist,
 }
 
 #[derive(Parser)]
@@ -343,6 +350,48 @@ fn push(model: &HandModel) -> (Vec<Object>, Motion) {
     )
 }
 
+/// The tip pinch with the pads pressed together: the index of
+/// [`Pose::pinch`], and the thumb placed by fingertip inverse kinematics so
+/// that its tip lies `gap` from the index tip, on the line between them
+/// (the pads' tissue, about 6 mm each, pressed by 1.5 mm).
+fn pad_pinch(model: &HandModel) -> Pose {
+    let sk = &model.skeleton;
+    let start = Pose::pinch();
+    let x = sk.forward_kinematics(&start);
+    let tip = |d: Digit| {
+        let b = sk
+            .find(Some(d), Segment::Distal)
+            .expect("every digit has a distal phalanx");
+        (x[b.id.0 as usize] * Point3::new(0.0, b.length, 0.0)).coords
+    };
+    let (index, thumb) = (tip(Digit::Index), tip(Digit::Thumb));
+    let gap = 10.5 * MM;
+    let mut targets = handsim::skeleton::FingertipTargets::new();
+    targets.set(Digit::Thumb, index + (thumb - index).normalize() * gap);
+    let mut skeleton = handsim::skeleton::Skeleton::new(sk.clone());
+    skeleton.set_pose(&start);
+    let (pose, report) = skeleton.solve_fingertips(&targets, &Default::default());
+    eprintln!(
+        "pinch: thumb tip {:.1} mm from the index tip before, {report}",
+        (thumb - index).norm() * 1e3
+    );
+    pose
+}
+
+/// Open hand to `pose` over 0.6 s, held 0.2 s.
+fn to_pose(pose: Pose) -> (Vec<Object>, Motion) {
+    let keys = vec![
+        Keyframe {
+            time: 0.0,
+            pose: Pose::default(),
+        },
+        Keyframe { time: 0.6, pose },
+        Keyframe { time: 0.8, pose },
+    ];
+    let motion = Motion::new(keys, handsim::runtime::Interpolation::Smoothstep).expect("keyframes ascend");
+    (Vec::new(), motion)
+}
+
 fn one((object, motion): (Object, Motion)) -> (Vec<Object>, Motion) {
     (vec![object], motion)
 }
@@ -355,7 +404,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Scene::Grasp => one(grasp(&model)),
         Scene::Hold => one(hold(&model)),
         Scene::Push => push(&model),
+        Scene::Pinch => to_pose(pad_pinch(&model)),
+        Scene::Fist => to_pose(Pose::fist()),
     };
+    let self_contact_only = matches!(args.scene, Scene::Pinch | Scene::Fist);
     let mut settings = RuntimeSettings {
         fps: args.fps,
         ..Default::default()
@@ -382,12 +434,41 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let files = RecordingSettings::files(&args.out, &name);
         Some(Recorder::files(runtime.scene(), &files)?)
     };
-    println!("frame  time_s  net_N  normal_N  area_mm2  points  depth_mm  x_mm   z_mm  newton  step_ms  inverted");
+    if self_contact_only {
+        println!("frame  time_s  skin_contacts  intersecting_pairs  folded  outside_max_mm  newton  step_ms  inverted");
+    } else {
+        println!("frame  time_s  net_N  normal_N  area_mm2  points  depth_mm  x_mm   z_mm  newton  step_ms  inverted");
+    }
+    let mut worst_pairs = 0usize;
     let mut peak = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
     let mut steps = Vec::with_capacity(frames);
     for _ in 0..frames {
         let frame = runtime.step()?;
         steps.push(frame.stats.seconds.total);
+        if self_contact_only {
+            let s = frame.stats;
+            let (index, time) = (frame.index, frame.time);
+            if let Some(r) = runtime.skin_report() {
+                let outside = r.outside.iter().map(|o| o.1).fold(0.0f64, f64::max);
+                worst_pairs = worst_pairs.max(r.intersecting);
+                println!(
+                    "{index:5}  {time:6.3}  {:13}  {:18}  {:6}  {:14.3}  {:6}  {:7.1}  {:8}",
+                    s.skin_contacts,
+                    r.intersecting,
+                    r.folded,
+                    outside * 1e3,
+                    s.newton_iterations,
+                    s.seconds.total * 1e3,
+                    s.inverted_tets
+                );
+            }
+            peak.4 = peak.4.max(s.inverted_tets);
+            let frame = runtime.frame().expect("just stepped");
+            if let Some(r) = recorder.as_mut() {
+                r.record(frame)?;
+            }
+            continue;
+        }
         // the object the scene is about: the ball when it has one
         let none = handsim::runtime::ObjectFrame {
             pose: glam::DAffine3::IDENTITY,
@@ -429,10 +510,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             r.record(frame)?;
         }
     }
-    println!(
-        "peak: net force {:.2} N, normal force {:.2} N, contact area {:.1} mm², deepest skin point inside {:.3} mm, inverted tets {}",
-        peak.0, peak.3, peak.1, peak.2, peak.4
-    );
+    if !self_contact_only {
+        println!(
+            "peak: net force {:.2} N, normal force {:.2} N, contact area {:.1} mm², deepest skin point inside {:.3} mm, inverted tets {}",
+            peak.0, peak.3, peak.1, peak.2, peak.4
+        );
+    }
+    if self_contact_only {
+        println!(
+            "worst frame: {worst_pairs} intersecting skin triangle pairs; inverted tets at most {}",
+            peak.4
+        );
+    }
     steps.sort_by(f64::total_cmp);
     println!(
         "step time: median {:.1} ms, max {:.1} ms over {} frames{}",

@@ -96,8 +96,8 @@ pub enum ViewerError {
 /// How long [`RerunTarget::ready`] waits for a spawned viewer to listen
 /// after rerun's `spawn` has waited (about 6 s).
 /// Length of the force arrow drawn on an object per newton of the skin's
-/// push, m/N (1 N: a 2 mm arrow; a 50 N grip: 10 cm).
-const FORCE_SCALE: f64 = 0.002;
+/// push, m/N (1 N: a 1 mm arrow; a 60 N grip: 6 cm).
+const FORCE_SCALE: f64 = 0.001;
 
 const VIEWER_WAIT: std::time::Duration = std::time::Duration::from_secs(5);
 
