@@ -92,6 +92,10 @@ struct Args {
     /// Skin self-contact stiffness, a multiple of the envelope's μ h̄ (default: the body's, 50; 0: off).
     #[arg(long)]
     self_contact: Option<f64>,
+    /// Skin–tendon contact stiffness, a multiple of the envelope's μ h̄
+    /// (`BodySettings::under_skin`; 0: off; default: the body's).
+    #[arg(long)]
+    under_skin: Option<f64>,
     /// Reuse the Cholesky factor (default: the solver's default).
     #[arg(long)]
     reuse: Option<Toggle>,
@@ -222,6 +226,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(r) = args.contact_rounds {
         settings.body.contact_rounds = r;
+    }
+    if let Some(c) = args.under_skin {
+        settings.body.under_skin = c;
     }
     if let Some(c) = args.self_contact {
         settings.body.self_contact = c;

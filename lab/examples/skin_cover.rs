@@ -61,6 +61,10 @@ struct Args {
     /// (`BodySettings::self_contact`; 0: off; default: the body's).
     #[arg(long)]
     self_contact: Option<f64>,
+    /// Skin–tendon contact stiffness, as a multiple of the envelope's μ h̄
+    /// (`BodySettings::under_skin`; 0: off; default: the body's).
+    #[arg(long)]
+    under_skin: Option<f64>,
     /// Gap of the skin self-contact planes, mm (`BodySettings::self_contact_gap`).
     #[arg(long)]
     self_contact_gap: Option<f64>,
@@ -148,6 +152,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(c) = args.self_contact {
         settings.body.self_contact = c;
+    }
+    if let Some(c) = args.under_skin {
+        settings.body.under_skin = c;
     }
     if let Some(mm) = args.self_contact_gap {
         settings.body.self_contact_gap = mm * 1e-3;

@@ -45,6 +45,7 @@ pub mod self_contact;
 pub mod settings;
 pub mod sheath;
 mod skin_samples;
+pub mod under_skin;
 
 pub use object_contact::{ContactObject, ObjectContactReport};
 pub use settings::BodySettings;
@@ -137,6 +138,8 @@ pub struct HandBody {
     contacts: Vec<contact::ContactSpring>,
     /// Skin self-contact (`None`: off, [`BodySettings::self_contact`] 0).
     self_contact: Option<self_contact::SelfContact>,
+    /// Skin against the tendons under it (`None`: off, [`BodySettings::under_skin`] 0).
+    under_skin: Option<under_skin::UnderSkin>,
     /// Skin-on-object contact (`None`: off, [`BodySettings::object_contact`] 0).
     object_contact: Option<object_contact::ObjectContact>,
     /// Skinning weights of the warm start.
@@ -406,6 +409,37 @@ impl HandBody {
                 let rest = &problem.mesh.vertices;
                 self_contact::SelfContact::new(triangles, rest, free, k, settings, &mut problem.attachments.attachments)
             });
+        let under_skin = model
+            .organs
+            .iter()
+            .zip(&organs)
+            .find(|(o, _)| o.kind == OrganKind::Envelope && settings.under_skin > 0.0)
+            .map(|(organ, slice)| {
+                let v0 = slice.vertices.start as u32;
+                let skin: Vec<[u32; 3]> = organ.surface.iter().map(|t| t.map(|v| v + v0)).collect();
+                let tendons: Vec<[u32; 3]> = model
+                    .organs
+                    .iter()
+                    .zip(&organs)
+                    .filter(|(o, _)| o.kind == OrganKind::Tendon)
+                    .flat_map(|(o, s)| {
+                        let v0 = s.vertices.start as u32;
+                        o.surface.iter().map(move |t| t.map(|v| v + v0))
+                    })
+                    .collect();
+                let k = settings.under_skin * organ.material.lame.mu * mean_edge(&organ.mesh);
+                let free = |v: usize| !tied.contains(&v);
+                let rest = &problem.mesh.vertices;
+                under_skin::UnderSkin::new(
+                    skin,
+                    tendons,
+                    rest,
+                    free,
+                    k,
+                    settings,
+                    &mut problem.attachments.attachments,
+                )
+            });
         let object_contact = model
             .organs
             .iter()
@@ -445,6 +479,7 @@ impl HandBody {
             rest,
             contacts,
             self_contact,
+            under_skin,
             object_contact,
             carry,
             skeleton: sk.clone(),
@@ -516,8 +551,9 @@ impl HandBody {
     }
 
     /// Places the tissue-on-bone contact planes ([`contact`]), the skin's
-    /// self-contact planes ([`self_contact`]) and the skin's planes against
-    /// the objects ([`object_contact`]) for the tissue at `x`; returns how
+    /// self-contact planes ([`self_contact`]), the planes between the skin
+    /// and the tendons under it ([`under_skin`]) and the skin's planes
+    /// against the objects ([`object_contact`]) for the tissue at `x`; returns how
     /// many vertices are near a bone.
     fn place_contacts(
         &self,
@@ -529,6 +565,9 @@ impl HandBody {
     ) -> usize {
         if let Some(c) = &self.self_contact {
             c.place(&self.settings, atts, x, skin_reach, frame_start);
+        }
+        if let Some(c) = &self.under_skin {
+            c.place(&self.settings, atts, x);
         }
         if let Some(c) = &self.object_contact {
             c.place(places.objects, &self.settings, atts, x);
@@ -607,7 +646,9 @@ impl HandBody {
             }
         })?;
         for _ in 0..settings.contact_rounds {
-            let touching = self_contact.is_some() || (self.object_contact.is_some() && !places.objects.is_empty());
+            let touching = self_contact.is_some()
+                || self.under_skin.is_some()
+                || (self.object_contact.is_some() && !places.objects.is_empty());
             if !report.converged || (contacts.is_empty() && !touching) {
                 break;
             }
