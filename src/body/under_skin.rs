@@ -213,7 +213,10 @@ mod tests {
 
     /// A skin square (normal +z) at z = 0 and a tendon square (normal +z,
     /// its outer side up) `depth` below it, each two triangles.
-    fn layers(depth: f64) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>, Vec<[u32; 3]>) {
+    /// Positions, skin triangles, tendon triangles.
+    type Layers = (Vec<Vector3<f64>>, Vec<[u32; 3]>, Vec<[u32; 3]>);
+
+    fn layers(depth: f64) -> Layers {
         let s = 1e-2;
         let x = vec![
             Vector3::new(0.0, 0.0, 0.0),
