@@ -23,6 +23,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(c) = std::env::var("HANDSIM_CONTACT").ok().and_then(|v| v.parse().ok()) {
         body_settings.contact = c;
     }
+    // HANDSIM_UNDER_SKIN=<factor> overrides the skin–tendon contact stiffness (0: off)
+    if let Some(c) = std::env::var("HANDSIM_UNDER_SKIN").ok().and_then(|v| v.parse().ok()) {
+        body_settings.under_skin = c;
+    }
     // HANDSIM_REFRESH=<steps> overrides BodySettings::refresh_steps
     if let Some(c) = std::env::var("HANDSIM_REFRESH").ok().and_then(|v| v.parse().ok()) {
         body_settings.refresh_steps = c;

@@ -1,5 +1,6 @@
 //! The tendons stay under the skin: contact between the skin and the
-//! tendons that run beneath it (organ against organ).
+//! tendons that run beneath it (organ against organ). Off by default
+//! ([`super::BodySettings::under_skin`]).
 //!
 //! Over a flexed knuckle the extensor tendons take the chord across the
 //! joint while the skin, soft and coarse, is drawn over the bone; without
