@@ -45,6 +45,7 @@ pub mod self_contact;
 pub mod settings;
 pub mod sheath;
 mod skin_samples;
+mod skin_springs;
 pub mod under_skin;
 
 pub use object_contact::{ContactObject, ObjectContactReport};
@@ -396,63 +397,18 @@ impl HandBody {
                 problem.attachments.attachments.push(att);
             }
         }
-        let self_contact = model
-            .organs
-            .iter()
-            .zip(&organs)
-            .find(|(o, _)| o.kind == OrganKind::Envelope && settings.self_contact > 0.0)
-            .map(|(organ, slice)| {
-                let v0 = slice.vertices.start as u32;
-                let triangles = organ.surface.iter().map(|t| t.map(|v| v + v0)).collect();
-                let k = settings.self_contact * organ.material.lame.mu * mean_edge(&organ.mesh);
-                let free = |v: usize| !tied.contains(&v);
-                let rest = &problem.mesh.vertices;
-                self_contact::SelfContact::new(triangles, rest, free, k, settings, &mut problem.attachments.attachments)
-            });
-        let under_skin = model
-            .organs
-            .iter()
-            .zip(&organs)
-            .find(|(o, _)| o.kind == OrganKind::Envelope && settings.under_skin > 0.0)
-            .map(|(organ, slice)| {
-                let v0 = slice.vertices.start as u32;
-                let skin: Vec<[u32; 3]> = organ.surface.iter().map(|t| t.map(|v| v + v0)).collect();
-                let tendons: Vec<[u32; 3]> = model
-                    .organs
-                    .iter()
-                    .zip(&organs)
-                    .filter(|(o, _)| o.kind == OrganKind::Tendon)
-                    .flat_map(|(o, s)| {
-                        let v0 = s.vertices.start as u32;
-                        o.surface.iter().map(move |t| t.map(|v| v + v0))
-                    })
-                    .collect();
-                let k = settings.under_skin * organ.material.lame.mu * mean_edge(&organ.mesh);
-                let free = |v: usize| !tied.contains(&v);
-                let rest = &problem.mesh.vertices;
-                under_skin::UnderSkin::new(
-                    skin,
-                    tendons,
-                    rest,
-                    free,
-                    k,
-                    settings,
-                    &mut problem.attachments.attachments,
-                )
-            });
-        let object_contact = model
-            .organs
-            .iter()
-            .zip(&organs)
-            .find(|(o, _)| o.kind == OrganKind::Envelope && settings.object_contact > 0.0)
-            .map(|(organ, slice)| {
-                let v0 = slice.vertices.start as u32;
-                let triangles: Vec<[u32; 3]> = organ.surface.iter().map(|t| t.map(|v| v + v0)).collect();
-                let k = settings.object_contact * organ.material.lame.mu * mean_edge(&organ.mesh);
-                let free = |v: usize| !tied.contains(&v);
-                let rest = &problem.mesh.vertices;
-                object_contact::ObjectContact::new(&triangles, rest, free, k, &mut problem.attachments.attachments)
-            });
+        let (self_contact, under_skin, object_contact) = {
+            let free = |v: usize| !tied.contains(&v);
+            let QuasistaticProblem { mesh, attachments, .. } = &mut problem;
+            skin_springs::skin_springs(
+                model,
+                &organs,
+                settings,
+                &mesh.vertices,
+                free,
+                &mut attachments.attachments,
+            )
+        };
         let c0 = problem.attachments.len();
         let coupling = coupling::tie_muscles_to_envelope(&mut problem, &organs, &model.organs, settings.coupling)?;
         let couplings = c0..problem.attachments.len();

@@ -74,25 +74,28 @@ impl ContactObject {
         Some(if proj.is_inside { (-d, q, -n) } else { (d, q, n) })
     }
 
-    /// Whether `p` may lie within `margin` of the object (its bounding box,
-    /// grown by the margin).
-    fn may_reach(&self, p: &Vector3<f64>, margin: f64) -> bool {
+    /// The object's bounding box grown by `margin`, hand frame.
+    fn reach(&self, margin: f64) -> (Vector3<f64>, Vector3<f64>) {
         let aabb = self.shape.compute_aabb(&to_rapier(&self.pose));
-        let (lo, hi) = (vector3(aabb.mins), vector3(aabb.maxs));
-        (0..3).all(|k| p[k] >= lo[k] - margin && p[k] <= hi[k] + margin)
+        let m = Vector3::repeat(margin);
+        (vector3(aabb.mins) - m, vector3(aabb.maxs) + m)
     }
 
     /// The object within `margin` of `p` (or containing it) whose surface is
-    /// nearest, with what [`Self::nearest`] gives.
+    /// nearest, with what [`Self::nearest`] gives; `reach` holds each
+    /// object's [`Self::reach`] for that margin.
     fn closest(
         objects: &[ContactObject],
+        reach: &[(Vector3<f64>, Vector3<f64>)],
         p: &Vector3<f64>,
         margin: f64,
     ) -> Option<(usize, f64, Vector3<f64>, Vector3<f64>)> {
         objects
             .iter()
+            .zip(reach)
             .enumerate()
-            .filter(|(_, o)| o.may_reach(p, margin))
+            .filter(|(_, (_, (lo, hi)))| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]))
+            .map(|(i, (o, _))| (i, o))
             .filter_map(|(i, o)| o.nearest(p).map(|(d, q, n)| (i, d, q, n)))
             .filter(|&(_, d, _, _)| d < margin)
             .min_by(|a, b| a.1.total_cmp(&b.1))
@@ -181,12 +184,13 @@ impl ObjectContact {
             return 0;
         }
         let margin = settings.object_contact_margin;
+        let reach: Vec<_> = objects.iter().map(|o| o.reach(margin)).collect();
         let planes: Vec<Option<(Vector3<f64>, Vector3<f64>)>> = self
             .springs
             .par_iter()
             .map(|s| {
                 let p = s.sample.at(x);
-                ContactObject::closest(objects, &p, margin).map(|(_, _, q, n)| (q, n))
+                ContactObject::closest(objects, &reach, &p, margin).map(|(_, _, q, n)| (q, n))
             })
             .collect();
         let mut near = 0;
@@ -218,12 +222,13 @@ impl ObjectContact {
             return out;
         }
         let margin = settings.object_contact_margin.max(settings.object_contact_gap);
+        let reach: Vec<_> = objects.iter().map(|o| o.reach(margin)).collect();
         let found: Vec<Option<Near>> = self
             .springs
             .par_iter()
             .map(|s| {
                 let p = s.sample.at(x);
-                let (i, d, _, _) = ContactObject::closest(objects, &p, margin)?;
+                let (i, d, _, _) = ContactObject::closest(objects, &reach, &p, margin)?;
                 let att = &atts[s.attachment];
                 let n = att.normal?;
                 let g = n.dot(&(p - att.target));

@@ -134,32 +134,26 @@ impl UnderSkin {
         }
         let skin = TargetSurface::from_mesh_faces(x, &self.skin);
         let tendons = TargetSurface::from_mesh_faces(x, &self.tendons);
-        let normal = |surface: &TargetSurface, s: &Sample| -> Vector3<f64> {
-            (0..s.len as usize)
-                .map(|a| surface.normals[s.corners[a] as usize] * s.weights[a])
-                .sum()
+        // the springs on `own`'s points against the `other` surface within
+        // the margin, where it lies under (`over` false) or over the point;
+        // the clearance is positive with the skin over the tendon
+        let find = |springs: &[Spring], own: &TargetSurface, other: &TargetSurface, over: bool| -> Vec<Option<Under>> {
+            springs
+                .par_iter()
+                .map(|s| {
+                    let p = s.sample.at(x);
+                    let normal: Vector3<f64> = (0..s.sample.len as usize)
+                        .map(|a| own.normals[s.sample.corners[a] as usize] * s.sample.weights[a])
+                        .sum();
+                    let hit = other.closest_where(&p, margin, |_| true)?;
+                    // one surface's outer side under the other: the normals agree
+                    let gap = hit.normal.dot(&(p - hit.point));
+                    (normal.dot(&hit.normal) > 0.0).then_some((hit.point, hit.normal, if over { -gap } else { gap }))
+                })
+                .collect()
         };
-        let on_skin = self
-            .skin_springs
-            .par_iter()
-            .map(|s| {
-                let p = s.sample.at(x);
-                let hit = tendons.closest_where(&p, margin, |_| true)?;
-                // the tendon's outer side under the skin: the normals agree
-                (normal(&skin, &s.sample).dot(&hit.normal) > 0.0)
-                    .then(|| (hit.point, hit.normal, hit.normal.dot(&(p - hit.point))))
-            })
-            .collect();
-        let on_tendons = self
-            .tendon_springs
-            .par_iter()
-            .map(|s| {
-                let p = s.sample.at(x);
-                let hit = skin.closest_where(&p, margin, |_| true)?;
-                (normal(&tendons, &s.sample).dot(&hit.normal) > 0.0)
-                    .then(|| (hit.point, hit.normal, hit.normal.dot(&(hit.point - p))))
-            })
-            .collect();
+        let on_skin = find(&self.skin_springs, &skin, &tendons, false);
+        let on_tendons = find(&self.tendon_springs, &tendons, &skin, true);
         (on_skin, on_tendons)
     }
 
