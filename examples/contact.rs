@@ -425,8 +425,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             runtime.add_object(object)?;
         }
     }
-    let frames = motion.frames(args.fps);
+    let frames = motion.frame_count(args.fps, std::path::Path::new(&name))?;
     runtime.play(motion);
+    // Ctrl-C / SIGTERM: stop after the frame and finish the recordings
+    let interrupt = handsim::record::Interrupt::install()?;
     let mut recorder = if args.no_record {
         None
     } else {
@@ -443,6 +445,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut peak = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
     let mut steps = Vec::with_capacity(frames);
     for _ in 0..frames {
+        if let Some(signal) = interrupt.requested() {
+            eprintln!(
+                "{signal} after {} of {frames} frames: finishing the recordings",
+                steps.len()
+            );
+            break;
+        }
         let frame = runtime.step()?;
         steps.push(frame.stats.seconds.total);
         if self_contact_only {
@@ -537,6 +546,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(r) = recorder {
         let summary = r.finish()?;
         println!("recorded {} frames to {}", summary.frames, args.out.display());
+    }
+    if let Some(signal) = interrupt.requested() {
+        std::process::exit(handsim::record::Interrupt::exit_code(signal).into());
     }
     Ok(())
 }

@@ -38,6 +38,10 @@
 //! - `--per-frame`: print every frame's statistics (with `HANDSIM_HISTORY=1`,
 //!   every Newton residual).
 //!
+//! Ctrl-C (or SIGTERM) stops it after the current frame with both files
+//! finished (exit status 130, or 143); the files are written under temporary
+//! names and replace earlier recordings only when finished (`handsim::record::files`).
+//!
 //! Open the recording with `rerun recordings/hand_animation.rrd`.
 
 use std::path::PathBuf;
@@ -45,7 +49,7 @@ use std::time::Instant;
 
 use clap::Parser;
 use handsim::model::HandModel;
-use handsim::record::{LiveViewer, Recorder, RecordingSettings};
+use handsim::record::{Interrupt, LiveViewer, Recorder, RecordingSettings};
 use handsim::runtime::{Motion, Runtime, RuntimeSettings, StatsSummary};
 use handsim::solver::FactorPrecision;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -252,13 +256,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         recording.push(format!("the rerun viewer at {url}"));
     }
     let mut runtime = Runtime::new(model, settings)?;
-    let mut recorder = Recorder::files_and(runtime.scene(), &files, live)?;
     let motion = Motion::demo();
+    let code = std::path::Path::new("the demo motion");
     let frames = match (args.frames, args.seconds) {
         (Some(n), _) => n,
-        (None, Some(s)) => (s * args.fps).round() as usize,
-        (None, None) => motion.frames(args.fps),
+        (None, Some(s)) if s.is_finite() && s >= 0.0 => {
+            // the frame rate is checked with the motion's frame count
+            motion.frame_count(args.fps, code)?;
+            (s * args.fps).round().min(usize::MAX as f64) as usize
+        }
+        (None, Some(s)) => return Err(format!("--seconds {s}: not a finite, non-negative duration").into()),
+        (None, None) => motion.frame_count(args.fps, code)?,
     };
+    if frames > Motion::MAX_FRAMES {
+        return Err(format!("--frames {frames}: more than the limit of {}", Motion::MAX_FRAMES).into());
+    }
+    let mut recorder = Recorder::files_and(runtime.scene(), &files, live)?;
     println!(
         "hand at level of detail {}: {} organs, {} tets, {} vertices (set up in {:.1} s); {frames} frames at {} fps, Newton tolerance {:.0e}, factor reuse {}, extrapolation {}, recording {}",
         runtime.model().level_of_detail,
@@ -283,6 +296,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     );
     runtime.play(motion);
+    // Ctrl-C / SIGTERM: stop after the frame and finish the recordings
+    let interrupt = Interrupt::install()?;
 
     let bar = ProgressBar::new(frames as u64);
     bar.set_style(ProgressStyle::with_template(
@@ -291,6 +306,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut stats = Vec::with_capacity(frames);
     // a frame as the user pays for it: the step and handing it to the recorder
     let mut frame_seconds = Vec::with_capacity(frames);
+    let mut stopped = None;
     for _ in 0..frames {
         let start = Instant::now();
         let frame = runtime.step()?;
@@ -335,8 +351,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         bar.inc(1);
         stats.push(s);
+        if let Some(signal) = interrupt.requested() {
+            stopped = Some(signal);
+            break;
+        }
     }
     bar.finish_and_clear();
+    if let Some(signal) = stopped {
+        eprintln!(
+            "{signal} after {} of {frames} frames: finishing the recordings with those frames",
+            stats.len()
+        );
+    }
+    let frames = stats.len();
     println!("{}", StatsSummary::new(&stats));
     frame_seconds.sort_by(f64::total_cmp);
     if let (Some(median), Some(max)) = (frame_seconds.get((frames.max(1) - 1) / 2), frame_seconds.last()) {
@@ -357,6 +384,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 s.seconds * 1e3 / summary.frames.max(1) as f64
             );
         }
+    }
+    if let Some(signal) = stopped {
+        std::process::exit(Interrupt::exit_code(signal).into());
     }
     Ok(())
 }

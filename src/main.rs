@@ -96,10 +96,28 @@ enum Command {
         /// Override the file's interpolation between keyframes.
         #[arg(long, value_parser = ["linear", "smoothstep"])]
         interpolation: Option<String>,
+        /// Exit 0 even when frames failed (a solve that did not converge or
+        /// left inverted tets); without it such a run exits 3.
+        #[arg(long)]
+        allow_failed_frames: bool,
         #[command(flatten)]
         live: LiveArgs,
     },
+    /// Recover the frames of a recording whose run was killed (an `.rrd`
+    /// without its footer, an MCAP file without its summary, such as the
+    /// `NAME.EXT.<pid>.partial` files a killed `play` leaves): writes every
+    /// complete record into a finished file that the ordinary readers open.
+    Recover {
+        /// The `.rrd` or `.mcap` file (the format is read from its first bytes).
+        file: PathBuf,
+        /// Where to write (must not exist). Default: NAME.recovered.EXT beside it.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
+
+/// Exit status of a run whose frames failed (see `--allow-failed-frames`).
+const FAILED_FRAMES: u8 = 3;
 
 /// Watching a run live in a rerun viewer, besides the files (cargo feature
 /// `rerun`; without it the flags are refused with an error).
@@ -134,7 +152,8 @@ impl LiveArgs {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Check { path } if path.join("manifest.json").exists() => check_model(&path),
+        // a folder is a hand model (its missing manifest is reported as such)
+        Command::Check { path } if path.is_dir() => check_model(&path),
         Command::Check { path } => check(path),
         Command::Generate {
             lod,
@@ -171,6 +190,7 @@ fn main() -> ExitCode {
             no_record,
             fps,
             interpolation,
+            allow_failed_frames,
             live,
         } => match play(
             motion.as_deref(),
@@ -182,12 +202,56 @@ fn main() -> ExitCode {
             interpolation.as_deref(),
             &live,
         ) {
-            Ok(()) => ExitCode::SUCCESS,
+            Ok(Played::Stopped(signal)) => ExitCode::from(handsim::record::Interrupt::exit_code(signal)),
+            Ok(Played::Done { failed }) if failed > 0 && !allow_failed_frames => {
+                eprintln!(
+                    "error: {failed} frames failed (not converged, or with inverted tets; see the summary): exit status {FAILED_FRAMES} (--allow-failed-frames: 0)"
+                );
+                ExitCode::from(FAILED_FRAMES)
+            }
+            Ok(Played::Done { .. }) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("error: {e}");
                 ExitCode::FAILURE
             }
         },
+        Command::Recover { file, out } => recover(&file, out.as_deref()),
+    }
+}
+
+/// How a `play` run ended.
+enum Played {
+    /// Every frame was solved; `failed` of them failed.
+    Done { failed: usize },
+    /// A signal stopped it after a frame; the recordings hold the frames so far.
+    Stopped(handsim::record::StopSignal),
+}
+
+fn recover(file: &std::path::Path, out: Option<&std::path::Path>) -> ExitCode {
+    let out = out.map_or_else(|| handsim::record::recover::default_output(file), |p| p.to_path_buf());
+    match handsim::record::recover(file, &out) {
+        Ok(r) => {
+            let what = match r.format {
+                handsim::record::RecordingFormat::Rrd => "rerun log messages",
+                handsim::record::RecordingFormat::Mcap => "MCAP messages",
+            };
+            println!(
+                "recovered {} {what} of {} ({} bytes) into {}",
+                r.messages,
+                file.display(),
+                r.input_bytes,
+                r.output.display()
+            );
+            match &r.stopped {
+                Some(why) => println!("  reading stopped at the first incomplete record: {why}"),
+                None => println!("  the input ended cleanly"),
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
     }
 }
 
@@ -201,7 +265,7 @@ fn play(
     fps: f64,
     interpolation: Option<&str>,
     live: &LiveArgs,
-) -> Result<(), Box<dyn std::error::Error>> {
+) -> Result<Played, Box<dyn std::error::Error>> {
     use handsim::model::HandModel;
     use handsim::record::RecordingSettings;
     use handsim::runtime::{Interpolation, Motion, Runtime, RuntimeSettings, Scene, StatsSummary};
@@ -253,6 +317,8 @@ fn play(
             (runtime, motion)
         }
         None => {
+            // the motion first: a bad file fails before the model loads
+            let motion = Motion::load(file)?;
             let model = match model_dir {
                 Some(dir) => HandModel::load(dir)?,
                 None if default_dir.join("manifest.json").exists() => HandModel::load(default_dir)?,
@@ -261,7 +327,7 @@ fn play(
                     handsim::procedural::generate_hand(0)?
                 }
             };
-            (Runtime::new(model, settings)?, Motion::load(file)?)
+            (Runtime::new(model, settings)?, motion)
         }
     };
     match interpolation {
@@ -269,7 +335,7 @@ fn play(
         Some("smoothstep") => motion.interpolation = Interpolation::Smoothstep,
         _ => {}
     }
-    let frames = motion.frames(fps);
+    let frames = motion.frame_count(fps, file)?;
     eprintln!(
         "playing {} ({} keyframes, {:.2} s, {:?}): {frames} frames at {fps} fps on {} tets",
         file.display(),
@@ -281,14 +347,20 @@ fn play(
     // the recorder starts once the runtime is built (a scene's runtime
     // records only the organs the scene keeps)
     let mut recorder = handsim::record::Recorder::files_and(runtime.scene(), &files, live)?;
+    // Ctrl-C / SIGTERM: stop after the frame, finish the files
+    let interrupt = handsim::record::Interrupt::install()?;
     runtime.play(motion);
     let bar = indicatif::ProgressBar::new(frames as u64);
     bar.set_style(indicatif::ProgressStyle::with_template(
         "{bar:40} {pos}/{len} frames, {elapsed} elapsed, ETA {eta} {msg}",
     )?);
     let mut stats = Vec::with_capacity(frames);
+    let mut stopped = None;
     for _ in 0..frames {
-        let frame = runtime.step()?;
+        let frame = match runtime.step() {
+            Ok(frame) => frame,
+            Err(e) => return Err(abandon(recorder, e.into())),
+        };
         if let Some(recorder) = recorder.as_mut() {
             recorder.record(frame)?;
         }
@@ -300,21 +372,66 @@ fn play(
         ));
         bar.inc(1);
         stats.push(s);
+        if let Some(signal) = interrupt.requested() {
+            stopped = Some(signal);
+            break;
+        }
     }
     bar.finish_and_clear();
-    println!("{}", StatsSummary::new(&stats));
+    if let Some(signal) = stopped {
+        eprintln!(
+            "{signal} after {} of {frames} frames: finishing the recordings with those frames (a second signal quits at once)",
+            stats.len()
+        );
+    }
+    let summary = StatsSummary::new(&stats);
+    println!("{summary}");
     if let Some(recorder) = recorder {
         let summary = recorder.finish()?;
-        for s in &summary.sinks {
+        for (s, file) in summary
+            .sinks
+            .iter()
+            .zip(summary.files.iter().map(Some).chain(std::iter::repeat(None)))
+        {
             println!(
                 "recorded {} frames with {}: {}",
                 summary.frames,
                 s.name,
-                s.bytes.map_or("streamed live".into(), |b| format!("{b} bytes"))
+                match (s.bytes, file) {
+                    (Some(b), Some(f)) => format!("{} ({b} bytes)", f.display()),
+                    (Some(b), None) => format!("{b} bytes"),
+                    (None, _) => "streamed live".into(),
+                }
             );
         }
     }
-    Ok(())
+    Ok(match stopped {
+        Some(signal) => Played::Stopped(signal),
+        None => Played::Done {
+            failed: summary.not_converged,
+        },
+    })
+}
+
+/// A run that failed with `error`: the recorder's files are left as partial
+/// files (the files in place untouched), which the error names.
+fn abandon(
+    recorder: Option<handsim::record::Recorder>,
+    error: Box<dyn std::error::Error>,
+) -> Box<dyn std::error::Error> {
+    let Some(recorder) = recorder else {
+        return error;
+    };
+    let kept = recorder.abandon();
+    if kept.is_empty() {
+        return error;
+    }
+    let kept: Vec<String> = kept.iter().map(|p| p.display().to_string()).collect();
+    format!(
+        "{error}\n  the recordings were not finished; the frames recorded before the error are in {} (see `handsim recover`)",
+        kept.join(", ")
+    )
+    .into()
 }
 
 fn generate(level: u8, graded_edge: Option<f64>, out: &std::path::Path, pose_space: bool) -> ExitCode {

@@ -126,6 +126,29 @@ impl PlasticStrain {
         Ok(())
     }
 
+    /// The plastic stretches an asset may hold: every eigenvalue within
+    /// `[1/MAX_STRETCH, MAX_STRETCH]`. The fitter's own bound is narrower
+    /// (`fit::strain::StrainFitSettings::stretch_range`, 1/3 to 3 by
+    /// default); a stretch beyond 4 is no tissue and makes the solve fail.
+    pub const MAX_STRETCH: f64 = 4.0;
+
+    /// The eigenvalues (ascending) when one lies outside
+    /// `[1/MAX_STRETCH, MAX_STRETCH]`, `None` when all are inside. A valid
+    /// (SPD) strain is assumed. Cheap for strains near the identity: the
+    /// exact eigenvalues are computed only when the bounds
+    /// $\lambda_{max} \le \mathrm{tr}$ and $\lambda_{min} \ge 4\det/\mathrm{tr}^2$ do not settle it.
+    pub fn beyond_stretch_bound(&self) -> Option<[f64; 3]> {
+        let [a, b, c, ab, ac, bc] = self.0;
+        let tr = a + b + c;
+        let det = a * (b * c - bc * bc) - ab * (ab * c - bc * ac) + ac * (ab * bc - b * ac);
+        let (lo, hi) = (1.0 / Self::MAX_STRETCH, Self::MAX_STRETCH);
+        if tr <= hi && 4.0 * det / (tr * tr) >= lo {
+            return None;
+        }
+        let e = self.eigenvalues();
+        (e[0] < lo || e[2] > hi).then_some([e[0], e[1], e[2]])
+    }
+
     /// True when finite and positive definite.
     pub fn is_spd(&self) -> bool {
         self.validate().is_ok()

@@ -139,7 +139,7 @@ pub(crate) fn load(
         item: item.to_string(),
         index,
     };
-    let cpath = dir.join(&entry.coordinate);
+    let cpath = super::hand_entries::inside(dir, manifest, &format!("{item}.fibers.coordinate"), &entry.coordinate)?;
     let (rows, coordinate) = read_npy_matrix::<f64>(&cpath, None)?;
     if rows != mesh.n_vertices() {
         return Err(invalid(
@@ -151,7 +151,7 @@ pub(crate) fn load(
     if let Some(index) = coordinate.iter().position(|u| !u.is_finite()) {
         return Err(non_finite(&cpath, "fiber_coordinate", index));
     }
-    let dpath = dir.join(&entry.directions);
+    let dpath = super::hand_entries::inside(dir, manifest, &format!("{item}.fibers.directions"), &entry.directions)?;
     let (rows, flat) = read_npy_matrix::<f64>(&dpath, Some(3))?;
     if rows != mesh.n_tets() {
         return Err(invalid(

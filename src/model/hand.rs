@@ -279,10 +279,43 @@ impl HandModel {
         write_json(&path, &m)
     }
 
-    /// Loads and validates the asset folder `dir`.
+    /// Loads and validates the asset folder `dir`; what the manifest holds
+    /// but this build does not read (unknown fields, joint limits other than
+    /// the built-in ones) is printed to stderr as a warning
+    /// ([`Self::load_with_warnings`] returns them instead).
     pub fn load(dir: &Path) -> Result<Self, AssetError> {
+        let (model, warnings) = Self::load_with_warnings(dir)?;
+        for w in warnings {
+            eprintln!("warning: {w}");
+        }
+        Ok(model)
+    }
+
+    /// [`Self::load`], with the warnings returned rather than printed: each
+    /// names the manifest and the item.
+    pub fn load_with_warnings(dir: &Path) -> Result<(Self, Vec<String>), AssetError> {
         let path = dir.join("manifest.json");
-        let m: Manifest = read_json(&path)?;
+        if !path.is_file() {
+            return Err(AssetError::Missing {
+                path: dir.to_path_buf(),
+                item: "manifest.json (is this a hand model folder? `handsim generate --out DIR` makes one)".into(),
+            });
+        }
+        let value: serde_json::Value = read_json(&path)?;
+        let m: Manifest = serde_json::from_value(value.clone()).map_err(|source| AssetError::Json {
+            path: path.clone(),
+            source,
+        })?;
+        let mut warnings = Vec::new();
+        if let Ok(known) = serde_json::to_value(&m) {
+            let mut unknown = Vec::new();
+            super::manifest::unknown_fields(&value, &known, "", &mut unknown);
+            warnings.extend(
+                unknown
+                    .into_iter()
+                    .map(|f| format!("{}: unknown field '{f}' (not read by this handsim)", path.display())),
+            );
+        }
         if m.format != manifest::FORMAT {
             return Err(invalid(
                 &path,
@@ -322,22 +355,63 @@ impl HandModel {
             ));
         }
         for (i, d) in m.dofs.iter().enumerate() {
-            if Dof::from_name(&d.name).is_none() {
+            let item = format!("dofs[{i}] ({})", d.name);
+            let Some(dof) = Dof::from_name(&d.name) else {
                 return Err(invalid(
                     &path,
                     &format!("dofs[{i}]"),
                     format!("unknown degree of freedom '{}'", d.name),
+                ));
+            };
+            if m.dofs[..i].iter().any(|e| e.name == d.name) {
+                return Err(invalid(&path, &item, "degree of freedom listed twice".into()));
+            }
+            if !(d.min.is_finite() && d.max.is_finite() && d.min <= d.max) {
+                return Err(invalid(
+                    &path,
+                    &item,
+                    format!("joint limits [{}, {}] rad must be finite with min <= max", d.min, d.max),
+                ));
+            }
+            let (lo, hi) = dof.limits();
+            if (d.min - lo).abs() > 1e-9 || (d.max - hi).abs() > 1e-9 {
+                warnings.push(format!(
+                    "{}: {item}: joint limits [{:.4}, {:.4}] rad are not read: the runtime uses the built-in [{lo:.4}, {hi:.4}] rad",
+                    path.display(),
+                    d.min,
+                    d.max
                 ));
             }
         }
         let mut bones: Vec<Bone> = Vec::with_capacity(m.bones.len());
         for (i, e) in m.bones.iter().enumerate() {
             bones.push(bone_from_entry(&path, i, e, &bones)?);
-            // the bone surface must be readable
-            read_obj(&dir.join(&e.surface))?;
+            // the bone surface must be readable and not empty
+            let item = format!("bones[{i}] ({}).surface", e.name);
+            let surface_path = super::hand_entries::inside(dir, &path, &item, &e.surface)?;
+            let surface = read_obj(&surface_path)?;
+            if surface.triangles.is_empty() {
+                return Err(invalid(&surface_path, "surface", "no triangles".into()));
+            }
         }
         if bones.is_empty() {
             return Err(invalid(&path, "bones", "no bones".into()));
+        }
+        if m.organs.is_empty() {
+            return Err(invalid(
+                &path,
+                "organs",
+                "no organs: a hand model needs at least one".into(),
+            ));
+        }
+        for (i, o) in m.organs.iter().enumerate() {
+            if m.organs[..i].iter().any(|e| e.name == o.name) {
+                return Err(invalid(
+                    &path,
+                    &format!("organs[{i}] ({})", o.name),
+                    "duplicate organ name (organ names must be unique)".into(),
+                ));
+            }
         }
         let skeleton = HandSkeleton { bones };
         let mut organs = Vec::with_capacity(m.organs.len());
@@ -349,12 +423,13 @@ impl HandModel {
             .as_ref()
             .map(|e| super::pose_space::load(dir, &path, e, &organs))
             .transpose()?;
-        Ok(Self {
+        let model = Self {
             skeleton,
             organs,
             level_of_detail: m.generator.level_of_detail,
             pose_space,
-        })
+        };
+        Ok((model, warnings))
     }
 }
 

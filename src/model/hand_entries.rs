@@ -23,6 +23,46 @@ pub(super) fn invalid(path: &Path, item: &str, problem: String) -> AssetError {
     }
 }
 
+/// The longest bone, the widest radius and the farthest bone offset or
+/// vertex from the origin a hand asset may hold, m: a value beyond them is
+/// another unit (millimetres read as metres) or a corrupt file.
+pub(super) const MAX_BONE_LENGTH: f64 = 0.5;
+/// See [`MAX_BONE_LENGTH`].
+pub(super) const MAX_RADIUS: f64 = 0.1;
+/// See [`MAX_BONE_LENGTH`].
+pub(super) const MAX_EXTENT: f64 = 1.0;
+
+/// `dir/rel` for a path the manifest names: relative, and inside the model
+/// folder (no root, no `..`), so a model reads nothing outside its folder.
+pub(super) fn inside(dir: &Path, manifest: &Path, item: &str, rel: &str) -> Result<PathBuf, AssetError> {
+    use std::path::Component;
+    let p = Path::new(rel);
+    if rel.is_empty()
+        || !p
+            .components()
+            .all(|c| matches!(c, Component::Normal(_) | Component::CurDir))
+    {
+        return Err(invalid(
+            manifest,
+            item,
+            format!("path '{rel}' must be relative and inside the model folder (no leading '/', no '..')"),
+        ));
+    }
+    Ok(dir.join(p))
+}
+
+/// `item` must be above 0 and at most `max`, m.
+fn positive_at_most(path: &Path, item: &str, what: &str, value: f64, max: f64) -> Result<(), AssetError> {
+    if value > 0.0 && value <= max {
+        return Ok(());
+    }
+    Err(invalid(
+        path,
+        item,
+        format!("{what} {value} m must be above 0 and at most {max} m (SI units: metres)"),
+    ))
+}
+
 fn finite(path: &Path, item: &str, values: &[f64]) -> Result<(), AssetError> {
     match values.iter().position(|v| !v.is_finite()) {
         Some(index) => Err(AssetError::NonFinite {
@@ -81,8 +121,18 @@ pub(super) fn bone_from_entry(path: &Path, i: usize, e: &BoneEntry, earlier: &[B
     if earlier.iter().any(|b| b.name == e.name) {
         return Err(invalid(path, &item, "duplicate bone name".into()));
     }
-    if segment != Segment::Carpus && !(e.length > 0.0 && e.radii[0] > 0.0 && e.radii[1] > 0.0) {
-        return Err(invalid(path, &item, "length and radii must be positive".into()));
+    if segment != Segment::Carpus {
+        positive_at_most(path, &item, "length", e.length, MAX_BONE_LENGTH)?;
+        positive_at_most(path, &item, "radius", e.radii[0], MAX_RADIUS)?;
+        positive_at_most(path, &item, "radius", e.radii[1], MAX_RADIUS)?;
+    }
+    let offset = Vector3::from(e.translation).norm();
+    if offset > MAX_EXTENT {
+        return Err(invalid(
+            path,
+            &item,
+            format!("translation is {offset} m from its parent, more than {MAX_EXTENT} m (SI units: metres)"),
+        ));
     }
     let [x, y, z, w] = e.rotation_xyzw;
     let q = Quaternion::new(w, x, y, z);
@@ -129,6 +179,7 @@ pub(super) fn bone_from_entry(path: &Path, i: usize, e: &BoneEntry, earlier: &[B
 
 fn region_from_entry(path: &Path, item: &str, r: &RegionEntry, sk: &HandSkeleton) -> Result<BoneRegion, AssetError> {
     finite(path, item, &[r.centre.as_slice(), &[r.radius]].concat())?;
+    positive_at_most(path, item, "radius", r.radius, MAX_RADIUS)?;
     let bone = sk
         .bone(&r.bone)
         .ok_or_else(|| invalid(path, item, format!("unknown bone '{}'", r.bone)))?
@@ -162,9 +213,19 @@ pub(super) fn organ_from_entry(
     }
     .and_then(|m| m.with_density(mat.density))
     .map_err(|err| invalid(path, &format!("{item}.material"), err.to_string()))?;
-    let vpath: PathBuf = dir.join(&e.vertices);
+    let vpath: PathBuf = inside(dir, path, &format!("{item}.vertices"), &e.vertices)?;
     let vertices = read_points(&vpath)?;
-    let tpath = dir.join(&e.tets);
+    if let Some((k, v)) = vertices.iter().enumerate().find(|(_, v)| v.norm() > MAX_EXTENT) {
+        return Err(invalid(
+            &vpath,
+            &format!("vertex {k}"),
+            format!(
+                "({:e}, {:e}, {:e}) is more than {MAX_EXTENT} m from the origin (SI units: metres)",
+                v.x, v.y, v.z
+            ),
+        ));
+    }
+    let tpath = inside(dir, path, &format!("{item}.tets"), &e.tets)?;
     let tets = read_index_rows::<4>(&tpath, vertices.len())?;
     let mesh = Tet4Mesh::new(vertices, tets).map_err(|err| invalid(&tpath, "tets", err.to_string()))?;
     let origin = e
@@ -200,6 +261,7 @@ pub(super) fn organ_from_entry(
                     .chain([t.radius])
                     .collect::<Vec<_>>(),
             )?;
+            positive_at_most(path, &titem, "radius", t.radius, MAX_RADIUS)?;
             let side = match t.side.as_str() {
                 "palmar" => Side::Palmar,
                 "dorsal" => Side::Dorsal,
@@ -231,6 +293,13 @@ pub(super) fn organ_from_entry(
         .as_ref()
         .map(|f| super::fibers::load(dir, path, &item, f, &mesh))
         .transpose()?;
+    // the organ's surface file: read and checked, though the surface used is
+    // the mesh's own boundary
+    let spath = inside(dir, path, &format!("{item}.surface"), &e.surface)?;
+    let surface_file = super::read_obj(&spath)?;
+    if surface_file.triangles.is_empty() {
+        return Err(invalid(&spath, "surface", "no triangles".into()));
+    }
     let render_surface = e
         .render_surface
         .as_ref()

@@ -259,3 +259,32 @@ pub struct FiberEntry {
     /// Handle tets of the contraction subspace (the automatic choice; edit to override).
     pub handles: Vec<usize>,
 }
+
+/// The fields of `original` (the manifest as read) that `known` (the
+/// manifest as this build parsed and would write it) lacks, as paths such as
+/// `organs[1].colour`; fields that are `null` are not counted.
+pub fn unknown_fields(original: &serde_json::Value, known: &serde_json::Value, at: &str, out: &mut Vec<String>) {
+    use serde_json::Value;
+    match (original, known) {
+        (Value::Object(o), Value::Object(k)) => {
+            for (key, value) in o {
+                let path = if at.is_empty() {
+                    key.clone()
+                } else {
+                    format!("{at}.{key}")
+                };
+                match k.get(key) {
+                    Some(kv) => unknown_fields(value, kv, &path, out),
+                    None if value.is_null() => {}
+                    None => out.push(path),
+                }
+            }
+        }
+        (Value::Array(o), Value::Array(k)) => {
+            for (i, (value, kv)) in o.iter().zip(k).enumerate() {
+                unknown_fields(value, kv, &format!("{at}[{i}]"), out);
+            }
+        }
+        _ => {}
+    }
+}

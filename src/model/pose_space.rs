@@ -287,7 +287,8 @@ pub(crate) fn load(
                 path: manifest.to_path_buf(),
                 item: format!("{item}: strain file for example pose '{}'", examples[k].name),
             })?;
-            fields.push(read_strains(&dir.join(file), storage, organs[o].mesh.n_tets())?);
+            let path = super::hand_entries::inside(dir, manifest, &format!("{item}: strain file"), file)?;
+            fields.push(read_strains(&path, storage, organs[o].mesh.n_tets())?);
         }
         strains[o] = Some(fields);
         field_origins[o] = Some(origins);
@@ -365,7 +366,22 @@ fn read_strains(path: &Path, storage: StrainStorage, n_tets: usize) -> Result<Ve
     for (t, row) in data.chunks_exact(6).enumerate() {
         let s = PlasticStrain([row[0], row[1], row[2], row[3], row[4], row[5]]);
         match s.validate() {
-            Ok(()) => out.push(s),
+            Ok(()) => {
+                if let Some(e) = s.beyond_stretch_bound() {
+                    return Err(invalid(
+                        path,
+                        &format!("strain (tet {t})"),
+                        format!(
+                            "eigenvalues {:.3e}, {:.3e}, {:.3e}: a plastic stretch outside [1/{m}, {m}] (PlasticStrain::MAX_STRETCH) is no tissue",
+                            e[0],
+                            e[1],
+                            e[2],
+                            m = PlasticStrain::MAX_STRETCH
+                        ),
+                    ));
+                }
+                out.push(s)
+            }
             Err(SpdError::NonFinite) => {
                 return Err(AssetError::NonFinite {
                     path: path.to_path_buf(),

@@ -246,10 +246,13 @@ pub(crate) fn load(dir: &Path, entry: &RenderSurfaceEntry, mesh: &Tet4Mesh) -> R
         item,
         problem,
     };
-    let spath = dir.join(&entry.surface);
+    let manifest = dir.join("manifest.json");
+    let within =
+        |rel: &str, what: &str| super::hand_entries::inside(dir, &manifest, &format!("render_surface.{what}"), rel);
+    let spath = within(&entry.surface, "surface")?;
     let surface = read_obj(&spath)?;
     let n = surface.vertices.len();
-    let tpath = dir.join(&entry.tets);
+    let tpath = within(&entry.tets, "tets")?;
     let (rows, tets) = read_npy_matrix::<u32>(&tpath, None)?;
     if rows != n {
         return Err(invalid(
@@ -265,7 +268,7 @@ pub(crate) fn load(dir: &Path, entry: &RenderSurfaceEntry, mesh: &Tet4Mesh) -> R
             format!("tet {} is past the organ's {} tets", tets[v], mesh.n_tets()),
         ));
     }
-    let wpath = dir.join(&entry.weights);
+    let wpath = within(&entry.weights, "weights")?;
     let (rows, flat) = read_npy_matrix::<f64>(&wpath, Some(4))?;
     if rows != n {
         return Err(invalid(
@@ -287,7 +290,7 @@ pub(crate) fn load(dir: &Path, entry: &RenderSurfaceEntry, mesh: &Tet4Mesh) -> R
         }
         weights.push(w);
     }
-    let opath = dir.join(&entry.offsets);
+    let opath = within(&entry.offsets, "offsets")?;
     let (rows, flat) = read_npy_matrix::<f64>(&opath, Some(3))?;
     if rows != n {
         return Err(invalid(

@@ -44,15 +44,20 @@
 //! by the frame's strain scalar ([`crate::runtime::output`]).
 
 pub mod colormap;
+pub mod files;
+pub mod interrupt;
 #[cfg(feature = "mcap")]
 pub mod mcap_sink;
 mod recorder;
+pub mod recover;
 #[cfg(feature = "rerun")]
 pub mod rerun_sink;
 
 use std::path::{Path, PathBuf};
 
+pub use interrupt::{Interrupt, StopSignal};
 pub use recorder::{Recorder, RecorderSettings, RecordingSummary, SinkSummary};
+pub use recover::{RecordingFormat, Recovered, recover};
 
 use crate::model::OrganKind;
 use crate::runtime::{Frame, SceneDescription};
@@ -275,6 +280,25 @@ pub enum RecordError {
     /// The writer thread stopped (after an earlier error, or it panicked).
     #[error("the recording thread stopped: {0}")]
     WriterStopped(String),
+    /// Another running recorder holds the file's lock ([`files`]).
+    #[error(
+        "{path} is being written by another running handsim (it holds {lock}): wait for it to end, or record elsewhere"
+    )]
+    Busy {
+        /// The recording file.
+        path: PathBuf,
+        /// Its lock file.
+        lock: PathBuf,
+    },
+    /// A recording failed; the frames written before are in partial files.
+    #[error("{source}; the recording was not finished: the frames written so far are in {partials}")]
+    Unfinished {
+        /// The partial files, comma-separated.
+        partials: String,
+        /// What failed.
+        #[source]
+        source: Box<RecordError>,
+    },
 }
 
 /// Where frames are written. Each sink is driven by the recorder's thread:

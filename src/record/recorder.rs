@@ -8,12 +8,19 @@
 //! thread: every sink is still finished (so what was written stays readable),
 //! and the error is returned by the next [`Recorder::record`] or by
 //! [`Recorder::finish`].
+//!
+//! A recorder of files ([`Recorder::files`]) writes each under a temporary
+//! name and renames it into place in [`Recorder::finish`], under a lock
+//! ([`super::files`]): an existing recording is replaced only by a finished
+//! one, and two runs never write one file.
 
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
+use super::files::OutputFiles;
 use super::{RecordError, RecordingSettings, Sink, check_frame, file_sinks};
 use crate::runtime::{Frame, SceneDescription};
 
@@ -53,6 +60,8 @@ pub struct RecordingSummary {
     pub record_seconds: f64,
     /// Of those, seconds blocked on a full queue.
     pub blocked_seconds: f64,
+    /// The files renamed into place ([`Recorder::files`]; empty for other sinks).
+    pub files: Vec<PathBuf>,
 }
 
 type WriterResult = Result<RecordingSummary, RecordError>;
@@ -65,6 +74,10 @@ pub struct Recorder {
     handle: Option<JoinHandle<WriterResult>>,
     record_seconds: f64,
     blocked_seconds: f64,
+    /// The files being written ([`Self::files`]).
+    output: Option<OutputFiles>,
+    /// Frames handed to the writer.
+    sent: u64,
 }
 
 impl Recorder {
@@ -86,14 +99,20 @@ impl Recorder {
             handle,
             record_seconds: 0.0,
             blocked_seconds: 0.0,
+            output: None,
+            sent: 0,
         }
     }
 
-    /// A recorder of `scene` to the files of `files` (the MCAP file is
-    /// created here, the `.rrd` when the writer starts), named `files.name`.
+    /// A recorder of `scene` to the files of `files`, named `files.name`.
+    /// Each file is locked and written under a temporary name
+    /// (`NAME.EXT.<pid>.partial`) until [`Self::finish`] renames it into
+    /// place; [`RecordError::Busy`] when another recorder is writing one of them.
     pub fn files(scene: &SceneDescription, files: &RecordingSettings) -> Result<Self, RecordError> {
-        let sinks = file_sinks(files.rrd.as_deref(), files.mcap.as_deref())?;
-        Ok(Self::named(scene, files, sinks))
+        let (output, sinks) = partial_sinks(files)?;
+        let mut recorder = Self::named(scene, files, sinks);
+        recorder.output = Some(output);
+        Ok(recorder)
     }
 
     /// [`Self::files`] and the `extra` sink too (a live viewer's,
@@ -103,9 +122,13 @@ impl Recorder {
         files: &RecordingSettings,
         extra: Option<Box<dyn Sink>>,
     ) -> Result<Option<Self>, RecordError> {
-        let mut sinks = file_sinks(files.rrd.as_deref(), files.mcap.as_deref())?;
+        let (output, mut sinks) = partial_sinks(files)?;
         sinks.extend(extra);
-        Ok((!sinks.is_empty()).then(|| Self::named(scene, files, sinks)))
+        Ok((!sinks.is_empty()).then(|| {
+            let mut recorder = Self::named(scene, files, sinks);
+            recorder.output = Some(output);
+            recorder
+        }))
     }
 
     /// A recorder of `scene`, named `files.name`, to `sinks`.
@@ -140,24 +163,67 @@ impl Recorder {
             Err(std::sync::mpsc::TrySendError::Disconnected(_)) => Err(()),
         };
         self.record_seconds += start.elapsed().as_secs_f64();
+        self.sent += u64::from(result.is_ok());
         result.map_err(|()| self.stopped())
     }
 
-    /// Waits for the writer to write every frame and close the sinks.
+    /// Waits for the writer to write every frame and close the sinks, then
+    /// renames the files into place. On an error the files in place are
+    /// untouched and the error names the partial files that hold the frames
+    /// written so far ([`RecordError::Unfinished`]).
     pub fn finish(mut self) -> Result<RecordingSummary, RecordError> {
         self.tx = None;
-        let mut summary = self.join()?;
+        let joined = self.join();
+        let output = self.output.take();
+        let mut summary = match (joined, output) {
+            (Ok(summary), None) => summary,
+            (Ok(mut summary), Some(output)) => {
+                summary.files = output.commit()?;
+                summary
+            }
+            (Err(e), None) => return Err(e),
+            (Err(e), Some(output)) => return Err(unfinished(e, &output)),
+        };
         summary.record_seconds = self.record_seconds;
         summary.blocked_seconds = self.blocked_seconds;
         Ok(summary)
     }
 
-    /// The writer stopped: join it and return its error.
+    /// Closes the sinks without renaming the files into place (a run that
+    /// failed): the files in place are untouched, and the partial files,
+    /// returned, hold the frames written so far (removed, and none returned,
+    /// when no frame was recorded).
+    pub fn abandon(mut self) -> Vec<PathBuf> {
+        self.close_unfinished()
+    }
+
+    /// Joins the writer and keeps the partial files if they hold a frame.
+    fn close_unfinished(&mut self) -> Vec<PathBuf> {
+        self.tx = None;
+        let _ = self.join();
+        let Some(output) = self.output.take() else {
+            return Vec::new();
+        };
+        let partials = output.partials();
+        if self.sent > 0 {
+            return partials;
+        }
+        for p in &partials {
+            let _ = std::fs::remove_file(p);
+        }
+        Vec::new()
+    }
+
+    /// The writer stopped: join it and return its error (naming the partial files).
     fn stopped(&mut self) -> RecordError {
         self.tx = None;
-        match self.join() {
+        let e = match self.join() {
             Err(e) => e,
             Ok(_) => RecordError::WriterStopped("it ended early without an error".into()),
+        };
+        match &self.output {
+            Some(output) => unfinished(e, output),
+            None => e,
         }
     }
 
@@ -174,11 +240,41 @@ impl Recorder {
     }
 }
 
+/// Sinks writing the partial files of `files`, and the locked files.
+fn partial_sinks(files: &RecordingSettings) -> Result<(OutputFiles, Vec<Box<dyn Sink>>), RecordError> {
+    let destinations: Vec<&std::path::Path> = [files.rrd.as_deref(), files.mcap.as_deref()]
+        .into_iter()
+        .flatten()
+        .collect();
+    let output = OutputFiles::acquire(&destinations)?;
+    let partial = |d: Option<&std::path::Path>| d.and_then(|d| output.partial(d)).map(|p| p.to_path_buf());
+    let (rrd, mcap) = (partial(files.rrd.as_deref()), partial(files.mcap.as_deref()));
+    let sinks = file_sinks(rrd.as_deref(), mcap.as_deref())?;
+    Ok((output, sinks))
+}
+
+/// `error`, with the partial files that keep what was written.
+fn unfinished(error: RecordError, output: &OutputFiles) -> RecordError {
+    let partials = output.partials();
+    if partials.is_empty() {
+        return error;
+    }
+    RecordError::Unfinished {
+        partials: partials
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        source: Box::new(error),
+    }
+}
+
 impl Drop for Recorder {
-    /// Closes the sinks (errors are dropped: call [`Recorder::finish`] to see them).
+    /// Closes the sinks; files are not renamed into place but kept as partial
+    /// files if they hold a frame (errors are dropped: call
+    /// [`Recorder::finish`] to see them).
     fn drop(&mut self) {
-        self.tx = None;
-        let _ = self.join();
+        self.close_unfinished();
     }
 }
 

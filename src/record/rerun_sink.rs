@@ -305,7 +305,10 @@ impl Sink for RerunSink {
     fn begin(&mut self, scene: &SceneDescription) -> Result<(), RecordError> {
         let builder = RecordingStreamBuilder::new(ApplicationId::new_or_unknown(scene.name.clone()));
         let rec = match &self.target {
-            RerunTarget::File(path) => builder.save(path)?,
+            RerunTarget::File(path) => builder.save(path).map_err(|e| RecordError::Io {
+                path: path.clone(),
+                source: std::io::Error::other(e.to_string()),
+            })?,
             RerunTarget::Spawn => builder.spawn()?,
             RerunTarget::Connect(None) => builder.connect_grpc()?,
             RerunTarget::Connect(Some(url)) => builder.connect_grpc_opts(url.as_str())?,
@@ -435,8 +438,14 @@ impl Sink for RerunSink {
         let Some(rec) = self.rec.take() else {
             return Ok(None);
         };
-        rec.flush_blocking()
-            .map_err(|e| RecordError::WriterStopped(format!("rerun flush: {e}")))?;
+        rec.flush_blocking().map_err(|e| match &self.target {
+            // a full disk shows here: name the file
+            RerunTarget::File(path) => RecordError::Io {
+                path: path.clone(),
+                source: std::io::Error::other(format!("rerun could not write it: {e}")),
+            },
+            _ => RecordError::WriterStopped(format!("rerun flush: {e}")),
+        })?;
         drop(rec);
         Ok(match &self.target {
             RerunTarget::File(path) => std::fs::metadata(path).ok().map(|m| m.len()),

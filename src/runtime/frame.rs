@@ -54,7 +54,9 @@ pub struct StepStats {
     pub newton_iterations: usize,
     /// Final relative residual $\|g\|_\infty / f_{ref}$.
     pub residual: f64,
-    /// Whether the solve reached the tolerance.
+    /// Whether the solve reached the tolerance **and** left no tet inverted.
+    /// A solve that ends with inverted tets is a failed frame, whatever its
+    /// residual: its tissue is not a valid state.
     pub converged: bool,
     /// Final total energy, J.
     pub energy: f64,
@@ -104,7 +106,7 @@ impl StepStats {
             },
             newton_iterations: report.iterations,
             residual: report.residual,
-            converged: report.converged,
+            converged: report.converged && report.inverted_tets == 0,
             energy: report.energy,
             line_search_stalls: report.line_search_stalls,
             inverted_tets: report.inverted_tets,

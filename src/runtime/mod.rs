@@ -416,7 +416,7 @@ impl Runtime {
             },
             newton_iterations: report.iterations,
             residual: report.residual,
-            converged: report.converged,
+            converged: report.converged && report.inverted_tets == 0,
             energy: report.energy,
             clamped_joints: clamp.count(),
             clamped_strains: strain_report.clamped_tets,

@@ -42,7 +42,6 @@
 //! field that is not a number, a non-finite number, a row with the wrong
 //! number of fields, times not strictly increasing, no keyframes.
 
-use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -211,6 +210,26 @@ pub enum MotionError {
         /// The file.
         file: PathBuf,
     },
+    /// The frame rate is not finite, not positive or above [`Motion::MAX_FPS`].
+    #[error("{}: {fps} frames per second: the frame rate must be above 0 and at most {max}", .file.display(), max = Motion::MAX_FPS)]
+    FrameRate {
+        /// The file.
+        file: PathBuf,
+        /// The rate asked for.
+        fps: f64,
+    },
+    /// Playing the motion would take more than [`Motion::MAX_FRAMES`] frames.
+    #[error("{}: the motion ends at {end} s: at {fps} frames per second that is {frames:.3e} frames, more than the limit of {max} (shorten the motion or lower the frame rate)", .file.display(), max = Motion::MAX_FRAMES)]
+    TooManyFrames {
+        /// The file.
+        file: PathBuf,
+        /// The last keyframe's time, s.
+        end: f64,
+        /// The frame rate.
+        fps: f64,
+        /// The frames it would take.
+        frames: f64,
+    },
 }
 
 /// Joint-angle keyframes and how to blend between them (module docs).
@@ -235,7 +254,43 @@ struct MotionFile {
 struct KeyframeFile {
     time: f64,
     #[serde(default)]
-    pose: BTreeMap<String, f64>,
+    pose: PoseEntries,
+}
+
+/// A keyframe's `pose` object, every entry in file order: a JSON map read
+/// into a map would keep only the last of two equal keys, silently.
+#[derive(Default)]
+struct PoseEntries(Vec<(String, f64)>);
+
+impl Serialize for PoseEntries {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            map.serialize_entry(k, v)?;
+        }
+        map.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for PoseEntries {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Entries;
+        impl<'de> serde::de::Visitor<'de> for Entries {
+            type Value = PoseEntries;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("an object of joint angles in degrees")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<PoseEntries, A::Error> {
+                let mut entries = Vec::with_capacity(map.size_hint().unwrap_or(0));
+                while let Some(entry) = map.next_entry::<String, f64>()? {
+                    entries.push(entry);
+                }
+                Ok(PoseEntries(entries))
+            }
+        }
+        deserializer.deserialize_map(Entries)
+    }
 }
 
 fn code() -> PathBuf {
@@ -300,10 +355,37 @@ impl Motion {
         self.keyframes[self.keyframes.len() - 1].time
     }
 
+    /// The most frames [`Self::frame_count`] accepts: about 9 hours at 30
+    /// frames per second, days of solving at the whole hand's frame time.
+    pub const MAX_FRAMES: usize = 1_000_000;
+
+    /// The highest frame rate [`Self::frame_count`] accepts, frames per second.
+    pub const MAX_FPS: f64 = 10_000.0;
+
     /// Frames that play the motion from time 0 to its last keyframe at `fps`
-    /// frames per second, both ends included.
+    /// frames per second, both ends included (saturating; see
+    /// [`Self::frame_count`] for the checked count).
     pub fn frames(&self, fps: f64) -> usize {
-        (self.end().max(0.0) * fps).round() as usize + 1
+        ((self.end().max(0.0) * fps).round() as usize).saturating_add(1)
+    }
+
+    /// [`Self::frames`], checked before anything is allocated for them: the
+    /// rate must be finite, above 0 and at most [`Self::MAX_FPS`], and the
+    /// count at most [`Self::MAX_FRAMES`]; `file` names the motion in the error.
+    pub fn frame_count(&self, fps: f64, file: &Path) -> Result<usize, MotionError> {
+        if !(fps.is_finite() && fps > 0.0 && fps <= Self::MAX_FPS) {
+            return Err(MotionError::FrameRate { file: file.into(), fps });
+        }
+        let frames = (self.end().max(0.0) * fps).round() + 1.0;
+        if frames > Self::MAX_FRAMES as f64 {
+            return Err(MotionError::TooManyFrames {
+                file: file.into(),
+                end: self.end(),
+                fps,
+                frames,
+            });
+        }
+        Ok(frames as usize)
     }
 
     /// The pose at time `t`, s (module docs); exact at the keyframes.
@@ -374,10 +456,12 @@ impl Motion {
             file: path.into(),
             source,
         })?;
+        // a UTF-8 byte order mark (spreadsheet exports) is not part of the text
+        let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
         if ext.as_deref() == Some("csv") {
-            Self::parse_csv(&text, path)
+            Self::parse_csv(text, path)
         } else {
-            Self::parse_json(&text, path)
+            Self::parse_json(text, path)
         }
     }
 
@@ -397,6 +481,7 @@ impl Motion {
 
     /// Parses CSV text; `file` names it in errors.
     pub fn parse_csv(text: &str, file: &Path) -> Result<Self, MotionError> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut rows = text
             .lines()
             .enumerate()
@@ -472,6 +557,7 @@ impl Motion {
 
     /// Parses JSON text; `file` names it in errors.
     pub fn parse_json(text: &str, file: &Path) -> Result<Self, MotionError> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let parsed: MotionFile = serde_json::from_str(text).map_err(|e| MotionError::Json {
             file: file.into(),
             line: e.line(),
@@ -481,12 +567,21 @@ impl Motion {
         let mut keyframes = Vec::with_capacity(parsed.keyframes.len());
         for (k, key) in parsed.keyframes.into_iter().enumerate() {
             let mut pose = Pose::default();
-            for (name, deg) in &key.pose {
+            let mut seen = Vec::with_capacity(key.pose.0.len());
+            for (name, deg) in &key.pose.0 {
                 let dof = Dof::from_name(name).ok_or_else(|| MotionError::UnknownDof {
                     file: file.into(),
                     location: Location::Keyframe(k),
                     name: name.clone(),
                 })?;
+                if seen.contains(&dof) {
+                    return Err(MotionError::DuplicateDof {
+                        file: file.into(),
+                        location: Location::Keyframe(k),
+                        name: name.clone(),
+                    });
+                }
+                seen.push(dof);
                 pose.set(dof, deg.to_radians());
             }
             keyframes.push(Keyframe { time: key.time, pose });
@@ -522,7 +617,7 @@ impl Motion {
                 .iter()
                 .map(|k| KeyframeFile {
                     time: k.time,
-                    pose: k.pose.named().map(|(n, a)| (n, a.to_degrees())).collect(),
+                    pose: PoseEntries(k.pose.named().map(|(n, a)| (n, a.to_degrees())).collect()),
                 })
                 .collect(),
         };

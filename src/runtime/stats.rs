@@ -25,8 +25,11 @@ pub struct StatsSummary {
     pub total_cg_iterations: usize,
     /// Chord steps over all frames (counted in `total_iterations` too).
     pub total_chord_steps: usize,
-    /// Frames whose solve did not reach the tolerance.
+    /// Failed frames: the solve did not reach the tolerance or left
+    /// inverted tets ([`StepStats::converged`] false).
     pub not_converged: usize,
+    /// Of those, frames that ended with inverted tets.
+    pub inverted_frames: usize,
     /// Largest final relative residual of a frame.
     pub max_residual: f64,
     /// Clamped strains summed over the frames, and the most in one frame.
@@ -57,6 +60,11 @@ fn median_max<T: Copy + PartialOrd + Default>(mut v: Vec<T>) -> (T, T) {
 }
 
 impl StatsSummary {
+    /// Whether any frame failed (not converged, or inverted tets).
+    pub fn any_failed(&self) -> bool {
+        self.not_converged > 0
+    }
+
     /// Summarizes `stats` (one per frame).
     pub fn new(stats: &[StepStats]) -> Self {
         let sum = |f: fn(&StepStats) -> usize| stats.iter().map(f).sum::<usize>();
@@ -70,6 +78,7 @@ impl StatsSummary {
             total_cg_iterations: sum(|s| s.cg_iterations),
             total_chord_steps: sum(|s| s.chord_steps),
             not_converged: stats.iter().filter(|s| !s.converged).count(),
+            inverted_frames: stats.iter().filter(|s| s.inverted_tets > 0).count(),
             max_residual: stats.iter().map(|s| s.residual).fold(0.0, f64::max),
             clamped_strains: (
                 sum(|s| s.clamped_strains),
@@ -102,8 +111,13 @@ impl fmt::Display for StatsSummary {
         )?;
         writeln!(
             f,
-            "  Newton        median {} iterations, max {}, total {}; {} frames not converged (largest residual {:.2e})",
-            self.iterations.0, self.iterations.1, self.total_iterations, self.not_converged, self.max_residual
+            "  Newton        median {} iterations, max {}, total {}; {} failed frames ({} ending with inverted tets; largest residual {:.2e})",
+            self.iterations.0,
+            self.iterations.1,
+            self.total_iterations,
+            self.not_converged,
+            self.inverted_frames,
+            self.max_residual
         )?;
         writeln!(
             f,
