@@ -227,3 +227,56 @@ fn demo_motion_visits_the_named_poses() {
     assert!((m.end() - 4.9).abs() < 1e-9);
     assert_eq!(m.frames(30.0), 148);
 }
+
+#[test]
+fn a_byte_order_mark_is_not_part_of_the_header() {
+    let m = Motion::parse_csv("\u{feff}time,index_mcp_flexion\n0,0\n1,30\n", file()).unwrap();
+    assert_eq!(m.keyframes().len(), 2);
+    let m = Motion::parse_json("\u{feff}{\"keyframes\": [{\"time\": 0}]}", file()).unwrap();
+    assert_eq!(m.keyframes().len(), 1);
+}
+
+#[test]
+fn a_joint_named_twice_in_a_json_keyframe_is_refused() {
+    let e = json_err(r#"{"keyframes": [{"time": 0, "pose": {"index_mcp_flexion": 10, "index_mcp_flexion": 20}}]}"#);
+    assert!(
+        matches!(&e, MotionError::DuplicateDof { name, location: Location::Keyframe(0), .. } if name == "index_mcp_flexion"),
+        "{e}"
+    );
+}
+
+#[test]
+fn frame_counts_are_checked_before_anything_is_allocated() {
+    let ending_at = |t: f64| {
+        Motion::new(
+            vec![
+                Keyframe {
+                    time: 0.0,
+                    pose: Pose::default(),
+                },
+                Keyframe {
+                    time: t,
+                    pose: Pose::default(),
+                },
+            ],
+            Interpolation::Linear,
+        )
+        .unwrap()
+    };
+    assert_eq!(ending_at(1.0).frame_count(30.0, file()).unwrap(), 31);
+    for (end, fps) in [(1e9, 30.0), (1e308, 30.0), (10.0, 1e6)] {
+        let e = ending_at(end).frame_count(fps, file()).unwrap_err();
+        assert!(
+            matches!(e, MotionError::TooManyFrames { .. } | MotionError::FrameRate { .. }),
+            "{end} s at {fps}: {e}"
+        );
+        assert!(e.to_string().contains("test.motion"), "{e}");
+    }
+    let e = ending_at(1.0).frame_count(1e300, file()).unwrap_err();
+    assert!(matches!(e, MotionError::FrameRate { .. }), "{e}");
+    for fps in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(ending_at(1.0).frame_count(fps, file()).is_err(), "{fps}");
+    }
+    // the saturating count does not wrap to 0
+    assert_eq!(ending_at(1e308).frames(30.0), usize::MAX);
+}

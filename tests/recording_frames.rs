@@ -297,3 +297,39 @@ fn file_sinks_follow_the_cargo_features() {
     drop((rerun, mcap_only));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Records the synthetic scene to `sinks` and returns the error, which a
+/// full disk must give.
+#[cfg(any(feature = "mcap", feature = "rerun"))]
+fn full_disk_error(sinks: Vec<Box<dyn handsim::record::Sink>>) -> String {
+    let syn = recording_common::synthetic();
+    let mut rec = handsim::record::Recorder::new(syn.scene.clone(), sinks, Default::default());
+    for i in 0..50 {
+        if let Err(e) = rec.record(&syn.frame(i)) {
+            return e.to_string();
+        }
+    }
+    rec.finish().expect_err("writing to /dev/full must fail").to_string()
+}
+
+#[test]
+#[cfg(any(feature = "mcap", feature = "rerun"))]
+fn a_full_disk_names_the_file() {
+    let full = std::path::Path::new("/dev/full");
+    if !full.exists() {
+        return;
+    }
+    #[cfg(feature = "mcap")]
+    {
+        let sink = handsim::record::mcap_sink::McapSink::create(full).unwrap();
+        let e = full_disk_error(vec![Box::new(sink)]);
+        assert!(e.contains("/dev/full") && e.contains("No space left"), "{e}");
+    }
+    #[cfg(feature = "rerun")]
+    {
+        use handsim::record::rerun_sink::{RerunSink, RerunTarget};
+        let sink = RerunSink::new(RerunTarget::File(full.to_path_buf()));
+        let e = full_disk_error(vec![Box::new(sink)]);
+        assert!(e.contains("/dev/full"), "{e}");
+    }
+}

@@ -112,6 +112,7 @@ fn rrd_of_a_short_sequence_verifies_and_has_every_entity_and_frame() {
         "step_ms",
         "energy",
         "inverted_tets",
+        "substeps",
         "skin_contacts",
         "line_search_stalls",
         "clamped_joints",

@@ -176,6 +176,14 @@ impl BodyState {
         &self.transforms
     }
 
+    /// Sets the bone transforms the next [`HandBody::move_bones`] carries the
+    /// tissue from: those of an earlier state whose positions the caller has
+    /// put back (the runtime's pose substeps).
+    pub fn rewind_bones(&mut self, transforms: &[Isometry3<f64>]) {
+        self.transforms.clear();
+        self.transforms.extend_from_slice(transforms);
+    }
+
     /// Sets the rigid objects the skin is in contact with from the next
     /// [`HandBody::move_bones`] on (shapes and poses, hand frame).
     pub fn set_objects(&mut self, objects: Vec<ContactObject>) {

@@ -196,6 +196,38 @@ impl Sink for McapSink {
     }
 
     fn begin(&mut self, scene: &SceneDescription) -> Result<(), RecordError> {
+        let r = self.begin_scene(scene);
+        r.map_err(|e| at_path(&self.path, e))
+    }
+
+    fn frame(&mut self, scene: &SceneDescription, frame: &Frame) -> Result<(), RecordError> {
+        let r = self.write_frame(scene, frame);
+        r.map_err(|e| at_path(&self.path, e))
+    }
+
+    fn finish(&mut self) -> Result<Option<u64>, RecordError> {
+        let r = self.close();
+        r.map_err(|e| at_path(&self.path, e))
+    }
+}
+
+/// An MCAP writer's error, naming the file (a full disk shows here).
+fn at_path(path: &Path, e: RecordError) -> RecordError {
+    match e {
+        RecordError::Mcap(mcap::McapError::Io(source)) => RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        RecordError::Mcap(e) => RecordError::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::other(format!("MCAP: {e}")),
+        },
+        other => other,
+    }
+}
+
+impl McapSink {
+    fn begin_scene(&mut self, scene: &SceneDescription) -> Result<(), RecordError> {
         let root = &scene.root;
         self.channels.tf = self.foxglove_channel::<FrameTransforms>("/tf")?;
         self.channels.bones = self.foxglove_channel::<SceneUpdate>(&format!("/{root}/bones"))?;
@@ -303,7 +335,7 @@ impl Sink for McapSink {
         Ok(())
     }
 
-    fn frame(&mut self, scene: &SceneDescription, frame: &Frame) -> Result<(), RecordError> {
+    fn write_frame(&mut self, scene: &SceneDescription, frame: &Frame) -> Result<(), RecordError> {
         let t = nanos(frame.sim_time);
         let root = &scene.root;
         let tf = FrameTransforms {
@@ -478,7 +510,7 @@ impl Sink for McapSink {
         Ok(())
     }
 
-    fn finish(&mut self) -> Result<Option<u64>, RecordError> {
+    fn close(&mut self) -> Result<Option<u64>, RecordError> {
         let Some(mut w) = self.writer.take() else {
             return Ok(None);
         };

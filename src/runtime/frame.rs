@@ -70,6 +70,12 @@ pub struct StepStats {
     pub line_search_stalls: usize,
     /// Tets with $\det F \le 0$ after the solve.
     pub inverted_tets: usize,
+    /// Solves along the path from the previous frame's pose that the frame
+    /// took: 1 when its pose was reached in one, more when the first try
+    /// ended with inverted tets and the pose change was subdivided
+    /// ([`super::RuntimeSettings::max_substeps`]). The first try is not
+    /// counted then; its Newton iterations are.
+    pub substeps: usize,
     /// Skin points pressed against other skin after the solve: the
     /// self-contact springs in compression
     /// ([`crate::body::HandBody::skin_contacts`]).
@@ -110,6 +116,7 @@ impl StepStats {
             energy: report.energy,
             line_search_stalls: report.line_search_stalls,
             inverted_tets: report.inverted_tets,
+            substeps: 1,
             factorizations: report.factorizations,
             cg_iterations: report.cg_iterations,
             chord_steps: report.chord_steps,
@@ -120,7 +127,7 @@ impl StepStats {
     /// `(name, value)` of the statistics a recording plots, in plot order;
     /// the names are the rerun entity names under `stats/` and the JSON keys
     /// of the MCAP `/stats` messages.
-    pub fn named(&self) -> [(&'static str, f64); 11] {
+    pub fn named(&self) -> [(&'static str, f64); 12] {
         [
             ("newton_iterations", self.newton_iterations as f64),
             ("residual", self.residual),
@@ -128,6 +135,7 @@ impl StepStats {
             ("step_ms", self.seconds.total * 1e3),
             ("energy", self.energy),
             ("inverted_tets", self.inverted_tets as f64),
+            ("substeps", self.substeps as f64),
             ("skin_contacts", self.skin_contacts as f64),
             ("line_search_stalls", self.line_search_stalls as f64),
             ("clamped_strains", self.clamped_strains as f64),

@@ -328,6 +328,11 @@ impl Runtime {
         let frame = *frames;
         let time = (frame - *clock_start) as f64 / self.settings.fps;
 
+        // the state this frame starts from, for the pose substeps
+        let previous = *skeleton.pose();
+        let start_x = x.clone();
+        let start_bones = body.transforms().to_vec();
+
         // 1–2. the pose at the clock, clamped to the joint limits; the bones follow
         let clamp = skeleton.set_pose(&self.poses.pose_at(time));
         let pose = *skeleton.pose();
@@ -365,11 +370,49 @@ impl Runtime {
         let bone_seconds = lap(&mut since);
 
         // 5. quasistatic equilibrium, warm started from the previous frame
-        let report = self
+        let mut report = self
             .body
             .solve(body, solver, x)
             .map_err(|source| RuntimeError::Solve { frame, source })?;
-        warm.finish(x);
+        // a solve that ends with inverted tets: again from the frame's start,
+        // along the joint-space path to the pose in 2, 4, ... substeps
+        let mut substeps = 1;
+        if report.inverted_tets > 0 && self.settings.max_substeps > 1 && self.pending_freeze.is_none() {
+            let mut n = 2;
+            while n <= self.settings.max_substeps {
+                x.copy_from_slice(&start_x);
+                body.rewind_bones(&start_bones);
+                for j in 1..=n {
+                    let p = if j == n {
+                        pose
+                    } else {
+                        Pose::lerp(&previous, &pose, j as f64 / n as f64)
+                    };
+                    skeleton.set_pose(&p);
+                    self.strain_source
+                        .strains(&p, strains)
+                        .map_err(|source| RuntimeError::StrainSource { frame, source })?;
+                    body.problem
+                        .set_strains(strains)
+                        .map_err(|source| RuntimeError::Strains { frame, source })?;
+                    self.body.move_bones(body, skeleton.transforms(), x);
+                    let next = self
+                        .body
+                        .solve(body, solver, x)
+                        .map_err(|source| RuntimeError::Solve { frame, source })?;
+                    report.continue_with(next);
+                }
+                substeps = n;
+                if report.inverted_tets == 0 {
+                    break;
+                }
+                n *= 2;
+            }
+            // the extrapolation's correction is not this path's
+            warm.reset();
+        } else {
+            warm.finish(x);
+        }
         if let Some(mask) = self.pending_freeze.take() {
             // a scene: from now on only the tissue the motion moves (and the
             // extrapolation must not move the frozen tissue)
@@ -378,7 +421,6 @@ impl Runtime {
         }
         // what the skin does to the objects; the dynamic ones move under it,
         // in rounds, the tissue solved again against them after each
-        let mut report = report;
         let mut object_reports = self.body.object_reports(body, x);
         let mut object_poses = object_poses;
         if objects.any_dynamic() {
@@ -423,6 +465,7 @@ impl Runtime {
             max_strain_ratio: strain_report.max_eigenvalue_ratio,
             line_search_stalls: report.line_search_stalls,
             inverted_tets: report.inverted_tets,
+            substeps,
             skin_contacts: self.body.skin_contacts(body, x),
             object_contacts: object_reports.iter().map(|r| r.points.len()).sum(),
             object_depth: object_reports.iter().map(|r| r.max_depth).fold(0.0, f64::max),

@@ -56,6 +56,12 @@ pub struct RuntimeSettings {
     pub extrapolate: bool,
     /// Frames per second of the clock (a step advances it by 1/fps), > 0. Default 30.
     pub fps: f64,
+    /// The most pose substeps of a frame: a frame whose solve ends with
+    /// inverted tets is solved again from the previous frame's state along
+    /// the joint-space path to its pose in 2, then 4, ... equal substeps, up
+    /// to this many, until it ends valid ([`super::StepStats::substeps`];
+    /// 1: never). Default 8.
+    pub max_substeps: usize,
     /// The world of the rigid objects (gravity, rapier sub-steps;
     /// [`super::objects`]).
     pub objects: super::objects::ObjectSettings,
@@ -85,6 +91,7 @@ impl Default for RuntimeSettings {
             },
             extrapolate: true,
             fps: 30.0,
+            max_substeps: 8,
             objects: Default::default(),
         }
     }

@@ -40,6 +40,9 @@ pub struct StatsSummary {
     pub line_search_stalls: usize,
     /// Most inverted tets after a frame's solve.
     pub max_inverted_tets: usize,
+    /// Frames whose pose change was subdivided ([`StepStats::substeps`] > 1),
+    /// and the most substeps of a frame.
+    pub substeps: (usize, usize),
     /// Most skin points pressed against other skin after a frame's solve.
     pub max_skin_contacts: usize,
     /// Most skin points pressed against the objects after a frame's solve.
@@ -87,6 +90,10 @@ impl StatsSummary {
             clamped_joint_frames: stats.iter().filter(|s| s.clamped_joints > 0).count(),
             line_search_stalls: sum(|s| s.line_search_stalls),
             max_inverted_tets: stats.iter().map(|s| s.inverted_tets).max().unwrap_or(0),
+            substeps: (
+                stats.iter().filter(|s| s.substeps > 1).count(),
+                stats.iter().map(|s| s.substeps).max().unwrap_or(0),
+            ),
             max_skin_contacts: stats.iter().map(|s| s.skin_contacts).max().unwrap_or(0),
             max_object_contacts: stats.iter().map(|s| s.object_contacts).max().unwrap_or(0),
             max_object_depth: stats.iter().map(|s| s.object_depth).fold(0.0, f64::max),
@@ -142,12 +149,14 @@ impl fmt::Display for StatsSummary {
         )?;
         write!(
             f,
-            "  counters      clamped strains {} (at most {} in a frame), frames with clamped joints {}, line-search stalls {}, inverted tets at most {}, skin points in self-contact at most {}",
+            "  counters      clamped strains {} (at most {} in a frame), frames with clamped joints {}, line-search stalls {}, inverted tets at most {}, frames in pose substeps {} (at most {}), skin points in self-contact at most {}",
             self.clamped_strains.0,
             self.clamped_strains.1,
             self.clamped_joint_frames,
             self.line_search_stalls,
             self.max_inverted_tets,
+            self.substeps.0,
+            self.substeps.1,
             self.max_skin_contacts
         )?;
         if self.max_object_contacts > 0 {
@@ -159,5 +168,37 @@ impl fmt::Display for StatsSummary {
             )?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::NewtonReport;
+
+    #[test]
+    fn a_solve_that_leaves_inverted_tets_is_a_failed_frame() {
+        let solved = |inverted_tets| NewtonReport {
+            converged: true,
+            residual: 1e-6,
+            inverted_tets,
+            ..NewtonReport::default()
+        };
+        let good = StepStats::from_report(0, 0.0, &solved(0));
+        let inverted = StepStats::from_report(1, 0.1, &solved(3));
+        assert!(good.converged);
+        assert!(
+            !inverted.converged,
+            "a small residual with 3 inverted tets is not converged"
+        );
+        let summary = StatsSummary::new(&[good, inverted]);
+        assert_eq!((summary.not_converged, summary.inverted_frames), (1, 1));
+        assert!(summary.any_failed());
+        assert!(
+            summary
+                .to_string()
+                .contains("1 failed frames (1 ending with inverted tets")
+        );
+        assert!(!StatsSummary::new(&[good]).any_failed());
     }
 }
