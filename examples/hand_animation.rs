@@ -271,6 +271,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if frames > Motion::MAX_FRAMES {
         return Err(format!("--frames {frames}: more than the limit of {}", Motion::MAX_FRAMES).into());
     }
+    // Ctrl-C / SIGTERM from here on: stop after the frame and finish the recordings
+    let interrupt = Interrupt::install()?;
     let mut recorder = Recorder::files_and(runtime.scene(), &files, live)?;
     println!(
         "hand at level of detail {}: {} organs, {} tets, {} vertices (set up in {:.1} s); {frames} frames at {} fps, Newton tolerance {:.0e}, factor reuse {}, extrapolation {}, recording {}",
@@ -296,8 +298,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     );
     runtime.play(motion);
-    // Ctrl-C / SIGTERM: stop after the frame and finish the recordings
-    let interrupt = Interrupt::install()?;
 
     let bar = ProgressBar::new(frames as u64);
     bar.set_style(ProgressStyle::with_template(

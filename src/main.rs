@@ -346,9 +346,9 @@ fn play(
     );
     // the recorder starts once the runtime is built (a scene's runtime
     // records only the organs the scene keeps)
-    let mut recorder = handsim::record::Recorder::files_and(runtime.scene(), &files, live)?;
-    // Ctrl-C / SIGTERM: stop after the frame, finish the files
+    // Ctrl-C / SIGTERM from here on: stop after the frame, finish the files
     let interrupt = handsim::record::Interrupt::install()?;
+    let mut recorder = handsim::record::Recorder::files_and(runtime.scene(), &files, live)?;
     runtime.play(motion);
     let bar = indicatif::ProgressBar::new(frames as u64);
     bar.set_style(indicatif::ProgressStyle::with_template(

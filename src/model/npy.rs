@@ -146,11 +146,12 @@ fn element_count(shape: &[usize]) -> Option<usize> {
 ///   shorter or longer than the shape needs (see the [module docs](self)).
 pub fn read_npy<T: NpyElement>(path: &Path) -> Result<NpyArray<T>, AssetError> {
     let bytes = read_bytes(path)?;
-    decode(path, &bytes)
+    parse_npy(path, &bytes)
 }
 
-/// Decodes the bytes of a whole `.npy` file; `path` is only used in errors.
-fn decode<T: NpyElement>(path: &Path, bytes: &[u8]) -> Result<NpyArray<T>, AssetError> {
+/// Decodes the bytes of a whole `.npy` file ([`read_npy`] without the
+/// reading); `path` is only used in errors.
+pub fn parse_npy<T: NpyElement>(path: &Path, bytes: &[u8]) -> Result<NpyArray<T>, AssetError> {
     if !bytes.starts_with(MAGIC) {
         let head = &bytes[..bytes.len().min(MAGIC.len())];
         return Err(npy_error(

@@ -67,7 +67,13 @@ fn obj_error(path: &Path, line: usize, problem: impl Into<String>) -> AssetError
 ///   is 0 or refers to no vertex of the file.
 pub fn read_obj(path: &Path) -> Result<TriSurface, AssetError> {
     let bytes = read_bytes(path)?;
-    let text = String::from_utf8_lossy(&bytes);
+    parse_obj(path, &bytes)
+}
+
+/// Parses the bytes of a whole OBJ file ([`read_obj`] without the reading);
+/// `path` is only used in errors.
+pub fn parse_obj(path: &Path, bytes: &[u8]) -> Result<TriSurface, AssetError> {
+    let text = String::from_utf8_lossy(bytes);
     let mut vertices = Vec::new();
     // Each triangle with the line of its face, checked once all vertices are known.
     let mut faces: Vec<(usize, [u64; 3])> = Vec::new();

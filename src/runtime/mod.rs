@@ -18,7 +18,11 @@
 //!    added to this one's where it lowers the energy
 //!    ([`RuntimeSettings::extrapolate`], [`HandBody::extrapolate`]);
 //! 5. projected Newton finds the equilibrium $\min_x E(x)$ from that warm
-//!    start ([`HandBody::solve`]);
+//!    start ([`HandBody::solve`]); if it ends with inverted tets, the frame
+//!    is solved again from its start along the joint-space path
+//!    $q_{prev} + \tfrac{j}{n}(q - q_{prev})$, $j = 1..n$, for $n = 2, 4, \dots$
+//!    up to [`RuntimeSettings::max_substeps`], until it ends valid
+//!    ([`StepStats::substeps`]; a frame still inverted is not converged);
 //! 6. the frame is built (surfaces, normals, strain colours, tendon
 //!    centrelines, [`output`]) with the step's statistics.
 //!
