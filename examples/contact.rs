@@ -446,10 +446,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut steps = Vec::with_capacity(frames);
     for _ in 0..frames {
         if let Some(signal) = interrupt.requested() {
-            eprintln!(
-                "{signal} after {} of {frames} frames: finishing the recordings",
-                steps.len()
-            );
+            eprintln!("{}", signal.stopped_after(steps.len(), frames));
             break;
         }
         let frame = runtime.step()?;

@@ -306,7 +306,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut stats = Vec::with_capacity(frames);
     // a frame as the user pays for it: the step and handing it to the recorder
     let mut frame_seconds = Vec::with_capacity(frames);
-    let mut stopped = None;
     for _ in 0..frames {
         let start = Instant::now();
         let frame = runtime.step()?;
@@ -351,17 +350,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         bar.inc(1);
         stats.push(s);
-        if let Some(signal) = interrupt.requested() {
-            stopped = Some(signal);
+        if interrupt.requested().is_some() {
             break;
         }
     }
     bar.finish_and_clear();
+    let stopped = interrupt.requested();
     if let Some(signal) = stopped {
-        eprintln!(
-            "{signal} after {} of {frames} frames: finishing the recordings with those frames",
-            stats.len()
-        );
+        eprintln!("{}", signal.stopped_after(stats.len(), frames));
     }
     let frames = stats.len();
     println!("{}", StatsSummary::new(&stats));

@@ -10,7 +10,9 @@
 //!   (every frame a jump to an unrelated pose);
 //! - `--seed K` (default 1); `--model DIR` (default `assets/hand`);
 //! - `--csv FILE`: one row per frame;
-//! - `--self-contact C`, `--max-substeps N`: the runtime's settings of those names.
+//! - `--self-contact C`, `--max-substeps N`: the runtime's settings of those names;
+//! - `--where-inverted`: each inverted tet of a failed frame, its organ,
+//!   centroid and nearest bone axis.
 //!
 //! Prints per frame the pose index, the step time, the Newton iterations, the
 //! pose substeps the runtime took (`StepStats::substeps`), the inverted tets
@@ -49,6 +51,52 @@ struct Args {
     /// RuntimeSettings::max_substeps (default the runtime's).
     #[arg(long)]
     max_substeps: Option<usize>,
+    /// For every inverted tet of a failed frame, print its organ, its
+    /// centroid (hand frame, mm) and the nearest bone axis with the distance.
+    #[arg(long)]
+    where_inverted: bool,
+}
+
+/// Each inverted tet's organ, centroid (mm) and nearest bone axis (name, mm).
+fn inverted_tets(runtime: &Runtime) -> Vec<String> {
+    let (x, mesh) = (runtime.positions(), &runtime.body_state().problem.mesh);
+    let bones = &runtime.model().skeleton.bones;
+    let Some(frame) = runtime.frame() else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for organ in &runtime.body().organs {
+        for t in &mesh.tets[organ.tets.clone()] {
+            if handsim::fem::mesh::signed_volume(x, t) > 0.0 {
+                continue;
+            }
+            let c = t.iter().map(|&v| x[v as usize]).sum::<nalgebra::Vector3<f64>>() / 4.0;
+            let c = glam::DVec3::new(c.x, c.y, c.z);
+            let (name, d) = bones
+                .iter()
+                .zip(&frame.bones)
+                .map(|(b, tf)| {
+                    let (p0, p1) = (
+                        tf.translation,
+                        tf.transform_point3(glam::DVec3::new(0.0, b.length, 0.0)),
+                    );
+                    let axis = p1 - p0;
+                    let s = ((c - p0).dot(axis) / axis.length_squared().max(1e-12)).clamp(0.0, 1.0);
+                    (b.name.as_str(), (c - (p0 + axis * s)).length())
+                })
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap_or(("-", 0.0));
+            out.push(format!(
+                "{} tet at ({:.1}, {:.1}, {:.1}) mm, {:.1} mm from the {name} axis",
+                organ.name,
+                c.x * 1e3,
+                c.y * 1e3,
+                c.z * 1e3,
+                d * 1e3
+            ));
+        }
+    }
+    out
 }
 
 /// A random pose: every joint uniform within `spread` half ranges of its middle.
@@ -145,6 +193,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 s.inverted_tets,
                 s.converged
             );
+        }
+        if args.where_inverted && s.inverted_tets > 0 {
+            for line in inverted_tets(&runtime) {
+                println!("         {line}");
+            }
         }
         if let Some(w) = csv.as_mut() {
             writeln!(

@@ -44,6 +44,16 @@ impl StopSignal {
     }
 }
 
+impl StopSignal {
+    /// What a run stopped by this signal after `done` of `total` frames
+    /// says: it finishes the recordings with the frames so far.
+    pub fn stopped_after(self, done: usize, total: usize) -> String {
+        format!(
+            "{self} after {done} of {total} frames: finishing the recordings with those frames (a second signal quits at once)"
+        )
+    }
+}
+
 impl std::fmt::Display for StopSignal {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
