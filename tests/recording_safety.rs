@@ -84,6 +84,28 @@ fn wait_for_frames(child: &mut Child, dir: &Path) {
     }
 }
 
+/// A `play` of a 30 s motion in `dir`, left running once a few frames are recorded.
+fn running_play(dir: &Path, output: fn() -> Stdio) -> Child {
+    let m = motion(dir, 30.0);
+    let mut child = play(&m, dir).stdout(output()).stderr(output()).spawn().unwrap();
+    wait_for_frames(&mut child, dir);
+    child
+}
+
+/// `rerun rrd verify` accepts `rrd`, the seeking MCAP reader reads `mcap`;
+/// returns the MCAP's frames (its `/tf` messages), at least 2.
+fn readable(python: &Path, rrd: &Path, mcap: &Path) -> (u64, serde_json::Value) {
+    let verify = rerun_cli(python, &["rrd", "verify", &rrd.display().to_string()]);
+    assert!(
+        verify.contains("verified without error") || verify.is_empty(),
+        "{verify}"
+    );
+    let out = run_script(python, "check_mcap.py", &["indexed", &mcap.display().to_string()]);
+    let frames = out["channels"]["/tf"]["count"].as_u64().unwrap();
+    assert!(frames >= 2, "{out}");
+    (frames, out)
+}
+
 #[test]
 fn a_bad_motion_leaves_the_earlier_recording_intact() {
     let dir = out_dir("bad-motion");
@@ -135,13 +157,7 @@ fn a_second_writer_of_the_same_files_is_refused() {
 fn sigint_stops_after_a_frame_with_finished_files() {
     let Some(python) = python_tools() else { return };
     let dir = out_dir("sigint");
-    let m = motion(&dir, 30.0);
-    let mut child = play(&m, &dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    wait_for_frames(&mut child, &dir);
+    let child = running_play(&dir, Stdio::piped);
     let kill = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
@@ -152,19 +168,7 @@ fn sigint_stops_after_a_frame_with_finished_files() {
     assert_eq!(out.status.code(), Some(130), "{t}");
     assert!(t.contains("interrupted (SIGINT) after"), "{t}");
     assert!(partials(&dir).is_empty(), "{:?}", partials(&dir));
-    let rrd = dir.join("m.rrd").display().to_string();
-    let verify = rerun_cli(&python, &["rrd", "verify", &rrd]);
-    assert!(
-        verify.contains("verified without error") || verify.is_empty(),
-        "{verify}"
-    );
-    let mcap = run_script(
-        &python,
-        "check_mcap.py",
-        &["indexed", &dir.join("m.mcap").display().to_string()],
-    );
-    let frames = mcap["channels"]["/tf"]["count"].as_u64().unwrap();
-    assert!(frames >= 2, "{mcap}");
+    let (frames, _) = readable(&python, &dir.join("m.rrd"), &dir.join("m.mcap"));
     assert!(t.contains(&format!("recorded {frames} frames with mcap")), "{t}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -173,13 +177,7 @@ fn sigint_stops_after_a_frame_with_finished_files() {
 fn after_sigkill_the_frames_are_recovered_for_the_ordinary_readers() {
     let Some(python) = python_tools() else { return };
     let dir = out_dir("sigkill");
-    let m = motion(&dir, 30.0);
-    let mut child = play(&m, &dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    wait_for_frames(&mut child, &dir);
+    let mut child = running_play(&dir, Stdio::null);
     child.kill().unwrap();
     child.wait().unwrap();
     let left = partials(&dir);
@@ -216,19 +214,7 @@ fn after_sigkill_the_frames_are_recovered_for_the_ordinary_readers() {
             text(&again)
         );
     }
-    let rrd = dir.join("m.recovered.rrd").display().to_string();
-    let verify = rerun_cli(&python, &["rrd", "verify", &rrd]);
-    assert!(
-        verify.contains("verified without error") || verify.is_empty(),
-        "{verify}"
-    );
-    let mcap = run_script(
-        &python,
-        "check_mcap.py",
-        &["indexed", &dir.join("m.recovered.mcap").display().to_string()],
-    );
-    let frames = mcap["channels"]["/tf"]["count"].as_u64().unwrap();
-    assert!(frames >= 2, "{mcap}");
+    let (frames, mcap) = readable(&python, &dir.join("m.recovered.rrd"), &dir.join("m.recovered.mcap"));
     assert!(mcap["metadata"]["model"].is_object(), "{mcap}");
     assert_eq!(mcap["channels"]["/stats"]["count"].as_u64(), Some(frames), "{mcap}");
     std::fs::remove_dir_all(&dir).unwrap();

@@ -124,6 +124,9 @@ struct SimState {
     /// Frame index at which the clock was last restarted ([`Runtime::play`]):
     /// the next frame's time is `(frames - clock_start) / fps`, s.
     clock_start: u64,
+    /// The positions and bone transforms a step starts from, kept for the
+    /// pose substeps (buffers reused from step to step).
+    start: (Vec<Vector3<f64>>, Vec<nalgebra::Isometry3<f64>>),
 }
 
 /// Freezes `mask` in `body`'s problem and rebuilds the solver for it.
@@ -211,6 +214,7 @@ impl Runtime {
             frames: 0,
             objects: objects::Objects::default(),
             clock_start: 0,
+            start: Default::default(),
         };
         Ok(Self {
             model,
@@ -328,14 +332,16 @@ impl Runtime {
             frames,
             objects,
             clock_start,
+            start: (start_x, start_bones),
         } = &mut self.state;
         let frame = *frames;
         let time = (frame - *clock_start) as f64 / self.settings.fps;
 
         // the state this frame starts from, for the pose substeps
         let previous = *skeleton.pose();
-        let start_x = x.clone();
-        let start_bones = body.transforms().to_vec();
+        start_x.clone_from(x);
+        start_bones.clear();
+        start_bones.extend_from_slice(body.transforms());
 
         // 1–2. the pose at the clock, clamped to the joint limits; the bones follow
         let clamp = skeleton.set_pose(&self.poses.pose_at(time));
@@ -384,8 +390,8 @@ impl Runtime {
         if report.inverted_tets > 0 && self.settings.max_substeps > 1 && self.pending_freeze.is_none() {
             let mut n = 2;
             while n <= self.settings.max_substeps {
-                x.copy_from_slice(&start_x);
-                body.rewind_bones(&start_bones);
+                x.copy_from_slice(start_x);
+                body.rewind_bones(start_bones);
                 for j in 1..=n {
                     let p = if j == n {
                         pose
