@@ -36,11 +36,14 @@
 use nalgebra::{Isometry3, Vector3};
 use rayon::prelude::*;
 
-use super::BodySettings;
+use super::{BodySettings, OrganSlice, mean_edge};
 use crate::fem::Attachment;
 use crate::mesher::Sdf;
+use crate::mesher::sdf::BoxSdf;
+use crate::model::HandModel;
 use crate::model::bone_shape::{bone_bounds, bone_sdfs};
 use crate::skeleton::HandSkeleton;
+use crate::solver::{ProblemError, QuasistaticProblem};
 
 /// Step of the central differences for the SDF gradient, m.
 const GRADIENT_STEP: f64 = 1e-5;
@@ -56,6 +59,36 @@ pub(super) struct ContactSpring {
     /// its plane lies at least this deep, so that the rest shape is free of
     /// contact forces.
     pub rest_depth: f64,
+}
+
+/// A contact spring (off until [`place`] finds its vertex near a bone) on
+/// every vertex of every organ that `free` admits, of stiffness
+/// `c` $\mu\,\bar h$ of its organ, pushed onto `problem`'s attachments.
+pub(super) fn springs(
+    model: &HandModel,
+    organs: &[OrganSlice],
+    bone_sdfs: &[BoxSdf],
+    free: impl Fn(usize) -> bool,
+    c: f64,
+    problem: &mut QuasistaticProblem,
+) -> Result<Vec<ContactSpring>, ProblemError> {
+    let mut contacts = Vec::new();
+    for (organ, slice) in model.organs.iter().zip(organs) {
+        let k = c * organ.material.lame.mu * mean_edge(&organ.mesh);
+        for v in slice.vertices.clone().filter(|&v| free(v)) {
+            let p = problem.mesh.vertices[v];
+            let att = Attachment::vertex(&problem.mesh, v, 0.0, p)?.contact(Vector3::z());
+            let rest_sdf = bone_sdfs.iter().map(|s| s.distance(&p)).fold(f64::INFINITY, f64::min);
+            contacts.push(ContactSpring {
+                attachment: problem.attachments.len(),
+                vertex: v,
+                stiffness: k,
+                rest_depth: (-rest_sdf).max(0.0),
+            });
+            problem.attachments.attachments.push(att);
+        }
+    }
+    Ok(contacts)
 }
 
 fn gradient(sdf: &dyn Sdf, p: &Vector3<f64>) -> Vector3<f64> {

@@ -31,7 +31,7 @@
 //! tendon and envelope follow the same path around the joints.
 //! An organ's pieces that its mesh joins to the rest only at an edge or a
 //! vertex are tied to the rest ([`pieces`]), or they would turn freely.
-//! [`checks`] measures what the ties are meant to ensure: tissue inside bones,
+//! The rules are in the `ties` module; [`checks`] measures what the ties are meant to ensure: tissue inside bones,
 //! organs outside the envelope, tendons out of their sheaths.
 
 pub mod checks;
@@ -46,24 +46,27 @@ pub mod settings;
 pub mod sheath;
 mod skin_samples;
 mod skin_springs;
+mod ties;
 pub mod under_skin;
 
 pub use object_contact::{ContactObject, ObjectContactReport};
 pub use settings::BodySettings;
 
+use std::collections::BTreeSet;
 use std::ops::Range;
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use embedded::{JOINT_BALL_MARGIN, Prescribed};
-use sheath::{SheathPath, point_segment_distance};
+use embedded::Prescribed;
+use sheath::SheathPath;
+use ties::{BoneTie, SheathTie, TieRules, Ties, reseat};
 
 use crate::fem::{Attachment, Tet4Mesh};
-use crate::model::HandModel;
-use crate::model::anatomy::{OrganKind, region_tie_bone};
+use crate::model::anatomy::{OrganKind, TendonGroup};
 use crate::model::bone_shape::bone_sdfs;
 use crate::model::skinning::CarryWeights;
-use crate::skeleton::{BoneId, HandSkeleton};
+use crate::model::{HandModel, Organ};
+use crate::skeleton::HandSkeleton;
 use crate::solver::{NewtonReport, NewtonSolver, ProblemError, QuasistaticProblem, SolverError};
 
 /// Where an organ lives in the combined body.
@@ -79,28 +82,6 @@ pub struct OrganSlice {
     pub tets: Range<usize>,
 }
 
-/// A spring whose target is fixed in a bone frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct BoneTie {
-    attachment: usize,
-    bone: BoneId,
-    /// Target in the bone's frame, m.
-    local: Vector3<f64>,
-    /// Sliding direction in the bone's frame (sheaths).
-    slide: Option<Vector3<f64>>,
-}
-
-/// A tendon vertex held in the sheaths along its group's centreline.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct SheathTie {
-    attachment: usize,
-    vertex: usize,
-    /// Index of the group's path in `HandBody::sheath_paths`.
-    line: usize,
-    /// Rest offset of the vertex from the sheath path (hand frame).
-    offset: Vector3<f64>,
-}
-
 /// The proximal end of a tendon group.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TendonEnd {
@@ -110,6 +91,30 @@ pub struct TendonEnd {
     pub vertices: Vec<usize>,
     /// Unit direction of the tendon there (pointing proximally), rest.
     pub axis: Vector3<f64>,
+}
+
+impl TendonEnd {
+    /// The proximal end of tendon group `t` of `organ` (its vertices from
+    /// `v0` in the combined mesh): the vertices within `length` of the
+    /// centreline's last point along the last segment.
+    fn of(organ: &Organ, t: &TendonGroup, v0: usize, length: f64) -> Self {
+        let n = t.centreline.len();
+        let (end, before) = (t.centreline[n - 1].0, t.centreline[n - 2].0);
+        let axis = (end - before).normalize();
+        let vertices = organ
+            .mesh
+            .vertices
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| (end - *p).dot(&axis) < length)
+            .map(|(i, _)| v0 + i)
+            .collect();
+        Self {
+            name: organ.name.clone(),
+            vertices,
+            axis,
+        }
+    }
 }
 
 /// The combined body of a hand model, compiled once from it and never
@@ -213,36 +218,17 @@ impl HandBody {
         let sk = &model.skeleton;
         let rest = sk.rest_transforms();
         let bone_sdfs = bone_sdfs(sk, &rest);
-        // joint centres (the proximal end of every moving bone) and their radii
-        let joints: Vec<(Vector3<f64>, f64)> = sk
-            .bones
+        let mut rules = TieRules::new(model, &rest, &bone_sdfs, settings);
+        let sheath_paths: Vec<SheathPath> = rules
+            .tendons()
             .iter()
-            .filter(|b| b.flexion.is_some())
-            .map(|b| (rest[b.id.0 as usize].translation.vector, b.radii.0))
+            .map(|t| SheathPath::new(sk, &rest, &t.centreline, 2.0 * t.radius))
             .collect();
         let mut vertices = Vec::new();
         let mut tets = Vec::new();
         let mut materials = Vec::new();
         let mut tet_material = Vec::new();
         let mut organs = Vec::new();
-        // (vertex, bone, stiffness, slide direction in world at rest)
-        let mut springs: Vec<(usize, BoneId, f64, Option<Vector3<f64>>)> = Vec::new();
-        // (vertex, bone): moved with the bone exactly
-        let mut embedded: Vec<(usize, BoneId)> = Vec::new();
-        // (vertex, path, stiffness)
-        let mut sheath_springs: Vec<(usize, usize, f64)> = Vec::new();
-        // every tendon group's sheath path, in organ order
-        let tendons: Vec<&crate::model::anatomy::TendonGroup> = model
-            .organs
-            .iter()
-            .filter(|o| o.kind == OrganKind::Tendon)
-            .filter_map(|o| o.tendon.as_ref())
-            .collect();
-        let sheath_paths: Vec<SheathPath> = tendons
-            .iter()
-            .map(|t| SheathPath::new(sk, &rest, &t.centreline, 2.0 * t.radius))
-            .collect();
-        let mut next_path = 0;
         let mut tendon_ends = Vec::new();
         for (oi, organ) in model.organs.iter().enumerate() {
             let v0 = vertices.len();
@@ -251,83 +237,9 @@ impl HandBody {
             tets.extend(organ.mesh.tets.iter().map(|t| t.map(|v| v + v0 as u32)));
             materials.push(organ.material);
             tet_material.extend(std::iter::repeat_n(oi as u16, organ.mesh.n_tets()));
-            let h = mean_edge(&organ.mesh);
-            let k = |c: f64| c * organ.material.lame.mu * h;
-            let in_region = |p: &Vector3<f64>, regions: &[crate::model::anatomy::BoneRegion]| {
-                region_tie_bone(regions, p, &bone_sdfs, settings.on_bone)
-            };
-            for (i, p) in organ.mesh.vertices.iter().enumerate() {
-                let v = v0 + i;
-                match organ.kind {
-                    OrganKind::Envelope => {
-                        let (bone, d) = bone_sdfs
-                            .iter()
-                            .enumerate()
-                            .map(|(b, s)| (b, s.distance(p)))
-                            .fold((0, f64::INFINITY), |acc, x| if x.1 < acc.1 { x } else { acc });
-                        // tissue over a joint is not tied: it must be free to move around the
-                        // joint as it flexes (the capsule, not the cartilage, holds it)
-                        let near_joint = joints.iter().any(|(c, r)| (p - c).norm() < settings.joint_free * r);
-                        // inside a bone's shaft (outside the joints' articular balls) is bone
-                        let in_joint = joints.iter().any(|(c, r)| {
-                            (p - c).norm() < crate::model::bone_shape::JOINT_BALL * r + JOINT_BALL_MARGIN
-                        });
-                        if let (Some(b), true) = (in_region(p, &organ.origin), settings.prescribe_embedded) {
-                            // the envelope's own origin (the forearm's end, on the carpus)
-                            embedded.push((v, b));
-                        } else if d < 0.0 && !in_joint && settings.prescribe_embedded {
-                            embedded.push((v, BoneId(bone as u16)));
-                        } else if d < settings.on_bone && !near_joint {
-                            springs.push((v, BoneId(bone as u16), k(settings.bone_tie), None));
-                        } else if let Some(line) = tendons.iter().position(|t| in_tendon(p, t, settings.sheath_fat)) {
-                            // the fat a tendon runs through moves with its sheath
-                            sheath_springs.push((v, line, k(settings.sheath)));
-                        }
-                    }
-                    OrganKind::Muscle => {
-                        // (a muscle end that its balls miss is held only by the
-                        // envelope: tying its nearest cap to the bone instead, up to
-                        // 25 mm away, inverted muscle tets from frame 7 of the fist)
-                        if let Some(b) = in_region(p, &organ.origin).or_else(|| in_region(p, &organ.insertion)) {
-                            springs.push((v, b, k(settings.bone_tie), None));
-                        }
-                    }
-                    OrganKind::Tendon => {
-                        if let Some(b) = in_region(p, &organ.insertion) {
-                            springs.push((v, b, k(settings.bone_tie), None));
-                        } else if let Some(t) = &organ.tendon {
-                            // nearest centreline segment: its sheath bone and direction
-                            let (seg, _) = t
-                                .centreline
-                                .windows(2)
-                                .enumerate()
-                                .map(|(s, w)| (s, point_segment_distance(p, &w[0].0, &w[1].0)))
-                                .fold((0, f64::INFINITY), |acc, x| if x.1 < acc.1 { x } else { acc });
-                            if sheathed(t, seg) {
-                                sheath_springs.push((v, next_path, k(settings.sheath)));
-                            }
-                        }
-                    }
-                }
-            }
+            rules.organ(organ, v0, tendon_ends.len(), mean_edge(&organ.mesh));
             if let (OrganKind::Tendon, Some(t)) = (organ.kind, &organ.tendon) {
-                next_path += 1;
-                let n = t.centreline.len();
-                let (end, before) = (t.centreline[n - 1].0, t.centreline[n - 2].0);
-                let axis = (end - before).normalize();
-                let ends = organ
-                    .mesh
-                    .vertices
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, p)| (end - *p).dot(&axis) < settings.tendon_end)
-                    .map(|(i, _)| v0 + i)
-                    .collect();
-                tendon_ends.push(TendonEnd {
-                    name: organ.name.clone(),
-                    vertices: ends,
-                    axis,
-                });
+                tendon_ends.push(TendonEnd::of(organ, t, v0, settings.tendon_end));
             }
             organs.push(OrganSlice {
                 name: organ.name.clone(),
@@ -338,73 +250,25 @@ impl HandBody {
         }
         let mesh = Tet4Mesh::new(vertices, tets)?;
         let mut problem = QuasistaticProblem::with_materials(mesh, materials, tet_material)?;
-        let mut ties = Vec::with_capacity(springs.len());
-        for (v, bone, k, slide) in springs {
-            let target = problem.mesh.vertices[v];
-            let mut att = Attachment::vertex(&problem.mesh, v, k, target)?;
-            let t = rest[bone.0 as usize];
-            if let Some(s) = slide {
-                att = att.sliding(s);
-            }
-            ties.push(BoneTie {
-                attachment: problem.attachments.len(),
-                bone,
-                local: t.inverse_transform_point(&Point3::from(target)).coords,
-                slide: slide.map(|s| t.inverse_transform_vector(&s)),
-            });
-            problem.attachments.attachments.push(att);
-        }
-        let mut sheaths = Vec::with_capacity(sheath_springs.len());
-        let rest_paths: Vec<_> = sheath_paths.iter().map(|p| p.posed(&rest, &rest)).collect();
-        for (v, line, k) in sheath_springs {
-            let target = problem.mesh.vertices[v];
-            let att = Attachment::vertex(&problem.mesh, v, k, target)?;
-            let offset = rest_paths[line]
-                .nearest(&target)
-                .map_or(Vector3::zeros(), |(_, c, _)| target - c);
-            sheaths.push(SheathTie {
-                attachment: problem.attachments.len(),
-                vertex: v,
-                line,
-                offset,
-            });
-            problem.attachments.attachments.push(att);
-        }
-        let prescribed: Vec<Prescribed> = embedded
-            .into_iter()
-            .map(|(vertex, bone)| Prescribed {
-                vertex,
-                bone,
-                local: rest[bone.0 as usize]
-                    .inverse_transform_point(&Point3::from(problem.mesh.vertices[vertex]))
-                    .coords,
-            })
-            .collect();
-        let tied: std::collections::BTreeSet<usize> = ties
+        let Ties {
+            ties,
+            sheaths,
+            prescribed,
+        } = rules.attach(&mut problem, &rest, &sheath_paths)?;
+        let tied: BTreeSet<usize> = ties
             .iter()
             .map(|t| problem.attachments.attachments[t.attachment].vertices[0] as usize)
             .chain(prescribed.iter().map(|p| p.vertex))
             .collect();
-        let mut contacts = Vec::new();
         // tendons too: under tension in a flexed finger a tendon takes the
         // chord across the joint, and its soft sheath springs alone let it cut
         // 2.4 mm into the middle phalanx on the level-0 fist
-        let with_contact = settings.contact > 0.0;
-        for (organ, slice) in model.organs.iter().zip(&organs).filter(|_| with_contact) {
-            let k = settings.contact * organ.material.lame.mu * mean_edge(&organ.mesh);
-            for v in slice.vertices.clone().filter(|v| !tied.contains(v)) {
-                let p = problem.mesh.vertices[v];
-                let att = Attachment::vertex(&problem.mesh, v, 0.0, p)?.contact(Vector3::z());
-                let rest_sdf = bone_sdfs.iter().map(|s| s.distance(&p)).fold(f64::INFINITY, f64::min);
-                contacts.push(contact::ContactSpring {
-                    attachment: problem.attachments.len(),
-                    vertex: v,
-                    stiffness: k,
-                    rest_depth: (-rest_sdf).max(0.0),
-                });
-                problem.attachments.attachments.push(att);
-            }
-        }
+        let contacts = if settings.contact > 0.0 {
+            let free = |v| !tied.contains(&v);
+            contact::springs(model, &organs, &bone_sdfs, free, settings.contact, &mut problem)?
+        } else {
+            Vec::new()
+        };
         let (self_contact, under_skin, object_contact) = {
             let free = |v: usize| !tied.contains(&v);
             let QuasistaticProblem { mesh, attachments, .. } = &mut problem;
@@ -489,9 +353,6 @@ impl HandBody {
             let t = &transforms[tie.bone.0 as usize];
             let att = &mut state.problem.attachments.attachments[tie.attachment];
             att.target = (t * Point3::from(tie.local)).coords;
-            if let Some(s) = tie.slide {
-                att.slide = Some(t * s);
-            }
         }
         self.refresh_seats(state, x, true)
     }
@@ -683,44 +544,4 @@ impl HandBody {
             })
             .collect()
     }
-}
-
-/// Re-seats every sheathed vertex on the posed path segment nearest to it at `x`.
-fn reseat(sheaths: &[SheathTie], posed: &[sheath::PosedPath], atts: &mut [Attachment], x: &[Vector3<f64>]) {
-    use rayon::prelude::*;
-    // the seats in parallel (a nearest-point search along the path each), then set
-    let seats: Vec<_> = sheaths
-        .par_iter()
-        .map(|sh| posed[sh.line].seat(&x[sh.vertex], &sh.offset))
-        .collect();
-    for (sh, seat) in sheaths.iter().zip(seats) {
-        if let Some((target, slide)) = seat {
-            let att = &mut atts[sh.attachment];
-            att.target = target;
-            att.slide = Some(slide);
-        }
-    }
-}
-
-/// Whether a sheath holds centreline segment `seg` of tendon group `t`: not
-/// on the insertion bone (past the wrist the carpals hold it,
-/// [`sheath::WRIST_SHEATH`]). Between the
-/// insertion and the last joint the tendon is left to the tissue around it:
-/// as that joint flexes, the sheath path leaves the bone within
-/// $(r + \rho)\tan(\theta/2)$ of the joint (see [`sheath`]), which on the short
-/// distal phalanx reaches the insertion, and sheath springs there pull
-/// against the insertion ties until the tendon tets invert.
-fn sheathed(t: &crate::model::anatomy::TendonGroup, seg: usize) -> bool {
-    let insertion = t.centreline.first().and_then(|c| c.1);
-    let (a, b) = (t.centreline[seg].1, t.centreline[seg + 1].1);
-    a != insertion && b != insertion
-}
-
-/// True when `p` lies inside the tube of tendon group `t`, grown by
-/// `margin`, where a sheath holds it.
-fn in_tendon(p: &Vector3<f64>, t: &crate::model::anatomy::TendonGroup, margin: f64) -> bool {
-    t.centreline
-        .windows(2)
-        .enumerate()
-        .any(|(i, w)| sheathed(t, i) && point_segment_distance(p, &w[0].0, &w[1].0) <= t.radius + margin)
 }
