@@ -132,7 +132,14 @@ fn pose_and_check(target: &Pose, frames: usize) {
         body.move_bones(&mut state, skeleton.transforms(), &mut x);
         let report = body.solve(&mut state, &mut solver, &mut x).unwrap();
         assert!(report.converged, "frame {f}: {report}");
-        assert_eq!(report.inverted_tets, 0, "frame {f}: {report}");
+        if report.inverted_tets > 0 {
+            let organs: Vec<_> = body
+                .inverted_per_organ(&state, &x)
+                .into_iter()
+                .filter(|o| o.1 > 0)
+                .collect();
+            panic!("frame {f}: inverted tets {organs:?}: {report}");
+        }
     }
     for p in body.bone_penetration(&model.skeleton, skeleton.transforms(), &x, BONE_TOLERANCE) {
         assert_eq!(

@@ -68,6 +68,9 @@ struct Args {
     /// Gap of the skin self-contact planes, mm (`BodySettings::self_contact_gap`).
     #[arg(long)]
     self_contact_gap: Option<f64>,
+    /// How far a tendon stays under the skin, mm (`BodySettings::under_skin_gap`).
+    #[arg(long)]
+    under_skin_gap: Option<f64>,
     /// Measure how far the tip pinch drags the middle finger's tissue instead.
     #[arg(long)]
     drag: bool,
@@ -155,6 +158,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(c) = args.under_skin {
         settings.body.under_skin = c;
+    }
+    if let Some(mm) = args.under_skin_gap {
+        settings.body.under_skin_gap = mm * 1e-3;
     }
     if let Some(mm) = args.self_contact_gap {
         settings.body.self_contact_gap = mm * 1e-3;

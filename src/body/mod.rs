@@ -167,9 +167,9 @@ pub struct BodyState {
     posed: Vec<sheath::PosedPath>,
     /// (n_bones) the bone transforms of the last [`HandBody::move_bones`].
     transforms: Vec<Isometry3<f64>>,
-    /// The skin points that had other skin within reach at the last
-    /// [`HandBody::move_bones`] ([`self_contact::SelfContact::place`]).
-    skin_reach: Vec<bool>,
+    /// Which contact springs had the other surface within reach at the last
+    /// [`HandBody::move_bones`].
+    reach: Reach,
     /// The rigid objects the skin is in contact with ([`object_contact`]).
     objects: Vec<ContactObject>,
 }
@@ -199,6 +199,16 @@ impl BodyState {
     pub fn objects(&self) -> &[ContactObject] {
         &self.objects
     }
+}
+
+/// Which skin self-contact springs ([`self_contact::SelfContact::place`])
+/// and skin–tendon springs ([`under_skin::UnderSkin::place`]) found the
+/// other surface within reach at a frame's start: the later placements in
+/// the frame search only those.
+#[derive(Clone, Debug, Default)]
+struct Reach {
+    self_contact: Vec<bool>,
+    under_skin: Vec<bool>,
 }
 
 /// What the contact planes are placed against: the bones and the objects.
@@ -320,7 +330,7 @@ impl HandBody {
             problem,
             posed: Vec::new(),
             transforms: Vec::new(),
-            skin_reach: Vec::new(),
+            reach: Reach::default(),
             objects: Vec::new(),
         };
         let mut x = state.problem.mesh.vertices.clone();
@@ -372,7 +382,7 @@ impl HandBody {
             transforms: &state.transforms,
             objects: &state.objects,
         };
-        self.place_contacts(&places, atts, x, &mut state.skin_reach, frame_start)
+        self.place_contacts(&places, atts, x, &mut state.reach, frame_start)
     }
 
     /// Places the tissue-on-bone contact planes ([`contact`]), the skin's
@@ -385,14 +395,14 @@ impl HandBody {
         places: &Places<'_>,
         atts: &mut [Attachment],
         x: &[Vector3<f64>],
-        skin_reach: &mut Vec<bool>,
+        reach: &mut Reach,
         frame_start: bool,
     ) -> usize {
         if let Some(c) = &self.self_contact {
-            c.place(&self.settings, atts, x, skin_reach, frame_start);
+            c.place(&self.settings, atts, x, &mut reach.self_contact, frame_start);
         }
         if let Some(c) = &self.under_skin {
-            c.place(&self.settings, atts, x);
+            c.place(&self.settings, atts, x, &mut reach.under_skin, frame_start);
         }
         if let Some(c) = &self.object_contact {
             c.place(places.objects, &self.settings, atts, x);
@@ -457,7 +467,7 @@ impl HandBody {
             problem,
             posed,
             transforms,
-            skin_reach,
+            reach,
             objects,
         } = state;
         let places = Places { transforms, objects };
@@ -467,7 +477,7 @@ impl HandBody {
                 left -= 1;
                 let atts = &mut problem.attachments.attachments;
                 reseat(sheaths, posed, atts, x);
-                self.place_contacts(&places, atts, x, skin_reach, false);
+                self.place_contacts(&places, atts, x, reach, false);
             }
         })?;
         for _ in 0..settings.contact_rounds {
@@ -477,7 +487,7 @@ impl HandBody {
             if !report.converged || (contacts.is_empty() && !touching) {
                 break;
             }
-            self.place_contacts(&places, &mut problem.attachments.attachments, x, skin_reach, false);
+            self.place_contacts(&places, &mut problem.attachments.attachments, x, reach, false);
             let next = solver.solve(problem, x)?;
             let done = next.iterations == 0;
             report.continue_with(next);

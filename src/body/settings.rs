@@ -67,21 +67,21 @@ pub struct BodySettings {
     pub self_contact_exclusion: f64,
     /// Contact between the skin and the tendons under it, as a multiple of
     /// the envelope's $\mu \bar h$ (0: off; see [`super::under_skin`]).
-    /// Default 0 (off). Over the demo and the acceptance poses (196 frames,
-    /// `skin_cover --poses demo,acceptance --under-skin C`) tendon vertices
-    /// end more than 0.2 mm outside the drawn skin in 26 frames (up to
-    /// 1.71 mm) without it, 21 (0.99 mm) at 50, 15 (0.68 mm) at 200, 12
-    /// (0.71 mm) at 1000, 11 (1.06 mm) at 3000; over all 500 frames of
-    /// `skin_cover` at 200: 28 frames, 0.73 mm (74, 2.44 mm without). The
-    /// main job's Newton iterations go from 386 to 532 at 200 (1.3× the
-    /// frame) and 622 at 1000 (1.6–1.9×). It is not on by default because
-    /// the 30-frame full fist solved tightly (`tests/hand_body.rs`) then
-    /// ends with one skin tet inverted in the index pad (at 100 and 200) or
-    /// a skin vertex 1.11 mm inside a bone (at 50, extensors only). Its
-    /// margin is [`Self::self_contact_margin`].
+    /// Default 100. With it (and [`Self::under_skin_gap`] 2 mm) one tendon
+    /// vertex in one of the 500 frames of `skin_cover` ends 0.21 mm outside
+    /// the drawn skin (without it, 74 frames and up to 2.44 mm, the
+    /// extensors over flexed knuckles); the main job takes 519 Newton
+    /// iterations instead of 386. At 200 the 30-frame full fist solved
+    /// tightly (`tests/hand_body.rs`) ends with a skin tet inverted. With a
+    /// 0.5 mm gap the extensors still show in 28 of the 500 frames (up to
+    /// 0.97 mm at 200), and a stiffer contact does not help (over the demo
+    /// and acceptance poses 0.71 mm at 1000, 1.06 mm at 3000): the gap, not
+    /// the stiffness, keeps them in. Its margin is
+    /// [`Self::self_contact_margin`].
     pub under_skin: f64,
-    /// A tendon stays at least this far under the skin, m (or its rest
-    /// depth, where that is less). Default 0.5e-3.
+    /// A tendon stays at least this far under the skin, m (or a little less
+    /// than its rest depth, where that is less; [`super::under_skin`]).
+    /// Default 2e-3.
     pub under_skin_gap: f64,
     /// Skin-on-object contact springs, as a multiple of the envelope's
     /// $\mu \bar h$ (0: off; see [`super::object_contact`]). Default 2000:
@@ -138,8 +138,8 @@ impl Default for BodySettings {
             self_contact_margin: 3e-3,
             self_contact_gap: 1e-3,
             self_contact_exclusion: 10e-3,
-            under_skin: 0.0,
-            under_skin_gap: 0.5e-3,
+            under_skin: 100.0,
+            under_skin_gap: 2e-3,
             object_contact: 2000.0,
             object_contact_margin: 3e-3,
             object_contact_gap: 0.05e-3,

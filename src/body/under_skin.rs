@@ -1,5 +1,5 @@
 //! The tendons stay under the skin: contact between the skin and the
-//! tendons that run beneath it (organ against organ). Off by default
+//! tendons that run beneath it (organ against organ), on by default
 //! ([`super::BodySettings::under_skin`]).
 //!
 //! Over a flexed knuckle the extensor tendons take the chord across the
@@ -22,9 +22,11 @@
 //! $q, n$ the tendon's nearest point and normal and $c = n^T(p - q)$ the
 //! skin's clearance over it; a tendon vertex under skin gets the mirror
 //! plane, so both stop at the same plane, the tendon at least $\delta_v$
-//! under the skin. $\delta_v = \min(\delta, c^{rest})$ keeps the rest shape
-//! an equilibrium where a tendon lies closer under the skin at rest
-//! (or outside it). Every spring acts on one vertex or one skin triangle's
+//! under the skin. $\delta_v = \min(\delta, c^{rest} - s)$ keeps
+//! the rest shape an equilibrium, free of contact, where a tendon lies
+//! closer under the skin at rest (or outside it): such a tendon may come
+//! [`REST_SLACK`] $s$ nearer before the skin pushes. Only the points with
+//! the other surface within [`REACH_AT_REST`] at rest carry a spring. Every spring acts on one vertex or one skin triangle's
 //! corners, so the Hessian's pattern does not change with the contact set.
 //!
 //! # References
@@ -62,9 +64,33 @@ pub(super) struct UnderSkin {
     tendon_springs: Vec<Spring>,
 }
 
+/// A point gets a spring only where the other surface lies within this of
+/// it at rest, m: tissue moves a few millimetres against the tendons under
+/// it, so the skin far from every tendon (most of it) is never searched
+/// (5 mm; on the shipped hand 3,376 of the 8,777 skin points and 799 tendon
+/// vertices keep one; at 10 mm, 6,190 and 994, for the same Newton
+/// iterations on the main job).
+const REACH_AT_REST: f64 = 5e-3;
+
+/// How much nearer than at rest a tendon may come to the skin before the
+/// skin pushes, where it lies nearer than the gap at rest, m: the rest shape
+/// is an equilibrium, and a contact that touches at rest would switch on
+/// and off with every small motion (the main job takes 632 Newton
+/// iterations without slack, 462 at 0.5 mm and 386 without the contact;
+/// 0.5 mm).
+const REST_SLACK: f64 = 0.2e-3;
+
+/// How far the planes lie apart for a pair whose clearance at rest was
+/// `rest`: the gap, or less where the tendon lay nearer at rest (module
+/// docs), m.
+fn plane_depth(gap: f64, rest: f64) -> f64 {
+    gap.min(rest - REST_SLACK)
+}
+
 /// What one side found: the other surface's point and normal there, and
-/// this side's signed clearance (positive: the skin over the tendon).
-type Under = (Vector3<f64>, Vector3<f64>, f64);
+/// this side's signed clearance (positive: the skin over the tendon) and
+/// the distance between the two.
+type Under = (Vector3<f64>, Vector3<f64>, f64, f64);
 
 impl UnderSkin {
     /// Springs of `stiffness` on every point of the skin `skin` and every
@@ -79,18 +105,15 @@ impl UnderSkin {
         settings: &BodySettings,
         atts: &mut Vec<Attachment>,
     ) -> Self {
-        let spring = |sample: Sample, atts: &mut Vec<Attachment>| {
-            atts.push(sample.attachment(x));
-            Spring {
-                attachment: atts.len() - 1,
-                sample,
-                stiffness,
-                rest: f64::INFINITY,
-            }
+        let spring = |sample: Sample| Spring {
+            attachment: usize::MAX,
+            sample,
+            stiffness,
+            rest: f64::INFINITY,
         };
         let skin_springs = skin_samples(&skin, x, free)
             .into_iter()
-            .map(|(s, _)| spring(s, atts))
+            .map(|(s, _)| spring(s))
             .collect();
         let mut vertices: Vec<u32> = tendons.iter().flatten().copied().collect();
         vertices.sort_unstable();
@@ -99,12 +122,11 @@ impl UnderSkin {
             .into_iter()
             .filter(|&v| free(v as usize))
             .map(|v| {
-                let s = Sample {
+                spring(Sample {
                     corners: [v; 3],
                     weights: [1.0, 0.0, 0.0],
                     len: 1,
-                };
-                spring(s, atts)
+                })
             })
             .collect();
         let mut this = Self {
@@ -113,19 +135,34 @@ impl UnderSkin {
             skin_springs,
             tendon_springs,
         };
-        let (on_skin, on_tendons) = this.find(x, settings.self_contact_margin);
-        for (s, hit) in this.skin_springs.iter_mut().zip(on_skin) {
-            s.rest = hit.map_or(f64::INFINITY, |h| h.2);
-        }
-        for (s, hit) in this.tendon_springs.iter_mut().zip(on_tendons) {
-            s.rest = hit.map_or(f64::INFINITY, |h| h.2);
-        }
+        // only the points with the other surface within reach at rest get a
+        // spring, with their rest clearance
+        let (on_skin, on_tendons) = this.find(x, REACH_AT_REST, None);
+        let keep = |springs: Vec<Spring>, hits: Vec<Option<Under>>, atts: &mut Vec<Attachment>| -> Vec<Spring> {
+            springs
+                .into_iter()
+                .zip(hits)
+                .filter_map(|(s, hit)| {
+                    let (_, _, rest, _) = hit?;
+                    atts.push(s.sample.attachment(x));
+                    Some(Spring {
+                        attachment: atts.len() - 1,
+                        rest,
+                        ..s
+                    })
+                })
+                .collect()
+        };
+        this.skin_springs = keep(std::mem::take(&mut this.skin_springs), on_skin, atts);
+        this.tendon_springs = keep(std::mem::take(&mut this.tendon_springs), on_tendons, atts);
         this
     }
 
     /// For every skin spring, the tendon surface under it within `margin`;
-    /// for every tendon spring, the skin over it.
-    fn find(&self, x: &[Vector3<f64>], margin: f64) -> (Vec<Option<Under>>, Vec<Option<Under>>) {
+    /// for every tendon spring, the skin over it; where `look` is given
+    /// (one flag per spring, the skin's then the tendons'), only for the
+    /// springs it flags.
+    fn find(&self, x: &[Vector3<f64>], margin: f64, look: Option<&[bool]>) -> (Vec<Option<Under>>, Vec<Option<Under>>) {
         if self.skin.is_empty() || self.tendons.is_empty() {
             return (
                 vec![None; self.skin_springs.len()],
@@ -137,10 +174,15 @@ impl UnderSkin {
         // the springs on `own`'s points against the `other` surface within
         // the margin, where it lies under (`over` false) or over the point;
         // the clearance is positive with the skin over the tendon
-        let find = |springs: &[Spring], own: &TargetSurface, other: &TargetSurface, over: bool| -> Vec<Option<Under>> {
+        let n_skin = self.skin_springs.len();
+        let find = |springs: &[Spring], first: usize, own: &TargetSurface, other: &TargetSurface, over: bool| {
             springs
                 .par_iter()
-                .map(|s| {
+                .enumerate()
+                .map(|(i, s)| {
+                    if look.is_some_and(|l| !l[first + i]) {
+                        return None;
+                    }
                     let p = s.sample.at(x);
                     let normal: Vector3<f64> = (0..s.sample.len as usize)
                         .map(|a| own.normals[s.sample.corners[a] as usize] * s.sample.weights[a])
@@ -148,12 +190,13 @@ impl UnderSkin {
                     let hit = other.closest_where(&p, margin, |_| true)?;
                     // one surface's outer side under the other: the normals agree
                     let gap = hit.normal.dot(&(p - hit.point));
-                    (normal.dot(&hit.normal) > 0.0).then_some((hit.point, hit.normal, if over { -gap } else { gap }))
+                    let clearance = if over { -gap } else { gap };
+                    (normal.dot(&hit.normal) > 0.0).then_some((hit.point, hit.normal, clearance, hit.distance))
                 })
-                .collect()
+                .collect::<Vec<Option<Under>>>()
         };
-        let on_skin = find(&self.skin_springs, &skin, &tendons, false);
-        let on_tendons = find(&self.tendon_springs, &tendons, &skin, true);
+        let on_skin = find(&self.skin_springs, 0, &skin, &tendons, false);
+        let on_tendons = find(&self.tendon_springs, n_skin, &tendons, &skin, true);
         (on_skin, on_tendons)
     }
 
@@ -170,16 +213,39 @@ impl UnderSkin {
 
     /// Places every spring's plane for the body at `x` (module docs) and
     /// switches the others off; returns how many tendon vertices lie within
-    /// the margin under the skin.
-    pub fn place(&self, settings: &BodySettings, atts: &mut [Attachment], x: &[Vector3<f64>]) -> usize {
-        let (on_skin, on_tendons) = self.find(x, settings.self_contact_margin);
-        let gap = settings.under_skin_gap;
+    /// the margin under the skin. At a frame's start (`frame_start`) it
+    /// searches twice the margin and keeps in `reach` which springs found
+    /// the other surface; the placements after it in the frame search only
+    /// those, as the skin's self-contact does
+    /// ([`super::self_contact::SelfContact::place`]). A `reach` of another
+    /// length (none yet) searches everywhere.
+    pub fn place(
+        &self,
+        settings: &BodySettings,
+        atts: &mut [Attachment],
+        x: &[Vector3<f64>],
+        reach: &mut Vec<bool>,
+        frame_start: bool,
+    ) -> usize {
+        let margin = settings.self_contact_margin;
+        let n = self.skin_springs.len() + self.tendon_springs.len();
+        let (on_skin, on_tendons) = if frame_start {
+            let (a, b) = self.find(x, 2.0 * margin, None);
+            reach.clear();
+            reach.extend(a.iter().chain(&b).map(Option::is_some));
+            // within the margin: the same nearest point as a search there
+            let near = |h: Vec<Option<Under>>| h.into_iter().map(|h| h.filter(|u| u.3 < margin)).collect();
+            (near(a), near(b))
+        } else {
+            self.find(x, margin, (reach.len() == n).then_some(&reach[..]))
+        };
+        let depth = |rest: f64| plane_depth(settings.under_skin_gap, rest);
         for (s, hit) in self.skin_springs.iter().zip(on_skin) {
             let att = &mut atts[s.attachment];
             match hit {
-                Some((q, n, c)) => {
+                Some((q, n, c, _)) => {
                     att.normal = Some(n);
-                    att.target = q + n * (0.5 * (c + gap.min(s.rest)));
+                    att.target = q + n * (0.5 * (c + depth(s.rest)));
                     att.stiffness = s.stiffness;
                 }
                 None => att.stiffness = 0.0,
@@ -189,9 +255,9 @@ impl UnderSkin {
         for (s, hit) in self.tendon_springs.iter().zip(on_tendons) {
             let att = &mut atts[s.attachment];
             match hit {
-                Some((q, n, c)) => {
+                Some((q, n, c, _)) => {
                     att.normal = Some(-n);
-                    att.target = q - n * (0.5 * (c + gap.min(s.rest)));
+                    att.target = q - n * (0.5 * (c + depth(s.rest)));
                     att.stiffness = s.stiffness;
                     near += 1;
                 }
@@ -229,13 +295,18 @@ mod tests {
     #[test]
     fn skin_and_tendon_meet_at_the_mid_plane_with_the_gap_between() {
         let settings = BodySettings::default();
-        let (rest, skin, tendons) = layers(2e-3);
+        let (rest, skin, tendons) = layers(2.8e-3);
         let mut atts = Vec::new();
         let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &settings, &mut atts);
         assert_eq!(c.attachments(), 0..atts.len());
-        // the tendon pushed up to 0.2 mm under the skin (it lay 2 mm under at rest)
+        assert_eq!(
+            atts.len(),
+            4 + 5 + 2 + 4,
+            "skin vertices, edge midpoints and centroids, and tendon vertices"
+        );
+        // the tendon pushed up to 0.2 mm under the skin (it lay 2.8 mm under at rest)
         let (mut x, _, _) = layers(0.2e-3);
-        c.place(&settings, &mut atts, &x);
+        c.place(&settings, &mut atts, &x, &mut Vec::new(), false);
         let gap = settings.under_skin_gap;
         for a in &atts {
             assert!(a.stiffness > 0.0);
@@ -250,10 +321,11 @@ mod tests {
         let pressed = atts.iter().filter(|a| a.energy(&x) > 0.0).count();
         assert_eq!(pressed, atts.len());
         // apart by more than the gap (and within the margin): no force
+        assert!(1.2 * gap < settings.self_contact_margin);
         for v in 4..8 {
-            x[v].z = -1.0e-3;
+            x[v].z = -1.2 * gap;
         }
-        c.place(&settings, &mut atts, &x);
+        assert_eq!(c.place(&settings, &mut atts, &x, &mut Vec::new(), false), 4);
         assert!(atts.iter().all(|a| a.energy(&x) == 0.0));
     }
 
@@ -263,7 +335,7 @@ mod tests {
         let (rest, skin, tendons) = layers(0.1e-3);
         let mut atts = Vec::new();
         let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &settings, &mut atts);
-        c.place(&settings, &mut atts, &rest);
+        c.place(&settings, &mut atts, &rest, &mut Vec::new(), false);
         assert!(atts.iter().all(|a| a.stiffness > 0.0 && a.energy(&rest) == 0.0));
     }
 
@@ -275,7 +347,57 @@ mod tests {
         let flipped = vec![[4, 6, 5], [4, 7, 6]];
         let mut atts = Vec::new();
         let c = UnderSkin::new(skin, flipped, &rest, |_| true, 10.0, &settings, &mut atts);
-        assert_eq!(c.place(&settings, &mut atts, &rest), 0);
+        assert_eq!(c.place(&settings, &mut atts, &rest, &mut Vec::new(), false), 0);
+        assert!(atts.is_empty(), "{} springs", atts.len());
+        // nor do surfaces beyond reach at rest
+        let (rest, skin, tendons) = layers(REACH_AT_REST * 1.01);
+        let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &settings, &mut atts);
+        assert_eq!(c.place(&settings, &mut atts, &rest, &mut Vec::new(), false), 0);
+        assert!(atts.is_empty(), "{} springs", atts.len());
+    }
+
+    #[test]
+    fn a_tendon_nearer_than_the_gap_at_rest_may_come_the_slack_nearer_before_the_skin_pushes() {
+        let settings = BodySettings::default();
+        let rest_depth = 1e-3;
+        assert!(rest_depth < settings.under_skin_gap);
+        let (rest, skin, tendons) = layers(rest_depth);
+        let mut atts = Vec::new();
+        let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &settings, &mut atts);
+        let pressed = |depth: f64, atts: &mut Vec<Attachment>| {
+            let (x, _, _) = layers(depth);
+            c.place(&settings, atts, &x, &mut Vec::new(), false);
+            atts.iter().filter(|a| a.energy(&x) > 0.0).count()
+        };
+        assert_eq!(pressed(rest_depth, &mut atts), 0);
+        assert_eq!(pressed(rest_depth - 0.9 * REST_SLACK, &mut atts), 0);
+        assert_eq!(pressed(rest_depth - 1.1 * REST_SLACK, &mut atts), atts.len());
+    }
+
+    #[test]
+    fn the_frame_start_finds_the_tendons_within_reach_and_the_later_placements_look_only_there() {
+        let settings = BodySettings::default();
+        let margin = settings.self_contact_margin;
+        let (rest, skin, tendons) = layers(1.5 * margin);
+        let mut atts = Vec::new();
+        let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &settings, &mut atts);
+        let mut reach = Vec::new();
+        // beyond the margin but within twice it: found, no plane yet
+        assert_eq!(c.place(&settings, &mut atts, &rest, &mut reach, true), 0);
+        assert_eq!(reach.len(), atts.len());
+        assert!(reach.iter().all(|&r| r));
+        assert!(atts.iter().all(|a| a.stiffness == 0.0));
+        // nearer within the frame: the planes, as a search everywhere finds them
+        let (x, _, _) = layers(0.5 * margin);
+        assert_eq!(c.place(&settings, &mut atts, &x, &mut reach, false), 4);
+        let everywhere = atts.clone();
+        c.place(&settings, &mut atts, &x, &mut Vec::new(), false);
+        assert_eq!(atts, everywhere);
+        // beyond twice the margin at the frame's start: the later placements look nowhere
+        let (far, _, _) = layers(2.5 * margin);
+        c.place(&settings, &mut atts, &far, &mut reach, true);
+        assert!(reach.iter().all(|&r| !r));
+        assert_eq!(c.place(&settings, &mut atts, &x, &mut reach, false), 0);
         assert!(atts.iter().all(|a| a.stiffness == 0.0));
     }
 }
