@@ -48,15 +48,7 @@ pub(super) fn skin_springs(
         .then(|| SelfContact::new(skin.clone(), rest, free, settings.self_contact * unit, settings, atts));
     let under_skin = (settings.under_skin > 0.0).then(|| {
         let tendons = surfaces(model, organs, OrganKind::Tendon);
-        UnderSkin::new(
-            skin.clone(),
-            tendons,
-            rest,
-            free,
-            settings.under_skin * unit,
-            settings,
-            atts,
-        )
+        UnderSkin::new(skin.clone(), tendons, rest, free, settings.under_skin * unit, atts)
     });
     let objects = (settings.object_contact > 0.0)
         .then(|| ObjectContact::new(&skin, rest, free, settings.object_contact * unit, atts));

@@ -95,15 +95,15 @@ type Under = (Vector3<f64>, Vector3<f64>, f64, f64);
 
 impl UnderSkin {
     /// Springs of `stiffness` on every point of the skin `skin` and every
-    /// vertex of the tendon surfaces `tendons` whose corners `free` admits,
-    /// pushed onto `atts`, for the body at rest `x`.
+    /// vertex of the tendon surfaces `tendons` whose corners `free` admits
+    /// and that have the other surface within [`REACH_AT_REST`], pushed
+    /// onto `atts`, for the body at rest `x`.
     pub fn new(
         skin: Vec<[u32; 3]>,
         tendons: Vec<[u32; 3]>,
         x: &[Vector3<f64>],
         free: impl Fn(usize) -> bool + Copy,
         stiffness: f64,
-        settings: &BodySettings,
         atts: &mut Vec<Attachment>,
     ) -> Self {
         let spring = |sample: Sample| Spring {
@@ -298,7 +298,7 @@ mod tests {
         let settings = BodySettings::default();
         let (rest, skin, tendons) = layers(2.8e-3);
         let mut atts = Vec::new();
-        let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &settings, &mut atts);
+        let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &mut atts);
         assert_eq!(c.attachments(), 0..atts.len());
         assert_eq!(
             atts.len(),
@@ -335,7 +335,7 @@ mod tests {
         let settings = BodySettings::default();
         let (rest, skin, tendons) = layers(0.1e-3);
         let mut atts = Vec::new();
-        let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &settings, &mut atts);
+        let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &mut atts);
         c.place(&settings, &mut atts, &rest, &mut Vec::new(), false);
         assert!(atts.iter().all(|a| a.stiffness > 0.0 && a.energy(&rest) == 0.0));
     }
@@ -347,12 +347,12 @@ mod tests {
         let (rest, skin, _) = layers(1e-3);
         let flipped = vec![[4, 6, 5], [4, 7, 6]];
         let mut atts = Vec::new();
-        let c = UnderSkin::new(skin, flipped, &rest, |_| true, 10.0, &settings, &mut atts);
+        let c = UnderSkin::new(skin, flipped, &rest, |_| true, 10.0, &mut atts);
         assert_eq!(c.place(&settings, &mut atts, &rest, &mut Vec::new(), false), 0);
         assert!(atts.is_empty(), "{} springs", atts.len());
         // nor do surfaces beyond reach at rest
         let (rest, skin, tendons) = layers(REACH_AT_REST * 1.01);
-        let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &settings, &mut atts);
+        let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &mut atts);
         assert_eq!(c.place(&settings, &mut atts, &rest, &mut Vec::new(), false), 0);
         assert!(atts.is_empty(), "{} springs", atts.len());
     }
@@ -364,7 +364,7 @@ mod tests {
         assert!(rest_depth < settings.under_skin_gap);
         let (rest, skin, tendons) = layers(rest_depth);
         let mut atts = Vec::new();
-        let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &settings, &mut atts);
+        let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &mut atts);
         let pressed = |depth: f64, atts: &mut Vec<Attachment>| {
             let (x, _, _) = layers(depth);
             c.place(&settings, atts, &x, &mut Vec::new(), false);
@@ -381,7 +381,7 @@ mod tests {
         let margin = settings.self_contact_margin;
         let (rest, skin, tendons) = layers(1.5 * margin);
         let mut atts = Vec::new();
-        let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &settings, &mut atts);
+        let c = UnderSkin::new(skin, tendons, &rest, |_| true, 10.0, &mut atts);
         let mut reach = Vec::new();
         // beyond the margin but within twice it: found, no plane yet
         assert_eq!(c.place(&settings, &mut atts, &rest, &mut reach, true), 0);
