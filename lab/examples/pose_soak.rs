@@ -10,7 +10,8 @@
 //!   (every frame a jump to an unrelated pose);
 //! - `--seed K` (default 1); `--model DIR` (default `assets/hand`);
 //! - `--csv FILE`: one row per frame;
-//! - `--self-contact C`, `--max-substeps N`: the runtime's settings of those names;
+//! - `--self-contact C`, `--under-skin C`, `--max-substeps N`: the runtime's
+//!   settings of those names;
 //! - `--where-inverted`: each inverted tet of a failed frame, its organ,
 //!   centroid and nearest bone axis.
 //!
@@ -48,6 +49,9 @@ struct Args {
     /// The skin's self-contact stiffness (BodySettings::self_contact; default the runtime's).
     #[arg(long)]
     self_contact: Option<f64>,
+    /// The skin–tendon contact stiffness (BodySettings::under_skin; default the runtime's).
+    #[arg(long)]
+    under_skin: Option<f64>,
     /// RuntimeSettings::max_substeps (default the runtime's).
     #[arg(long)]
     max_substeps: Option<usize>,
@@ -134,6 +138,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     if let Some(c) = args.self_contact {
         settings.body.self_contact = c;
+    }
+    if let Some(c) = args.under_skin {
+        settings.body.under_skin = c;
     }
     if let Some(n) = args.max_substeps {
         settings.max_substeps = n;

@@ -67,16 +67,18 @@ pub struct BodySettings {
     pub self_contact_exclusion: f64,
     /// Contact between the skin and the tendons under it, as a multiple of
     /// the envelope's $\mu \bar h$ (0: off; see [`super::under_skin`]).
-    /// Default 100. With it (and [`Self::under_skin_gap`] 2 mm) one tendon
-    /// vertex in one of the 500 frames of `skin_cover` ends 0.21 mm outside
-    /// the drawn skin (without it, 74 frames and up to 2.44 mm, the
-    /// extensors over flexed knuckles); the main job takes 519 Newton
-    /// iterations instead of 386. At 200 the 30-frame full fist solved
-    /// tightly (`tests/hand_body.rs`) ends with a skin tet inverted. With a
-    /// 0.5 mm gap the extensors still show in 28 of the 500 frames (up to
-    /// 0.97 mm at 200), and a stiffer contact does not help (over the demo
-    /// and acceptance poses 0.71 mm at 1000, 1.06 mm at 3000): the gap, not
-    /// the stiffness, keeps them in. Its margin is
+    /// Default 50. With it (and [`Self::under_skin_gap`] 2 mm) one vertex
+    /// of the middle extensor ends outside the drawn skin in 10 of the 500
+    /// frames of `skin_cover`, by at most 0.33 mm (without it, 74 frames and
+    /// up to 2.44 mm, the extensors over flexed knuckles); the main job
+    /// takes 453 Newton iterations instead of 386. At 100 only one frame
+    /// shows a tendon (0.21 mm), but the 16-frame fist solved tightly
+    /// (`tests/self_contact.rs`) ends with a tet inverted, and at 200 so
+    /// does the 30-frame fist (`tests/hand_body.rs`). With a 0.5 mm gap
+    /// the extensors still show in 28 of the 500 frames (up to 0.97 mm at
+    /// 200), and a stiffer contact does not help (over the demo and
+    /// acceptance poses 0.71 mm at 1000, 1.06 mm at 3000): the gap, not the
+    /// stiffness, keeps them in. Its margin is
     /// [`Self::self_contact_margin`].
     pub under_skin: f64,
     /// A tendon stays at least this far under the skin, m (or a little less
@@ -138,7 +140,7 @@ impl Default for BodySettings {
             self_contact_margin: 3e-3,
             self_contact_gap: 1e-3,
             self_contact_exclusion: 10e-3,
-            under_skin: 100.0,
+            under_skin: 50.0,
             under_skin_gap: 2e-3,
             object_contact: 2000.0,
             object_contact_margin: 3e-3,

@@ -75,10 +75,11 @@ const REACH_AT_REST: f64 = 5e-3;
 /// How much nearer than at rest a tendon may come to the skin before the
 /// skin pushes, where it lies nearer than the gap at rest, m: the rest shape
 /// is an equilibrium, and a contact that touches at rest would switch on
-/// and off with every small motion (the main job takes 632 Newton
-/// iterations without slack, 519 at 0.2 mm and 386 without the contact;
-/// 0.5 mm saves more, 462, but lets a middle extensor vertex out of the
-/// drawn skin by up to 0.6 mm in 17 of `skin_cover`'s 500 frames; 0.2 mm).
+/// and off with every small motion (at $100\mu\bar h$ the main job takes
+/// 632 Newton iterations without slack, 519 at 0.2 mm and 386 without the
+/// contact; 0.5 mm saves more, 462, but lets a middle extensor vertex out of
+/// the drawn skin by up to 0.6 mm in 17 of `skin_cover`'s 500 frames;
+/// 0.2 mm).
 const REST_SLACK: f64 = 0.2e-3;
 
 /// How far the planes lie apart for a pair whose clearance at rest was
