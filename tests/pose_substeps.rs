@@ -34,10 +34,13 @@ fn random_pose(rng: &mut ChaCha8Rng) -> Pose {
 
 /// From the neutral frame, one frame's jump to `pose`.
 fn jump(pose: Pose, max_substeps: usize) -> (StepStats, Vec<nalgebra::Vector3<f64>>) {
-    let settings = RuntimeSettings {
+    // without the skin's contact with the tendons under it: with it this
+    // jump (seed 2) ends valid in one solve, and the substeps are not tested
+    let mut settings = RuntimeSettings {
         max_substeps,
         ..RuntimeSettings::default()
     };
+    settings.body.under_skin = 0.0;
     let mut runtime = Runtime::new(model(), settings).unwrap();
     runtime.step().unwrap();
     runtime.set_pose(pose);
