@@ -64,7 +64,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::BodySettings;
-use super::skin_samples::{Sample, skin_samples};
+use super::skin_samples::{Sample, search_in_reach, skin_samples};
 use crate::fem::Attachment;
 use crate::geometry::TargetSurface;
 
@@ -231,12 +231,9 @@ impl SelfContact {
     }
 
     /// Places every spring's plane for the skin at `x` (module docs) and
-    /// switches the others off. At a frame's start (`frame_start`) it looks
-    /// for other skin within twice the margin and keeps in `reach` which
-    /// points found some; the placements after it in the frame (the warm
-    /// start's trials, the first Newton steps) look only at those, as the
-    /// skin moves less than a margin between them. A `reach` of another
-    /// length (none yet) looks everywhere.
+    /// switches the others off. `reach` and `frame_start` bound the
+    /// searches ([`super::skin_samples::search_in_reach`]): at a frame's
+    /// start twice the margin, then only the points that found skin there.
     pub fn place(
         &self,
         settings: &BodySettings,
@@ -245,17 +242,14 @@ impl SelfContact {
         reach: &mut Vec<bool>,
         frame_start: bool,
     ) -> SelfContactCount {
-        let margin = settings.self_contact_margin;
-        let hits = if frame_start {
-            let wide = self.facing(x, 2.0 * margin, None);
-            reach.clear();
-            reach.extend(wide.iter().map(Option::is_some));
-            // within the margin: the same nearest point as a search there
-            wide.into_iter().map(|h| h.filter(|f| f.3 < margin)).collect::<Vec<_>>()
-        } else {
-            let look = (reach.len() == self.springs.len()).then_some(&reach[..]);
-            self.facing(x, margin, look)
-        };
+        let hits = search_in_reach(
+            settings.self_contact_margin,
+            reach,
+            frame_start,
+            self.springs.len(),
+            |f: &Facing| f.3,
+            |radius, look| self.facing(x, radius, look),
+        );
         let mut count = SelfContactCount::default();
         for (s, hit) in self.springs.iter().zip(hits) {
             let att = &mut atts[s.attachment];

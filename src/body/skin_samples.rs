@@ -51,6 +51,33 @@ impl Sample {
     }
 }
 
+/// The nearest other surface of each of `n` contact springs, as
+/// `search(radius, look)` finds it (`look`: one flag per spring, which to
+/// search; all where `None`), with `distance` of a hit. At a frame's start
+/// (`frame_start`) it searches twice the margin and keeps in `reach` which
+/// springs found something, then returns the hits within the margin; the
+/// placements after it in the frame (the warm start's trials, the first
+/// Newton steps) search only those, as the skin moves less than a margin
+/// between them. A `reach` of another length (none yet) searches all.
+pub(super) fn search_in_reach<T>(
+    margin: f64,
+    reach: &mut Vec<bool>,
+    frame_start: bool,
+    n: usize,
+    distance: impl Fn(&T) -> f64,
+    search: impl FnOnce(f64, Option<&[bool]>) -> Vec<Option<T>>,
+) -> Vec<Option<T>> {
+    if frame_start {
+        let wide = search(2.0 * margin, None);
+        reach.clear();
+        reach.extend(wide.iter().map(Option::is_some));
+        // within the margin: the same nearest point as a search there
+        wide.into_iter().map(|h| h.filter(|h| distance(h) < margin)).collect()
+    } else {
+        search(margin, (reach.len() == n).then_some(&reach[..]))
+    }
+}
+
 /// The skin's vertices (ascending), then its edges' midpoints, then its
 /// triangles' centroids, each with its share of the area at `x`, keeping
 /// the points whose corners `free` admits.

@@ -38,7 +38,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::BodySettings;
-use super::skin_samples::{Sample, skin_samples};
+use super::skin_samples::{Sample, search_in_reach, skin_samples};
 use crate::fem::Attachment;
 use crate::geometry::TargetSurface;
 
@@ -215,12 +215,9 @@ impl UnderSkin {
 
     /// Places every spring's plane for the body at `x` (module docs) and
     /// switches the others off; returns how many tendon vertices lie within
-    /// the margin under the skin. At a frame's start (`frame_start`) it
-    /// searches twice the margin and keeps in `reach` which springs found
-    /// the other surface; the placements after it in the frame search only
-    /// those, as the skin's self-contact does
-    /// ([`super::self_contact::SelfContact::place`]). A `reach` of another
-    /// length (none yet) searches everywhere.
+    /// the margin under the skin. `reach` and `frame_start` bound the
+    /// searches as for the skin's self-contact
+    /// ([`super::skin_samples::search_in_reach`]).
     pub fn place(
         &self,
         settings: &BodySettings,
@@ -229,18 +226,20 @@ impl UnderSkin {
         reach: &mut Vec<bool>,
         frame_start: bool,
     ) -> usize {
-        let margin = settings.self_contact_margin;
-        let n = self.skin_springs.len() + self.tendon_springs.len();
-        let (on_skin, on_tendons) = if frame_start {
-            let (a, b) = self.find(x, 2.0 * margin, None);
-            reach.clear();
-            reach.extend(a.iter().chain(&b).map(Option::is_some));
-            // within the margin: the same nearest point as a search there
-            let near = |h: Vec<Option<Under>>| h.into_iter().map(|h| h.filter(|u| u.3 < margin)).collect();
-            (near(a), near(b))
-        } else {
-            self.find(x, margin, (reach.len() == n).then_some(&reach[..]))
-        };
+        let n_skin = self.skin_springs.len();
+        let n = n_skin + self.tendon_springs.len();
+        let mut on_skin = search_in_reach(
+            settings.self_contact_margin,
+            reach,
+            frame_start,
+            n,
+            |u: &Under| u.3,
+            |radius, look| {
+                let (a, b) = self.find(x, radius, look);
+                a.into_iter().chain(b).collect()
+            },
+        );
+        let on_tendons = on_skin.split_off(n_skin);
         let depth = |rest: f64| plane_depth(settings.under_skin_gap, rest);
         for (s, hit) in self.skin_springs.iter().zip(on_skin) {
             let att = &mut atts[s.attachment];
