@@ -71,11 +71,11 @@ pub struct ChartedLevel {
 pub const CHARTED_LEVELS: [ChartedLevel; 2] = [
     ChartedLevel {
         level: 0,
-        skin_mean_mm: 0.150,
+        skin_mean_mm: 0.152,
     },
     ChartedLevel {
         level: 1,
-        skin_mean_mm: 0.107,
+        skin_mean_mm: 0.112,
     },
 ];
 
