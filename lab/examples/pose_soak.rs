@@ -9,11 +9,18 @@
 //!   (the motion interpolates between them); `--jumps`: one pose per frame
 //!   (every frame a jump to an unrelated pose);
 //! - `--seed K` (default 1); `--model DIR` (default `assets/hand`);
-//! - `--csv FILE`: one row per frame;
+//! - `--motion FILE`: play this motion file (CSV or JSON) instead of the
+//!   random poses, with the same report;
+//! - `--csv FILE`: one row per frame, with the pose it reached (degrees);
 //! - `--self-contact C`, `--under-skin C`, `--max-substeps N`: the runtime's
 //!   settings of those names;
 //! - `--where-inverted`: each inverted tet of a failed frame, its organ,
-//!   centroid and nearest bone axis.
+//!   centroid, nearest bone axis and rest volume, and what holds each of its
+//!   corners (bone pins, sheath springs, ties, contact planes; "free");
+//! - `--isolate` (not with `--motion`): after the soak, which joints make each failed pose fail:
+//!   from a fresh runtime, a ramp of `--ramp N` frames (default 10) from the
+//!   neutral pose to the failed pose, then to it with one joint at a time
+//!   held at its neutral angle (the ramps' inverted tets, per joint).
 //!
 //! Prints per frame the pose index, the step time, the Newton iterations, the
 //! pose substeps the runtime took (`StepStats::substeps`), the inverted tets
@@ -46,6 +53,9 @@ struct Args {
     model: PathBuf,
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Play this motion file (CSV or JSON keyframes) instead of random poses.
+    #[arg(long)]
+    motion: Option<PathBuf>,
     /// The skin's self-contact stiffness (BodySettings::self_contact; default the runtime's).
     #[arg(long)]
     self_contact: Option<f64>,
@@ -59,6 +69,13 @@ struct Args {
     /// centroid (hand frame, mm) and the nearest bone axis with the distance.
     #[arg(long)]
     where_inverted: bool,
+    /// After the soak, ramp from the neutral pose to each failed pose, and to
+    /// it with one joint at a time at neutral: which joints make it fail.
+    #[arg(long, conflicts_with = "motion")]
+    isolate: bool,
+    /// Frames of each `--isolate` ramp.
+    #[arg(long, default_value_t = 10)]
+    ramp: usize,
 }
 
 /// Each inverted tet's organ, centroid (mm) and nearest bone axis (name, mm).
@@ -91,13 +108,45 @@ fn inverted_tets(runtime: &Runtime) -> Vec<String> {
                 .min_by(|a, b| a.1.total_cmp(&b.1))
                 .unwrap_or(("-", 0.0));
             out.push(format!(
-                "{} tet at ({:.1}, {:.1}, {:.1}) mm, {:.1} mm from the {name} axis",
+                "{} tet at ({:.1}, {:.1}, {:.1}) mm, {:.1} mm from the {name} axis; rest volume {:.2} mm³",
                 organ.name,
                 c.x * 1e3,
                 c.y * 1e3,
                 c.z * 1e3,
-                d * 1e3
+                d * 1e3,
+                handsim::fem::mesh::signed_volume(&mesh.vertices, t) * 1e9
             ));
+            // what holds each corner: the springs on it that are on
+            for &v in t {
+                let atts = &runtime.body_state().problem.attachments.attachments;
+                let on: Vec<String> = atts
+                    .iter()
+                    .filter(|a| a.stiffness > 0.0 && a.vertices[..a.len as usize].contains(&v))
+                    .map(|a| {
+                        let kind = match (a.normal.is_some(), a.slide.is_some(), a.len) {
+                            (true, _, _) => "contact",
+                            (false, true, _) => "sheath",
+                            (false, false, 1) => "pin",
+                            (false, false, 4) => "embedded point",
+                            (false, false, _) => "tie",
+                        };
+                        format!("{kind} k {:.0}", a.stiffness)
+                    })
+                    .collect();
+                let (r, p) = (mesh.vertices[v as usize], x[v as usize]);
+                out.push(format!(
+                    "    corner {v}: rest ({:.1}, {:.1}, {:.1}) moved {:.1} mm; {}",
+                    r.x * 1e3,
+                    r.y * 1e3,
+                    r.z * 1e3,
+                    (p - r).norm() * 1e3,
+                    if on.is_empty() {
+                        "free".to_string()
+                    } else {
+                        on.join(", ")
+                    }
+                ));
+            }
         }
     }
     out
@@ -129,8 +178,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             pose: random_pose(&mut rng, args.spread),
         });
     }
-    let motion = Motion::new(keyframes, Interpolation::Linear)?;
-    let frames = motion.frame_count(fps, std::path::Path::new("the soak"))?;
+    let poses: Vec<Pose> = keyframes.iter().map(|k| k.pose).collect();
+    let (motion, source) = match &args.motion {
+        Some(path) => (Motion::load(path)?, path.display().to_string()),
+        None => (Motion::new(keyframes, Interpolation::Linear)?, "the soak".to_string()),
+    };
+    let frames = motion.frame_count(fps, std::path::Path::new(&source))?;
     let model = HandModel::load(&args.model)?;
     let mut settings = RuntimeSettings {
         fps,
@@ -145,30 +198,43 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(n) = args.max_substeps {
         settings.max_substeps = n;
     }
-    let mut runtime = Runtime::new(model, settings)?;
+    let mut runtime = Runtime::new(model.clone(), settings.clone())?;
     runtime.play(motion);
-    println!(
-        "{} random poses (seed {}, spread {} half ranges), {}, {frames} frames at {fps} fps on {} tets",
-        args.poses,
-        args.seed,
-        args.spread,
-        if args.jumps {
-            "one frame apart (jumps)".to_string()
-        } else {
-            format!("{apart} s apart")
-        },
-        runtime.body_state().problem.mesh.n_tets()
-    );
+    if args.motion.is_some() {
+        println!(
+            "{source}: {frames} frames at {fps} fps on {} tets",
+            runtime.body_state().problem.mesh.n_tets()
+        );
+    } else {
+        println!(
+            "{} random poses (seed {}, spread {} half ranges), {}, {frames} frames at {fps} fps on {} tets",
+            args.poses,
+            args.seed,
+            args.spread,
+            if args.jumps {
+                "one frame apart (jumps)".to_string()
+            } else {
+                format!("{apart} s apart")
+            },
+            runtime.body_state().problem.mesh.n_tets()
+        );
+    }
     let mut csv = match &args.csv {
         Some(p) => {
             let mut f = std::io::BufWriter::new(std::fs::File::create(p)?);
-            writeln!(f, "frame,pose,step_ms,newton,substeps,inverted_tets,converged,residual")?;
+            let dofs: Vec<String> = Dof::ALL.iter().map(|d| format!("{}_deg", d.name())).collect();
+            writeln!(
+                f,
+                "frame,pose,step_ms,newton,substeps,inverted_tets,converged,residual,{}",
+                dofs.join(",")
+            )?;
             Some(f)
         }
         None => None,
     };
     println!("frame  pose  step_ms  newton  substeps  inverted  converged");
     let mut steps = Vec::with_capacity(frames);
+    let mut failed_poses = Vec::new();
     let (mut inverted_frames, mut failed, mut substeps, mut max_substeps) = (0, 0, 0, 0);
     for f in 0..frames {
         let s = runtime.step()?.stats;
@@ -176,6 +242,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         steps.push(s.seconds.total);
         inverted_frames += usize::from(s.inverted_tets > 0);
         failed += usize::from(!s.converged);
+        if !s.converged && failed_poses.last() != Some(&pose) {
+            failed_poses.push(pose);
+        }
         substeps += s.substeps;
         max_substeps = max_substeps.max(s.substeps);
         if s.inverted_tets > 0 || !s.converged || s.substeps > 1 || f % 30 == 0 {
@@ -207,15 +276,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         if let Some(w) = csv.as_mut() {
+            let angles: Vec<String> = runtime
+                .frame()
+                .map(|fr| {
+                    Dof::ALL
+                        .iter()
+                        .map(|&d| format!("{:.2}", fr.pose.get(d).to_degrees()))
+                        .collect()
+                })
+                .unwrap_or_default();
             writeln!(
                 w,
-                "{f},{pose},{:.3},{},{},{},{},{:e}",
+                "{f},{pose},{:.3},{},{},{},{},{:e},{}",
                 s.seconds.total * 1e3,
                 s.newton_iterations,
                 s.substeps,
                 s.inverted_tets,
                 s.converged,
-                s.residual
+                s.residual,
+                angles.join(",")
             )?;
         }
     }
@@ -225,5 +304,86 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         steps[(steps.len() - 1) / 2] * 1e3,
         steps[steps.len() - 1] * 1e3
     );
+    if args.isolate {
+        isolate(&model, &settings, &poses, &failed_poses, args.ramp)?;
+    }
+    Ok(())
+}
+
+/// The inverted tets at the end of a ramp of `frames` frames from the
+/// neutral pose to `pose`, on a fresh runtime.
+fn ramp_to(
+    model: &HandModel,
+    settings: &RuntimeSettings,
+    pose: Pose,
+    frames: usize,
+) -> Result<usize, Box<dyn std::error::Error>> {
+    let mut runtime = Runtime::new(model.clone(), settings.clone())?;
+    let end = frames as f64 / settings.fps;
+    runtime.play(Motion::new(
+        vec![
+            Keyframe {
+                time: 0.0,
+                pose: Pose::default(),
+            },
+            Keyframe { time: end, pose },
+        ],
+        Interpolation::Linear,
+    )?);
+    let mut inverted = 0;
+    for _ in 0..=frames {
+        inverted = runtime.step()?.stats.inverted_tets;
+    }
+    Ok(inverted)
+}
+
+/// For each failed pose: the inverted tets after a ramp to it, and after a
+/// ramp to it with each joint in turn at its neutral angle (clamped into
+/// its limits).
+fn isolate(
+    model: &HandModel,
+    settings: &RuntimeSettings,
+    poses: &[Pose],
+    failed: &[usize],
+    frames: usize,
+) -> Result<(), Box<dyn std::error::Error>> {
+    println!(
+        "\nwhich joints make each failed pose fail ({frames}-frame ramps from the neutral pose; inverted tets at the end)"
+    );
+    for &p in failed {
+        let Some(&pose) = poses.get(p) else { continue };
+        let angles: Vec<String> = Dof::ALL
+            .iter()
+            .map(|&d| format!("{d:?} {:.0}", pose.get(d).to_degrees()))
+            .collect();
+        println!("pose {p}: {}", angles.join(", "));
+        let whole = ramp_to(model, settings, pose, frames)?;
+        println!("  the whole pose: {whole} inverted");
+        if whole == 0 {
+            continue;
+        }
+        let mut culprits = Vec::new();
+        for d in Dof::ALL {
+            let (lo, hi) = d.limits();
+            let mut variant = pose;
+            variant.set(d, 0.0_f64.clamp(lo, hi));
+            if variant == pose {
+                continue;
+            }
+            let n = ramp_to(model, settings, variant, frames)?;
+            println!("  {d:?} at neutral: {n} inverted");
+            if n == 0 {
+                culprits.push(format!("{d:?}"));
+            }
+        }
+        println!(
+            "  valid with one joint at neutral: {}",
+            if culprits.is_empty() {
+                "none".to_string()
+            } else {
+                culprits.join(", ")
+            }
+        );
+    }
     Ok(())
 }

@@ -68,6 +68,10 @@ struct Args {
     /// Gap of the skin self-contact planes, mm (`BodySettings::self_contact_gap`).
     #[arg(long)]
     self_contact_gap: Option<f64>,
+    /// Radius of a skin point's own neighbourhood along the skin, which its
+    /// self-contact leaves alone, mm (`BodySettings::self_contact_exclusion`).
+    #[arg(long)]
+    self_contact_exclusion: Option<f64>,
     /// How far a tendon stays under the skin, mm (`BodySettings::under_skin_gap`).
     #[arg(long)]
     under_skin_gap: Option<f64>,
@@ -161,6 +165,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(mm) = args.under_skin_gap {
         settings.body.under_skin_gap = mm * 1e-3;
+    }
+    if let Some(mm) = args.self_contact_exclusion {
+        settings.body.self_contact_exclusion = mm * 1e-3;
     }
     if let Some(mm) = args.self_contact_gap {
         settings.body.self_contact_gap = mm * 1e-3;
