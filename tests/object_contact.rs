@@ -40,12 +40,20 @@ fn index_pad(model: &HandModel) -> (f64, f64, f64) {
     (x, y, z)
 }
 
+/// The block's half extents, m.
+const HALF: [f64; 3] = [12.0 * MM, 12.0 * MM, 5.0 * MM];
+
+/// Signed distance from `p` (block frame) to the surface of a box of half
+/// extents `h`, negative inside.
+fn box_distance(p: glam::DVec3, h: [f64; 3]) -> f64 {
+    let q = p.abs() - glam::DVec3::from(h);
+    q.max(glam::DVec3::ZERO).length() + q.max_element().min(0.0)
+}
+
 fn block(name: &str, keys: Vec<(f64, Isometry3<f64>)>) -> Object {
     Object {
         name: name.into(),
-        shape: ObjectShape::Cuboid {
-            half_extents: [12.0 * MM, 12.0 * MM, 5.0 * MM],
-        },
+        shape: ObjectShape::Cuboid { half_extents: HALF },
         pose: keys[0].1,
         motion: ObjectMotion::Kinematic(keys),
     }
@@ -58,14 +66,10 @@ fn a_block_pressed_into_the_pad_is_held_off_and_pushed_back() {
     let at = |face: f64| Isometry3::translation(x, y, face + 5.0 * MM);
     // 1 mm clear, then 2 mm into the pad over 0.4 s (10 fps)
     let keys = vec![(0.0, at(pad + 1.0 * MM)), (0.4, at(pad - 2.0 * MM))];
-    // without the skin's contact with the tendons under it: with it (at its
-    // default 50 μh̄) a pressed point of the pad ends 0.48 mm off the block's
-    // face, beyond this test's 0.3 mm (found, not yet explained)
-    let mut settings = RuntimeSettings {
+    let settings = RuntimeSettings {
         fps: 10.0,
         ..Default::default()
     };
-    settings.body.under_skin = 0.0;
     let mut runtime = Runtime::new(model, settings).unwrap();
     assert_eq!(runtime.add_object(block("table", keys)).unwrap(), 0);
     assert_eq!(runtime.scene().objects.len(), 1);
@@ -96,13 +100,19 @@ fn a_block_pressed_into_the_pad_is_held_off_and_pushed_back() {
             assert!(o.force.z > 0.9 * o.force.length());
             assert!((o.normal_force - o.force.length()).abs() < 0.1 * o.normal_force);
             assert!(o.contact_area > 0.0);
-            // the pressed points lie on the block's face (within the gap and the penalty)
+            // the pressed points lie on the block (within the gap and the
+            // penalty): on its face, or where the pad wraps round an edge, on
+            // a side
             for p in &o.contact_points {
-                let face = frame.objects[0].pose.translation.z - 5.0 * MM;
+                let local = p.as_dvec3() - o.pose.translation;
+                let off = box_distance(local, HALF);
                 assert!(
-                    (p.z as f64 - face).abs() < 0.3 * MM,
-                    "a pressed point {} mm off the face",
-                    (p.z as f64 - face) * 1e3
+                    off.abs() < 0.3 * MM,
+                    "a pressed point {} mm off the block, at ({:.2}, {:.2}, {:.2}) mm from its centre",
+                    off * 1e3,
+                    local.x * 1e3,
+                    local.y * 1e3,
+                    local.z * 1e3
                 );
             }
         }

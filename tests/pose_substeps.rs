@@ -34,13 +34,10 @@ fn random_pose(rng: &mut ChaCha8Rng) -> Pose {
 
 /// From the neutral frame, one frame's jump to `pose`.
 fn jump(pose: Pose, max_substeps: usize) -> (StepStats, Vec<nalgebra::Vector3<f64>>) {
-    // without the skin's contact with the tendons under it: with it this
-    // jump (seed 2) ends valid in one solve, and the substeps are not tested
-    let mut settings = RuntimeSettings {
+    let settings = RuntimeSettings {
         max_substeps,
         ..RuntimeSettings::default()
     };
-    settings.body.under_skin = 0.0;
     let mut runtime = Runtime::new(model(), settings).unwrap();
     runtime.step().unwrap();
     runtime.set_pose(pose);
@@ -50,8 +47,9 @@ fn jump(pose: Pose, max_substeps: usize) -> (StepStats, Vec<nalgebra::Vector3<f6
 
 #[test]
 fn a_jump_that_inverts_tets_is_subdivided_until_it_does_not() {
-    // the soak's first jump of seed 2: neutral to a pose past several limits
-    let pose = random_pose(&mut ChaCha8Rng::seed_from_u64(2));
+    // the soak's first jump of seed 5 (`pose_soak -- --jumps --poses 1
+    // --seed 5`): neutral to a pose past several limits
+    let pose = random_pose(&mut ChaCha8Rng::seed_from_u64(5));
     let (once, _) = jump(pose, 1);
     assert!(
         once.inverted_tets > 0,
