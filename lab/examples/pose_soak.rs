@@ -9,11 +9,11 @@
 //!   (the motion interpolates between them); `--jumps`: one pose per frame
 //!   (every frame a jump to an unrelated pose);
 //! - `--seed K` (default 1); `--model DIR` (default `assets/hand`);
-//! - `--motion FILE`: play this motion file (CSV or JSON) instead of the
-//!   random poses, with the same report;
+//! - `--motion FILE`: play this motion file (CSV or JSON; `demo`: the
+//!   built-in demo) instead of the random poses, with the same report;
 //! - `--csv FILE`: one row per frame, with the pose it reached (degrees);
-//! - `--self-contact C`, `--under-skin C`, `--max-substeps N`: the runtime's
-//!   settings of those names;
+//! - `--self-contact C`, `--under-skin C`, `--sheath-fat MM`,
+//!   `--max-substeps N`: the runtime's settings of those names;
 //! - `--where-inverted`: each inverted tet of a failed frame, its organ,
 //!   centroid, nearest bone axis and rest volume, and what holds each of its
 //!   corners (bone pins, sheath springs, ties, contact planes; "free");
@@ -62,6 +62,10 @@ struct Args {
     /// The skin–tendon contact stiffness (BodySettings::under_skin; default the runtime's).
     #[arg(long)]
     under_skin: Option<f64>,
+    /// How far around a tendon the fat follows its sheath, mm
+    /// (BodySettings::sheath_fat; default the runtime's).
+    #[arg(long)]
+    sheath_fat: Option<f64>,
     /// RuntimeSettings::max_substeps (default the runtime's).
     #[arg(long)]
     max_substeps: Option<usize>,
@@ -180,6 +184,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let poses: Vec<Pose> = keyframes.iter().map(|k| k.pose).collect();
     let (motion, source) = match &args.motion {
+        Some(path) if path.as_os_str() == "demo" => (Motion::demo(), "the demo".to_string()),
         Some(path) => (Motion::load(path)?, path.display().to_string()),
         None => (Motion::new(keyframes, Interpolation::Linear)?, "the soak".to_string()),
     };
@@ -194,6 +199,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(c) = args.under_skin {
         settings.body.under_skin = c;
+    }
+    if let Some(mm) = args.sheath_fat {
+        settings.body.sheath_fat = mm * 1e-3;
     }
     if let Some(n) = args.max_substeps {
         settings.max_substeps = n;
