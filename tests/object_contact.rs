@@ -8,10 +8,11 @@
 mod common;
 mod recording_common;
 
+use handsim::mesher::{Cuboid, Sdf};
 use handsim::model::HandModel;
 use handsim::runtime::{Object, ObjectError, ObjectMotion, ObjectShape, Runtime, RuntimeSettings};
 use handsim::skeleton::{Digit, Segment};
-use nalgebra::{Isometry3, Point3};
+use nalgebra::{Isometry3, Point3, Vector3};
 
 const MM: f64 = 1e-3;
 
@@ -42,13 +43,6 @@ fn index_pad(model: &HandModel) -> (f64, f64, f64) {
 
 /// The block's half extents, m.
 const HALF: [f64; 3] = [12.0 * MM, 12.0 * MM, 5.0 * MM];
-
-/// Signed distance from `p` (block frame) to the surface of a box of half
-/// extents `h`, negative inside.
-fn box_distance(p: glam::DVec3, h: [f64; 3]) -> f64 {
-    let q = p.abs() - glam::DVec3::from(h);
-    q.max(glam::DVec3::ZERO).length() + q.max_element().min(0.0)
-}
 
 fn block(name: &str, keys: Vec<(f64, Isometry3<f64>)>) -> Object {
     Object {
@@ -105,7 +99,8 @@ fn a_block_pressed_into_the_pad_is_held_off_and_pushed_back() {
             // a side
             for p in &o.contact_points {
                 let local = p.as_dvec3() - o.pose.translation;
-                let off = box_distance(local, HALF);
+                let off = Cuboid::new(Vector3::zeros(), Vector3::from(HALF))
+                    .distance(&Vector3::new(local.x, local.y, local.z));
                 assert!(
                     off.abs() < 0.3 * MM,
                     "a pressed point {} mm off the block, at ({:.2}, {:.2}, {:.2}) mm from its centre",

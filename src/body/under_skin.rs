@@ -235,8 +235,9 @@ impl UnderSkin {
             n,
             |u: &Under| u.3,
             |radius, look| {
-                let (a, b) = self.find(x, radius, look);
-                a.into_iter().chain(b).collect()
+                let (mut hits, on_tendons) = self.find(x, radius, look);
+                hits.extend(on_tendons);
+                hits
             },
         );
         let on_tendons = on_skin.split_off(n_skin);
